@@ -1,0 +1,59 @@
+cmake_minimum_required(VERSION 3.25)
+project(rgmt VERSION 0.1.0 LANGUAGES C CXX)
+
+# Release with warnings by default; executables land in build/bin.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+# -march=native is off by default: binaries must run on every node of a heterogeneous
+# cluster. Turn it on for a machine-local build (see docs/performance.md).
+option(RGMT_NATIVE "Tune for this machine's CPU (-march=native)" OFF)
+option(RGMT_BUILD_TESTS "Build the tests and benchmarks" ON)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(RGMT_NATIVE)
+  add_compile_options(-march=native)
+else()
+  # AVX2 + FMA is what every x86-64 server of the last decade has (x86-64-v3).
+  add_compile_options(-march=x86-64-v3)
+endif()
+if(CMAKE_BUILD_TYPE STREQUAL "Release")
+  add_compile_options(-O3)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(mujoco REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
+find_package(OpenMP)
+
+# The source tree root is the include root: #include "common/util/status.h".
+include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+
+# Absolute path of the shipped assets, baked in for running from the build tree; the
+# installed tool looks beside its own prefix (see common/util/paths.cc).
+set(RGMT_SOURCE_ASSETS_DIR "${CMAKE_SOURCE_DIR}/common/assets")
+set(RGMT_INSTALL_ASSETS_DIR "${CMAKE_INSTALL_PREFIX}/share/rgmt/assets")
+
+add_subdirectory(proto)
+add_subdirectory(common)
+add_subdirectory(deploy)
+
+if(RGMT_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+
+install(DIRECTORY common/assets/ DESTINATION share/rgmt/assets)
+install(DIRECTORY deploy/configs/ DESTINATION share/rgmt/configs)

@@ -1,0 +1,47 @@
+// Loading, overriding and validating a run config (proto/config.proto, text format).
+//   auto cfg = LoadRunConfig("deploy/configs/small.textproto", {"ppo.gamma=0.98"});
+// Errors name where and what: "small.textproto:12: ppo.num_mini_batches (0) must be >= 1",
+// "--set ppo.gama=1: no field 'gama' in ppo".
+#ifndef RGMT_COMMON_CONFIG_CONFIG_H_
+#define RGMT_COMMON_CONFIG_CONFIG_H_
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "common/util/status.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::config {
+
+// Where each field was last set: "file:line" or "--set"; keyed by path ("ppo.gamma",
+// "policy.actor_hidden_dims[2]"). Fields left at their defaults are absent.
+using FieldSources = std::map<std::string, std::string>;
+
+// Parses `text` (named `filename` in messages) over the defaults, applies `overrides`
+// ("a.b.c=value", in order), fills documented defaults of empty repeated fields, and
+// validates. kInvalidArgument with every problem found, one per line.
+StatusOr<RunConfig> ParseRunConfig(const std::string& text, const std::string& filename,
+                                   const std::vector<std::string>& overrides = {});
+
+// ParseRunConfig on the contents of `path`; an empty path means the embedded defaults.
+StatusOr<RunConfig> LoadRunConfig(const std::string& path,
+                                  const std::vector<std::string>& overrides = {});
+
+// Applies one "a.b.c=value" override. Repeated fields take "[1, 2]" or "1,2" and are replaced.
+Status ApplyOverride(const std::string& assignment, RunConfig* config, FieldSources* sources);
+
+// Fills empty repeated fields with their documented defaults (the paper's network sizes).
+void ApplyDefaults(RunConfig* config);
+
+// Checks every field against its (ge|gt|le|lt|nonempty) bounds and the cross-field rules;
+// `sources` names where a bad value came from. Lists every problem, one per line.
+Status ValidateRunConfig(const RunConfig& config, const FieldSources& sources = {},
+                         const std::string& default_where = "config");
+
+// The config as text format with every field printed, defaults included.
+std::string ToText(const RunConfig& config);
+
+}  // namespace rgmt::config
+
+#endif  // RGMT_COMMON_CONFIG_CONFIG_H_

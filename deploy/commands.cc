@@ -1,0 +1,50 @@
+#include "deploy/commands.h"
+
+#include <iostream>
+
+namespace rgmt::deploy {
+namespace {
+
+struct Subcommand {
+  const char* name;
+  int (*run)(const std::vector<std::string>&);
+  const char* help;
+};
+
+const Subcommand kSubcommands[] = {
+    {"motion", MotionMain, "import, inspect and generate G1 reference motions"},
+    {"config", ConfigMain, "show the effective run config or check a config file"},
+};
+
+void PrintHelp(std::ostream& out) {
+  out << "usage: rgmt SUBCOMMAND [FLAGS...]\n\n"
+         "rgmt trains a Unitree G1 humanoid to track human motion (Extreme-RGMT).\n\n"
+         "subcommands:\n";
+  for (const Subcommand& s : kSubcommands) {
+    std::string name = s.name;
+    name.resize(10, ' ');
+    out << "  " << name << s.help << "\n";
+  }
+  out << "\n`rgmt SUBCOMMAND --help` describes its flags. Exit codes: 0 ok, 1 runtime failure,\n"
+         "2 bad input.\n";
+}
+
+}  // namespace
+
+int RgmtMain(const std::vector<std::string>& args) {
+  if (args.empty()) {
+    PrintHelp(std::cerr);
+    return kExitBadInput;
+  }
+  if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
+    PrintHelp(std::cout);
+    return kExitOk;
+  }
+  for (const Subcommand& s : kSubcommands) {
+    if (args[0] == s.name) return s.run({args.begin() + 1, args.end()});
+  }
+  std::cerr << "rgmt: unknown subcommand '" << args[0] << "' (see rgmt --help)\n";
+  return kExitBadInput;
+}
+
+}  // namespace rgmt::deploy

@@ -1,0 +1,26 @@
+// The `rgmt` tool's subcommands. Each takes the arguments after its name and returns the
+// process exit code: 0 ok, 1 runtime failure, 2 bad input. Errors go to stderr.
+#ifndef RGMT_DEPLOY_COMMANDS_H_
+#define RGMT_DEPLOY_COMMANDS_H_
+
+#include <string>
+#include <vector>
+
+namespace rgmt::deploy {
+
+inline constexpr int kExitOk = 0;
+inline constexpr int kExitFailure = 1;
+inline constexpr int kExitBadInput = 2;
+
+// `rgmt ARGS...`: dispatches on ARGS[0].
+int RgmtMain(const std::vector<std::string>& args);
+
+// `rgmt motion import|inspect|generate ...` (deploy/motion_command.cc).
+int MotionMain(const std::vector<std::string>& args);
+
+// `rgmt config show|check ...` (deploy/config_command.cc).
+int ConfigMain(const std::vector<std::string>& args);
+
+}  // namespace rgmt::deploy
+
+#endif  // RGMT_DEPLOY_COMMANDS_H_

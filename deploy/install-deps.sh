@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# Installs every Debian package rgmt needs to build, test and run. Idempotent: quiet when all
+# packages are already present. Needs root (or sudo) for apt-get.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  libmujoco-dev libqhull-dev
+  libfastrtps-dev libfastcdr-dev fastdds-tools
+  libprotobuf-dev protobuf-compiler
+  libeigen3-dev
+  libsqlite3-dev sqlite3
+  libgtest-dev googletest
+  chromium
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+sudo=""
+[ "$(id -u)" -ne 0 ] && sudo="sudo"
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$sudo apt-get update -qq
+$sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done"

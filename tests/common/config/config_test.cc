@@ -1,0 +1,159 @@
+#include "common/config/config.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "tests/testing/testing.h"
+
+namespace rgmt::config {
+namespace {
+
+std::string Error(const std::string& text, const std::vector<std::string>& sets = {}) {
+  StatusOr<RunConfig> c = ParseRunConfig(text, "run.textproto", sets);
+  EXPECT_FALSE(c.ok()) << text;
+  return c.ok() ? "" : c.status().message();
+}
+
+TEST(ConfigTest, DefaultsAreThePapersValues) {
+  StatusOr<RunConfig> c = ParseRunConfig("", "empty");
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  // Table "Architecture and Optimization Hyperparameters".
+  EXPECT_EQ(c->ppo().horizon(), 24);
+  EXPECT_EQ(c->ppo().num_epochs(), 5);
+  EXPECT_EQ(c->ppo().num_mini_batches(), 4);
+  EXPECT_DOUBLE_EQ(c->ppo().learning_rate(), 1e-3);
+  EXPECT_EQ(c->ppo().schedule(), ADAPTIVE_KL);
+  EXPECT_DOUBLE_EQ(c->ppo().desired_kl(), 0.01);
+  EXPECT_DOUBLE_EQ(c->ppo().gamma(), 0.99);
+  EXPECT_DOUBLE_EQ(c->ppo().gae_lambda(), 0.95);
+  EXPECT_DOUBLE_EQ(c->ppo().clip_param(), 0.2);
+  EXPECT_DOUBLE_EQ(c->ppo().entropy_coef(), 0.005);
+  EXPECT_DOUBLE_EQ(c->pace().xi(), 0.8);
+  EXPECT_EQ(std::vector<int>(c->policy().state_encoder_dims().begin(), c->policy().state_encoder_dims().end()),
+            (std::vector<int>{64, 128, 64}));
+  EXPECT_EQ(std::vector<int>(c->policy().action_encoder_dims().begin(), c->policy().action_encoder_dims().end()),
+            (std::vector<int>{29, 64, 64}));
+  EXPECT_EQ(std::vector<int>(c->policy().command_encoder_dims().begin(), c->policy().command_encoder_dims().end()),
+            (std::vector<int>{38, 128, 64}));
+  EXPECT_EQ(std::vector<int>(c->policy().actor_hidden_dims().begin(), c->policy().actor_hidden_dims().end()),
+            (std::vector<int>{1024, 1024, 512, 256}));
+  EXPECT_EQ(std::vector<int>(c->policy().critic_hidden_dims().begin(), c->policy().critic_hidden_dims().end()),
+            (std::vector<int>{1024, 1024, 512, 512}));
+  // PACE.
+  EXPECT_DOUBLE_EQ(c->pace().beta(), 0.99);
+  EXPECT_DOUBLE_EQ(c->pace().lambda_base(), 0.3);
+  EXPECT_DOUBLE_EQ(c->pace().kappa(), 5.0);
+  EXPECT_DOUBLE_EQ(c->pace().rho_ref(), 0.6);
+  // STAR.
+  EXPECT_DOUBLE_EQ(c->star().rho_topk(), 0.05);
+  EXPECT_DOUBLE_EQ(c->star().rho_star(), 0.25);
+  // Reward table.
+  const RewardConfig& r = c->env().reward();
+  EXPECT_DOUBLE_EQ(r.anchor_orientation_weight(), 0.5);
+  EXPECT_DOUBLE_EQ(r.body_position_weight(), 1.0);
+  EXPECT_DOUBLE_EQ(r.action_rate_weight(), -0.1);
+  EXPECT_DOUBLE_EQ(r.joint_limit_weight(), -10.0);
+  EXPECT_DOUBLE_EQ(r.undesired_contacts_weight(), -0.1);
+  EXPECT_DOUBLE_EQ(r.feet_slip_weight(), -0.1);
+  // Randomization table (a sample of rows).
+  const RandomizationConfig& dr = c->env().randomization();
+  EXPECT_DOUBLE_EQ(dr.friction_min(), 0.10);
+  EXPECT_DOUBLE_EQ(dr.friction_max(), 1.75);
+  EXPECT_DOUBLE_EQ(dr.added_base_mass_min_kg(), -3);
+  EXPECT_DOUBLE_EQ(dr.added_base_mass_max_kg(), 6);
+  EXPECT_DOUBLE_EQ(dr.armature_scale_max(), 1.05);
+  EXPECT_DOUBLE_EQ(dr.noise_joint_velocity_radps(), 0.5);
+  EXPECT_DOUBLE_EQ(dr.command_angular_velocity_radps(), 0.52);
+  // Control, termination, stratification.
+  EXPECT_DOUBLE_EQ(c->env().control().physics_dt_s(), 0.002);
+  EXPECT_EQ(c->env().control().decimation(), 10);
+  EXPECT_EQ(c->env().observation().history_length(), 10);
+  EXPECT_EQ(c->env().observation().ref_half_window(), 10);
+  EXPECT_DOUBLE_EQ(c->env().termination().root_height_threshold_m(), 0.2);
+  EXPECT_DOUBLE_EQ(c->stratify().clip_s(), 10);
+  EXPECT_EQ(c->stratify().rollouts_per_clip(), 5);
+  EXPECT_DOUBLE_EQ(c->stratify().mastered_threshold(), 0.8);
+  EXPECT_EQ(c->eval().num_seeds(), 5);
+}
+
+TEST(ConfigTest, OutOfRangeNamesFileLineFieldValueAndRule) {
+  EXPECT_EQ(Error("seed: 3\nppo {\n  num_mini_batches: 0\n}\n"),
+            "run.textproto:3: ppo.num_mini_batches (0) must be >= 1");
+  EXPECT_EQ(Error("ppo { gamma: 1.5 }"), "run.textproto:1: ppo.gamma (1.5) must be <= 1");
+}
+
+TEST(ConfigTest, ListsEveryProblem) {
+  const std::string e = Error("ppo { horizon: 0 }\npace { xi: 2 }\n");
+  EXPECT_NE(e.find("run.textproto:1: ppo.horizon (0) must be >= 1"), std::string::npos) << e;
+  EXPECT_NE(e.find("run.textproto:2: pace.xi (2) must be <= 1"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, UnknownFieldAndTypeErrors) {
+  EXPECT_NE(Error("ppo {\n gama: 0.9\n}").find("run.textproto:2: unknown field 'gama'"), std::string::npos);
+  EXPECT_EQ(Error("ppo {\n num_epochs: abc\n}"), "run.textproto:2: num_epochs (abc) must be an integer");
+  EXPECT_NE(Error("ppo { schedule: SOMETIMES }").find("run.textproto:1:"), std::string::npos);
+}
+
+TEST(ConfigTest, CrossFieldRules) {
+  EXPECT_EQ(Error("env { randomization { friction_min: 2.0 } }"),
+            "run.textproto:1: env.randomization.friction_min (2) must be <= env.randomization.friction_max (1.75)");
+  EXPECT_NE(Error("policy { state_encoder_dims: [63, 64] }").find("policy.state_encoder_dims[0] (63) must be 64"),
+            std::string::npos);
+  EXPECT_NE(Error("runtime { sync: false }").find("runtime.max_policy_lag (0) must be >= 1 in async mode"),
+            std::string::npos);
+}
+
+TEST(ConfigTest, SetOverrides) {
+  StatusOr<RunConfig> c = ParseRunConfig("ppo { gamma: 0.9 }", "f",
+                                         {"ppo.gamma=0.98", "policy.actor_hidden_dims=[256,128]",
+                                          "runtime.transport=UDP", "runtime.discovery_server=127.0.0.1:11811",
+                                          "run_id=abc"});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->ppo().gamma(), 0.98);
+  ASSERT_EQ(c->policy().actor_hidden_dims_size(), 2);
+  EXPECT_EQ(c->policy().actor_hidden_dims(1), 128);
+  EXPECT_EQ(c->runtime().transport(), UDP);
+  EXPECT_EQ(c->run_id(), "abc");
+}
+
+TEST(ConfigTest, SetErrors) {
+  EXPECT_EQ(Error("", {"ppo.gama=1"}), "--set ppo.gama=1: no field 'gama' in ppo");
+  EXPECT_EQ(Error("", {"ppo.gamma=abc"}), "--set ppo.gamma=abc: ppo.gamma (abc) must be a number");
+  EXPECT_EQ(Error("", {"ppo=1"}), "--set ppo=1: ppo is a message; set one of its fields");
+  EXPECT_EQ(Error("", {"ppo.gamma"}), "--set ppo.gamma: must be path=value");
+  EXPECT_EQ(Error("", {"ppo.gamma=2"}), "--set ppo.gamma: ppo.gamma (2) must be <= 1");
+}
+
+TEST(ConfigTest, ToTextRoundTrips) {
+  StatusOr<RunConfig> c = ParseRunConfig("seed: 7", "f", {"ppo.gamma=0.97"});
+  ASSERT_TRUE(c.ok());
+  const std::string text = ToText(*c);
+  EXPECT_NE(text.find("entropy_coef: 0.005"), std::string::npos);
+  StatusOr<RunConfig> again = ParseRunConfig(text, "printed");
+  ASSERT_TRUE(again.ok()) << again.status().message();
+  EXPECT_EQ(again->SerializeAsString(), ParseRunConfig(ToText(*again), "p2")->SerializeAsString());
+  EXPECT_DOUBLE_EQ(again->ppo().gamma(), 0.97);
+  EXPECT_EQ(again->seed(), 7u);
+}
+
+TEST(ConfigTest, ShippedConfigsAreValid) {
+  const std::filesystem::path dir = std::filesystem::path(RGMT_SOURCE_DIR) / "deploy" / "configs";
+  int count = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir)) {
+    if (e.path().extension() != ".textproto") continue;
+    ++count;
+    StatusOr<RunConfig> c = LoadRunConfig(e.path().string());
+    EXPECT_TRUE(c.ok()) << e.path() << ": " << c.status().message();
+  }
+  EXPECT_GE(count, 2);
+}
+
+TEST(ConfigTest, MissingFileIsNotFound) {
+  StatusOr<RunConfig> c = LoadRunConfig("/nonexistent/x.textproto");
+  ASSERT_FALSE(c.ok());
+  EXPECT_EQ(c.status().code(), StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace rgmt::config
