@@ -1,7 +1,3 @@
-if(NOT TARGET rgmt::motion OR NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/motion_command.cc)
-  message(STATUS "deploy: waiting for common/motion")
-  return()
-endif()
 add_library(rgmt_deploy
   commands.cc
   config_command.cc
@@ -13,3 +9,22 @@ target_link_libraries(rgmt_deploy PUBLIC rgmt::config rgmt::motion rgmt::sim rgm
 add_executable(rgmt rgmt_main.cc)
 target_link_libraries(rgmt PRIVATE rgmt::deploy)
 install(TARGETS rgmt RUNTIME DESTINATION bin)
+
+# The shipped motion library, built from the committed CSVs (rgmt motion generate writes them).
+set(RGMT_SHIPPED_MOTION_CSVS
+  ${RGMT_SOURCE_ASSETS_DIR}/motions/arm_swing.csv
+  ${RGMT_SOURCE_ASSETS_DIR}/motions/small_jump.csv
+  ${RGMT_SOURCE_ASSETS_DIR}/motions/squat.csv
+  ${RGMT_SOURCE_ASSETS_DIR}/motions/stand.csv
+  ${RGMT_SOURCE_ASSETS_DIR}/motions/walk_in_place.csv
+)
+set(RGMT_SHIPPED_MOTIONLIB ${CMAKE_BINARY_DIR}/assets/motions/shipped.motionlib)
+add_custom_command(
+  OUTPUT ${RGMT_SHIPPED_MOTIONLIB}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/assets/motions
+  COMMAND rgmt motion import ${RGMT_SHIPPED_MOTION_CSVS} -o ${RGMT_SHIPPED_MOTIONLIB}
+          --fps 50 --source synthetic
+  DEPENDS rgmt ${RGMT_SHIPPED_MOTION_CSVS}
+  COMMENT "rgmt motion import -> assets/motions/shipped.motionlib")
+add_custom_target(rgmt_shipped_motions ALL DEPENDS ${RGMT_SHIPPED_MOTIONLIB})
+install(FILES ${RGMT_SHIPPED_MOTIONLIB} DESTINATION share/rgmt/assets/motions)

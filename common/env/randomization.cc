@@ -1,0 +1,93 @@
+#include "common/env/randomization.h"
+
+#include <limits>
+
+#include "common/env/layout.h"
+
+namespace rgmt::env {
+namespace {
+
+double Uniform(std::mt19937_64& rng, double lo, double hi) {
+  return std::uniform_real_distribution<double>(lo, hi)(rng);
+}
+
+double Symmetric(std::mt19937_64& rng, double r) { return r > 0 ? Uniform(rng, -r, r) : 0.0; }
+
+}  // namespace
+
+Randomizer::Randomizer(const config::RandomizationConfig& config, const mjModel* nominal)
+    : config_(config), nominal_(nominal) {
+  pelvis_ = mj_name2id(nominal, mjOBJ_BODY, "pelvis");
+}
+
+void Randomizer::SampleEpisode(std::mt19937_64& rng, bool enabled, mjModel* m, EpisodeDynamics* out) const {
+  const config::RandomizationConfig& c = config_;
+  const bool on = enabled && c.enabled();
+  EpisodeDynamics e;
+  if (on && c.friction()) e.friction = Uniform(rng, c.friction_min(), c.friction_max());
+  if (on && c.added_base_mass()) e.added_base_mass_kg = Uniform(rng, c.added_base_mass_min_kg(), c.added_base_mass_max_kg());
+  if (on && c.base_com_offset()) {
+    e.com_offset = {Symmetric(rng, c.base_com_offset_x_m()), Symmetric(rng, c.base_com_offset_yz_m()),
+                    Symmetric(rng, c.base_com_offset_yz_m())};
+  }
+  for (int j = 0; j < sim::kNumJoints; ++j) {
+    if (on && c.motor_strength()) e.motor_strength[j] = Uniform(rng, c.motor_strength_min(), c.motor_strength_max());
+    if (on && c.pd_gain_scale()) {
+      e.kp_scale[j] = Uniform(rng, c.pd_gain_scale_min(), c.pd_gain_scale_max());
+      e.kd_scale[j] = Uniform(rng, c.pd_gain_scale_min(), c.pd_gain_scale_max());
+    }
+    if (on && c.motor_zero_offset()) e.zero_offset[j] = Symmetric(rng, c.motor_zero_offset_rad());
+    if (on && c.armature_scale()) e.armature_scale[j] = Uniform(rng, c.armature_scale_min(), c.armature_scale_max());
+  }
+  // Write into the model copy, always from the nominal values.
+  for (int g = 0; g < m->ngeom; ++g) {
+    m->geom_friction[3 * g] = on && c.friction() ? e.friction : nominal_->geom_friction[3 * g];
+  }
+  m->body_mass[pelvis_] = nominal_->body_mass[pelvis_] + e.added_base_mass_kg;
+  for (int k = 0; k < 3; ++k) m->body_ipos[3 * pelvis_ + k] = nominal_->body_ipos[3 * pelvis_ + k] + e.com_offset[k];
+  for (int j = 0; j < sim::kNumJoints; ++j) {
+    m->dof_armature[6 + j] = nominal_->dof_armature[6 + j] * e.armature_scale[j];
+  }
+  *out = e;
+}
+
+double Randomizer::NextPushInterval(std::mt19937_64& rng, bool enabled) const {
+  if (!enabled || !config_.enabled() || !config_.push()) return std::numeric_limits<double>::infinity();
+  return Uniform(rng, config_.push_interval_min_s(), config_.push_interval_max_s());
+}
+
+void Randomizer::ApplyPush(std::mt19937_64& rng, mjData* d) const {
+  const config::RandomizationConfig& c = config_;
+  d->qvel[0] += Symmetric(rng, c.push_linear_xy_mps());
+  d->qvel[1] += Symmetric(rng, c.push_linear_xy_mps());
+  d->qvel[2] += Symmetric(rng, c.push_linear_z_mps());
+  d->qvel[3] += Symmetric(rng, c.push_angular_rp_radps());
+  d->qvel[4] += Symmetric(rng, c.push_angular_rp_radps());
+  d->qvel[5] += Symmetric(rng, c.push_angular_yaw_radps());
+}
+
+void Randomizer::AddObservationNoise(std::mt19937_64& rng, float* prop) const {
+  const config::RandomizationConfig& c = config_;
+  for (int k = 0; k < 3; ++k) {
+    prop[kPropGravity + k] += static_cast<float>(Symmetric(rng, c.noise_gravity()));
+    prop[kPropAngVel + k] += static_cast<float>(Symmetric(rng, c.noise_angular_velocity_radps()));
+  }
+  for (int j = 0; j < sim::kNumJoints; ++j) {
+    prop[kPropJointPos + j] += static_cast<float>(Symmetric(rng, c.noise_joint_position_rad()));
+    prop[kPropJointVel + j] += static_cast<float>(Symmetric(rng, c.noise_joint_velocity_radps()));
+  }
+}
+
+void Randomizer::PerturbToken(std::mt19937_64& rng, float* token) const {
+  const config::RandomizationConfig& c = config_;
+  for (int k = 0; k < 3; ++k) {
+    token[kTokenLinVel + k] += static_cast<float>(Symmetric(rng, c.command_linear_velocity_mps()));
+    token[kTokenAngVel + k] += static_cast<float>(Symmetric(rng, c.command_angular_velocity_radps()));
+    token[kTokenGravity + k] += static_cast<float>(Symmetric(rng, c.command_gravity()));
+  }
+  for (int j = 0; j < sim::kNumJoints; ++j) {
+    token[kTokenJointPos + j] += static_cast<float>(Symmetric(rng, c.command_joint_pose_rad()));
+  }
+}
+
+}  // namespace rgmt::env

@@ -1,0 +1,69 @@
+// Domain randomization (Table "Domain-Randomization Ranges"), all 16 rows, each switchable:
+// dynamics are resampled per episode into the environment's own mjModel copy; pushes happen
+// at intervals drawn from the push range; observation noise and command (reference)
+// perturbation are drawn uniformly every policy step (actor observation only).
+#ifndef RGMT_COMMON_ENV_RANDOMIZATION_H_
+#define RGMT_COMMON_ENV_RANDOMIZATION_H_
+
+#include <mujoco/mujoco.h>
+
+#include <array>
+#include <random>
+#include <vector>
+
+#include "common/sim/model.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::env {
+
+// The dynamics of one episode as the controller sees them.
+struct EpisodeDynamics {
+  double friction = 1.0;                 // sliding friction of every geom
+  double added_base_mass_kg = 0;         // added to the pelvis
+  std::array<double, 3> com_offset{};    // pelvis CoM shift (m)
+  std::array<double, sim::kNumJoints> motor_strength;  // torque limit and output scale
+  std::array<double, sim::kNumJoints> kp_scale;
+  std::array<double, sim::kNumJoints> kd_scale;
+  std::array<double, sim::kNumJoints> zero_offset;     // encoder offset (rad)
+  std::array<double, sim::kNumJoints> armature_scale;
+  EpisodeDynamics() {
+    motor_strength.fill(1);
+    kp_scale.fill(1);
+    kd_scale.fill(1);
+    zero_offset.fill(0);
+    armature_scale.fill(1);
+  }
+};
+
+class Randomizer {
+ public:
+  // `nominal` is the unrandomized model (not owned; outlives this object).
+  Randomizer(const config::RandomizationConfig& config, const mjModel* nominal);
+
+  // Draws an episode's dynamics (nominal where a row is off) and writes them into `m`, a
+  // copy of the nominal model. `enabled` false gives the nominal dynamics.
+  void SampleEpisode(std::mt19937_64& rng, bool enabled, mjModel* m, EpisodeDynamics* out) const;
+
+  // Seconds until the next push (push row on), or a very large value when pushes are off.
+  double NextPushInterval(std::mt19937_64& rng, bool enabled) const;
+  // Adds a random base velocity change to d->qvel (world linear, body angular).
+  void ApplyPush(std::mt19937_64& rng, mjData* d) const;
+
+  // Adds uniform noise to an o_prop (64) in place.
+  void AddObservationNoise(std::mt19937_64& rng, float* prop) const;
+  // Adds the command perturbation to one reference token (38) in place.
+  void PerturbToken(std::mt19937_64& rng, float* token) const;
+
+  bool observation_noise() const { return config_.enabled() && config_.observation_noise(); }
+  bool command_perturbation() const { return config_.enabled() && config_.command_perturbation(); }
+  const config::RandomizationConfig& config() const { return config_; }
+
+ private:
+  config::RandomizationConfig config_;
+  const mjModel* nominal_;
+  int pelvis_ = 1;
+};
+
+}  // namespace rgmt::env
+
+#endif  // RGMT_COMMON_ENV_RANDOMIZATION_H_

@@ -1,0 +1,113 @@
+// Start-frame samplers (Sec. "Adaptive Motion Sampling"). Every clip is cut into bins of
+// bin_duration_s; a BinSampler keeps a failure EMA per bin,
+//   c_i <- (1 - alpha) c_i + alpha f_i,   s = Normalize(clip(c, 0, c_max)),
+//   p_i = (s_i + eps_u / N) / sum_j (s_j + eps_u / N),
+// and draws a (bin, frame) start from p. The failure statistic is per episode: an episode
+// that covered bins [start, end] gives f = 0 to every covered bin before `end` and f = failed
+// to `end` (so c_i estimates the chance an episode that reaches bin i fails there; time-outs
+// are not failures, as in BeyondMimic). The UniformSampler draws start frames uniformly
+// (consolidation environments on D_m). Plain library types: the coordinator owns the
+// BinSampler; actors read its probability table (ProbabilityTable / SetProbabilities).
+#ifndef RGMT_COMMON_SIM_SAMPLER_H_
+#define RGMT_COMMON_SIM_SAMPLER_H_
+
+#include <cstdint>
+#include <random>
+#include <span>
+#include <vector>
+
+#include "common/util/status.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::sim {
+
+// Bins of a set of clips, concatenated clip by clip (global bin index).
+class BinLayout {
+ public:
+  BinLayout() = default;
+  // `clip_frames[c]` frames per clip (each >= 2), bins of round(bin_s * fps) frames (>= 1);
+  // a clip's last bin takes the remainder.
+  BinLayout(const std::vector<int>& clip_frames, double fps, double bin_s);
+
+  int num_bins() const { return static_cast<int>(bin_clip_.size()); }
+  int num_clips() const { return static_cast<int>(clip_frames_.size()); }
+  int clip_frames(int clip) const { return clip_frames_[clip]; }
+  int bin_clip(int bin) const { return bin_clip_[bin]; }
+  int bin_start(int bin) const { return bin_start_[bin]; }   // frame within the clip
+  int bin_frames(int bin) const { return bin_frames_[bin]; }
+  int first_bin(int clip) const { return clip_first_bin_[clip]; }
+  // Global bin of `frame` (clamped into the clip) of `clip`.
+  int BinOf(int clip, int frame) const;
+
+ private:
+  std::vector<int> clip_frames_;
+  std::vector<int> clip_first_bin_;
+  std::vector<int> bin_clip_, bin_start_, bin_frames_;
+  int frames_per_bin_ = 1;
+};
+
+// A start state: clip and frame within the clip.
+struct StartFrame {
+  int clip = 0;
+  int frame = 0;
+  int bin = 0;
+};
+
+struct SamplingOptions {
+  double ema_alpha = 0.001;     // alpha, in (0, 1]
+  double c_max = 1.0;           // clip bound of the EMA, > 0
+  double uniform_ratio = 0.1;   // epsilon_u, >= 0
+  static SamplingOptions FromConfig(const config::SamplingConfig& c);
+};
+
+// The adaptive sampler. Not thread-safe; Sample is const and may run concurrently with
+// other Sample calls.
+class BinSampler {
+ public:
+  BinSampler(BinLayout layout, SamplingOptions options);
+
+  // One episode's statistic: it covered global bins [start_bin, end_bin] of one clip and
+  // failed in end_bin or not (time-out). CHECKs that both bins are of one clip, in order.
+  void RecordEpisode(int start_bin, int end_bin, bool failed);
+  // Generic update with a per-bin statistic f (size num_bins) applied to every bin.
+  void Update(std::span<const double> f);
+
+  // p over global bins (size num_bins, sums to 1).
+  const std::vector<double>& probabilities() const { return probabilities_; }
+  const std::vector<double>& ema() const { return ema_; }
+  // Replaces the EMA (e.g. from the database) and recomputes p. CHECKs the size.
+  void SetEma(std::vector<double> ema);
+  // Replaces p directly (an actor applying a published table); normalises. CHECKs the size.
+  void SetProbabilities(std::span<const double> p);
+
+  // Draws a bin from p and a frame uniformly inside it (never the clip's last frame, so an
+  // episode has at least one step).
+  StartFrame Sample(std::mt19937_64& rng) const;
+
+  const BinLayout& layout() const { return layout_; }
+
+ private:
+  void Recompute();
+
+  BinLayout layout_;
+  SamplingOptions options_;
+  std::vector<double> ema_;
+  std::vector<double> probabilities_;
+  std::vector<double> cumulative_;
+};
+
+// Uniform start frames over every clip (frames weighted equally).
+class UniformSampler {
+ public:
+  explicit UniformSampler(BinLayout layout);
+  StartFrame Sample(std::mt19937_64& rng) const;
+  const BinLayout& layout() const { return layout_; }
+
+ private:
+  BinLayout layout_;
+  std::vector<int64_t> cumulative_frames_;  // startable frames (all but the last) per clip
+};
+
+}  // namespace rgmt::sim
+
+#endif  // RGMT_COMMON_SIM_SAMPLER_H_

@@ -1,0 +1,189 @@
+#include "common/env/randomization.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "common/env/env.h"
+#include "tests/common/env/env_testing.h"
+
+namespace rgmt::env {
+namespace {
+
+// Resets env 0 many times and checks every randomized model quantity lies in its range and
+// actually varies.
+TEST(RandomizationTest, DynamicsRowsChangeTheModelWithinTheirRanges) {
+  auto env = testing::MakeEnv(testing::DefaultOptions(1, true));
+  const config::RandomizationConfig c = config::RandomizationConfig();
+  sim::ModelPtr nominal = sim::LoadG1Model().value();
+  const int pelvis = mj_name2id(nominal.get(), mjOBJ_BODY, "pelvis");
+  double fmin = 1e9, fmax = -1e9, mmin = 1e9, mmax = -1e9;
+  double cx = 0, cz = 0, smin = 1e9, smax = -1e9, kmin = 1e9, kmax = -1e9, zmin = 1e9, zmax = -1e9, amin = 1e9, amax = -1e9;
+  for (int r = 0; r < 200; ++r) {
+    env->ResetEnvTo(0, 0, 0);
+    const mjModel* m = env->model(0);
+    const EpisodeDynamics& e = env->dynamics(0);
+    const double f = m->geom_friction[0];
+    for (int g = 0; g < m->ngeom; ++g) ASSERT_EQ(m->geom_friction[3 * g], f);
+    fmin = std::min(fmin, f);
+    fmax = std::max(fmax, f);
+    const double dm = m->body_mass[pelvis] - nominal->body_mass[pelvis];
+    EXPECT_NEAR(dm, e.added_base_mass_kg, 1e-12);
+    mmin = std::min(mmin, dm);
+    mmax = std::max(mmax, dm);
+    const double ox = m->body_ipos[3 * pelvis] - nominal->body_ipos[3 * pelvis];
+    const double oz = m->body_ipos[3 * pelvis + 2] - nominal->body_ipos[3 * pelvis + 2];
+    EXPECT_LE(std::fabs(ox), c.base_com_offset_x_m());
+    EXPECT_LE(std::fabs(oz), c.base_com_offset_yz_m());
+    cx = std::max(cx, std::fabs(ox));
+    cz = std::max(cz, std::fabs(oz));
+    for (int j = 0; j < sim::kNumJoints; ++j) {
+      smin = std::min(smin, e.motor_strength[j]);
+      smax = std::max(smax, e.motor_strength[j]);
+      kmin = std::min({kmin, e.kp_scale[j], e.kd_scale[j]});
+      kmax = std::max({kmax, e.kp_scale[j], e.kd_scale[j]});
+      zmin = std::min(zmin, e.zero_offset[j]);
+      zmax = std::max(zmax, e.zero_offset[j]);
+      const double as = m->dof_armature[6 + j] / nominal->dof_armature[6 + j];
+      EXPECT_NEAR(as, e.armature_scale[j], 1e-12);
+      amin = std::min(amin, as);
+      amax = std::max(amax, as);
+    }
+  }
+  EXPECT_GE(fmin, 0.10);
+  EXPECT_LE(fmax, 1.75);
+  EXPECT_GT(fmax - fmin, 1.0);
+  EXPECT_GE(mmin, -3.0);
+  EXPECT_LE(mmax, 6.0);
+  EXPECT_GT(mmax - mmin, 5.0);
+  EXPECT_GT(cx, 0.01);
+  EXPECT_GT(cz, 0.02);
+  EXPECT_GE(smin, 0.8);
+  EXPECT_LE(smax, 1.2);
+  EXPECT_GT(smax - smin, 0.3);
+  EXPECT_GE(kmin, 0.8);
+  EXPECT_LE(kmax, 1.2);
+  EXPECT_GT(kmax - kmin, 0.3);
+  EXPECT_GE(zmin, -0.01);
+  EXPECT_LE(zmax, 0.01);
+  EXPECT_GT(zmax - zmin, 0.015);
+  EXPECT_GE(amin, 1.0);
+  EXPECT_LE(amax, 1.05);
+  EXPECT_GT(amax - amin, 0.04);
+}
+
+TEST(RandomizationTest, OffRowsKeepTheNominalModel) {
+  auto opts = testing::DefaultOptions(1, true);
+  opts.env.mutable_randomization()->set_friction(false);
+  opts.env.mutable_randomization()->set_added_base_mass(false);
+  auto env = testing::MakeEnv(opts);
+  sim::ModelPtr nominal = sim::LoadG1Model().value();
+  for (int r = 0; r < 5; ++r) {
+    env->ResetEnvTo(0, 0, 0);
+    for (int g = 0; g < nominal->ngeom; ++g) EXPECT_EQ(env->model(0)->geom_friction[3 * g], nominal->geom_friction[3 * g]);
+    for (int b = 0; b < nominal->nbody; ++b) EXPECT_EQ(env->model(0)->body_mass[b], nominal->body_mass[b]);
+  }
+}
+
+TEST(RandomizationTest, ZeroOffsetShiftsTheJointReading) {
+  auto env = testing::MakeEnv(testing::DefaultOptions(1, true));
+  env->ResetEnvTo(0, testing::ClipOf("stand"), 0);
+  // Critic o_t is noise- and offset-free; the actor's reading adds offset and noise, so the
+  // difference is within offset + noise bounds.
+  const ObsLayout& l = env->layout();
+  const float* actor_now = env->actor_obs().col(0).data() + (l.history - 1) * kPropDim;
+  const float* critic_now = env->critic_obs().col(0).data();
+  const config::RandomizationConfig c;
+  for (int j = 0; j < sim::kNumJoints; ++j) {
+    const double diff = actor_now[kPropJointPos + j] - critic_now[kPropJointPos + j];
+    EXPECT_LE(std::fabs(diff - env->dynamics(0).zero_offset[j]), c.noise_joint_position_rad() + 1e-5);
+  }
+}
+
+TEST(RandomizationTest, ObservationNoiseAndCommandPerturbationStayInRange) {
+  auto env = testing::MakeEnv(testing::DefaultOptions(2, true));
+  const ObsLayout& l = env->layout();
+  const config::RandomizationConfig c;
+  double max_g = 0, max_w = 0, max_qd = 0, max_tv = 0, max_tw = 0, max_tg = 0, max_tq = 0;
+  for (int r = 0; r < 50; ++r) {
+    env->Step(Eigen::MatrixXf::Zero(kActionDim, 2));
+    for (int i = 0; i < 2; ++i) {
+      const float* a = env->actor_obs().col(i).data();
+      const float* cr = env->critic_obs().col(i).data();
+      const float* now = a + (l.history - 1) * kPropDim;
+      for (int k = 0; k < 3; ++k) {
+        max_g = std::max<double>(max_g, std::fabs(now[kPropGravity + k] - cr[kPropGravity + k]));
+        max_w = std::max<double>(max_w, std::fabs(now[kPropAngVel + k] - cr[kPropAngVel + k]));
+      }
+      for (int j = 0; j < sim::kNumJoints; ++j) {
+        max_qd = std::max<double>(max_qd, std::fabs(now[kPropJointVel + j] - cr[kPropJointVel + j]));
+      }
+      for (int t = 0; t < l.tokens(); ++t) {
+        const float* ta = a + l.ref_offset() + t * kTokenDim;
+        const float* tc = cr + l.critic_ref() + t * kTokenDim;
+        for (int k = 0; k < 3; ++k) {
+          max_tv = std::max<double>(max_tv, std::fabs(ta[kTokenLinVel + k] - tc[kTokenLinVel + k]));
+          max_tw = std::max<double>(max_tw, std::fabs(ta[kTokenAngVel + k] - tc[kTokenAngVel + k]));
+          max_tg = std::max<double>(max_tg, std::fabs(ta[kTokenGravity + k] - tc[kTokenGravity + k]));
+        }
+        for (int j = 0; j < sim::kNumJoints; ++j) {
+          max_tq = std::max<double>(max_tq, std::fabs(ta[kTokenJointPos + j] - tc[kTokenJointPos + j]));
+        }
+      }
+    }
+  }
+  const double eps = 1e-5;
+  EXPECT_LE(max_g, c.noise_gravity() + eps);
+  EXPECT_GT(max_g, 0.5 * c.noise_gravity());
+  EXPECT_LE(max_w, c.noise_angular_velocity_radps() + eps);
+  EXPECT_GT(max_w, 0.5 * c.noise_angular_velocity_radps());
+  EXPECT_LE(max_qd, c.noise_joint_velocity_radps() + eps);
+  EXPECT_GT(max_qd, 0.5 * c.noise_joint_velocity_radps());
+  EXPECT_LE(max_tv, c.command_linear_velocity_mps() + eps);
+  EXPECT_GT(max_tv, 0.5 * c.command_linear_velocity_mps());
+  EXPECT_LE(max_tw, c.command_angular_velocity_radps() + eps);
+  EXPECT_GT(max_tw, 0.5 * c.command_angular_velocity_radps());
+  EXPECT_LE(max_tg, c.command_gravity() + eps);
+  EXPECT_GT(max_tg, 0.5 * c.command_gravity());
+  EXPECT_LE(max_tq, c.command_joint_pose_rad() + eps);
+  EXPECT_GT(max_tq, 0.5 * c.command_joint_pose_rad());
+}
+
+TEST(RandomizationTest, PushesChangeTheBaseVelocityInRange) {
+  config::RandomizationConfig c;
+  sim::ModelPtr m = sim::LoadG1Model().value();
+  Randomizer r(c, m.get());
+  sim::DataPtr d = sim::MakeData(m.get());
+  std::mt19937_64 rng(4);
+  double max_xy = 0, max_yaw = 0;
+  for (int k = 0; k < 500; ++k) {
+    mj_resetData(m.get(), d.get());
+    r.ApplyPush(rng, d.get());
+    max_xy = std::max({max_xy, std::fabs(d->qvel[0]), std::fabs(d->qvel[1])});
+    max_yaw = std::max(max_yaw, std::fabs(d->qvel[5]));
+    EXPECT_LE(std::fabs(d->qvel[2]), c.push_linear_z_mps());
+    EXPECT_EQ(d->qvel[6], 0.0);
+  }
+  EXPECT_LE(max_xy, c.push_linear_xy_mps());
+  EXPECT_GT(max_xy, 0.4);
+  EXPECT_LE(max_yaw, c.push_angular_yaw_radps());
+  for (int k = 0; k < 100; ++k) {
+    const double t = r.NextPushInterval(rng, true);
+    EXPECT_GE(t, 1.0);
+    EXPECT_LE(t, 3.0);
+  }
+  EXPECT_TRUE(std::isinf(r.NextPushInterval(rng, false)));
+}
+
+TEST(RandomizationTest, ConsolidationEnvsAreNotRandomizedByDefault) {
+  auto env = testing::MakeEnv(testing::DefaultOptions(2, true), /*num_consolidation=*/1);
+  sim::ModelPtr nominal = sim::LoadG1Model().value();
+  for (int r = 0; r < 5; ++r) {
+    env->ResetEnvTo(1, 0, 0);
+    EXPECT_EQ(env->model(1)->geom_friction[0], nominal->geom_friction[0]);
+    EXPECT_EQ(env->dynamics(1).motor_strength[0], 1.0);
+  }
+}
+
+}  // namespace
+}  // namespace rgmt::env

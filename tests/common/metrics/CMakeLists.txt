@@ -1,0 +1,1 @@
+rgmt_test(metrics_test SOURCES metrics_test.cc LIBS rgmt::metrics)

@@ -1,0 +1,1 @@
+rgmt_test(model_test SOURCES model_test.cc LIBS rgmt::sim)
