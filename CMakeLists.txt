@@ -47,6 +47,8 @@ set(RGMT_INSTALL_ASSETS_DIR "${CMAKE_INSTALL_PREFIX}/share/rgmt/assets")
 
 add_subdirectory(proto)
 add_subdirectory(common)
+add_subdirectory(actor)
+add_subdirectory(learner)
 add_subdirectory(deploy)
 
 if(RGMT_BUILD_TESTS)

@@ -1,10 +1,14 @@
 add_library(rgmt_deploy
   commands.cc
   config_command.cc
+  evaluate.cc
   motion_command.cc
+  train_command.cc
+  trainer.cc
 )
 add_library(rgmt::deploy ALIAS rgmt_deploy)
-target_link_libraries(rgmt_deploy PUBLIC rgmt::config rgmt::motion rgmt::sim rgmt::util)
+target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::config rgmt::env rgmt::learner rgmt::metrics
+                      rgmt::metrics_log rgmt::motion rgmt::nn rgmt::sim rgmt::store rgmt::util)
 
 add_executable(rgmt rgmt_main.cc)
 target_link_libraries(rgmt PRIVATE rgmt::deploy)

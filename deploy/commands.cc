@@ -12,6 +12,7 @@ struct Subcommand {
 };
 
 const Subcommand kSubcommands[] = {
+    {"train", TrainMain, "train a tracking policy (Stage I, or Stage II with --stage 2 --from CKPT)"},
     {"motion", MotionMain, "import, inspect and generate G1 reference motions"},
     {"config", ConfigMain, "show the effective run config or check a config file"},
 };

@@ -18,6 +18,9 @@ int RgmtMain(const std::vector<std::string>& args);
 // `rgmt motion import|inspect|generate ...` (deploy/motion_command.cc).
 int MotionMain(const std::vector<std::string>& args);
 
+// `rgmt train ...` (deploy/train_command.cc).
+int TrainMain(const std::vector<std::string>& args);
+
 // `rgmt config show|check ...` (deploy/config_command.cc).
 int ConfigMain(const std::vector<std::string>& args);
 

@@ -18,6 +18,9 @@
 <mujoco model="g1_29dof">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002"/>
+  <!-- The solver arena: a fallen robot uses under 5k doubles; the default (about 11 MB per
+       mjData) would cost a GB of memory per actor of 64 envs. -->
+  <size nconmax="64" njmax="250" nstack="250000"/>
 
   <default>
     <joint damping="0.05" frictionloss="0.1"/>

@@ -1,1 +1,5 @@
 rgmt_test(model_test SOURCES model_test.cc LIBS rgmt::sim)
+if(EXISTS ${CMAKE_SOURCE_DIR}/../shared/reference/unitree_g1/g1_29dof.xml)
+  target_compile_definitions(model_test PRIVATE RGMT_HAVE_UNITREE_XML)
+endif()
+rgmt_test(sampler_test SOURCES sampler_test.cc LIBS rgmt::sim)

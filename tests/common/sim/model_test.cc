@@ -159,9 +159,12 @@ TEST_F(G1ModelTest, TotalMassMatchesUnitree) {
 
 // With Unitree's file at hand: its masses sum to the hard-coded figure, each of its bodies
 // has our mass, and each of its joints our range.
+// Compiled in only when CMake found the workplace's copy of Unitree's file at configure time
+// (RGMT_HAVE_UNITREE_XML), so a checkout without it has no such test rather than a skipped one.
+#ifdef RGMT_HAVE_UNITREE_XML
 TEST_F(G1ModelTest, FiguresMatchUnitreeFile) {
   const std::string path = ReferenceXmlPath();
-  if (path.empty()) GTEST_SKIP() << "Unitree's g1_29dof.xml not found";
+  ASSERT_FALSE(path.empty()) << "Unitree's g1_29dof.xml was found at configure time but not now";
   StatusOr<std::string> text = ReadFile(path);
   ASSERT_TRUE(text.ok()) << text.status().ToString();
   const mjModel* m = model();
@@ -197,6 +200,7 @@ TEST_F(G1ModelTest, FiguresMatchUnitreeFile) {
   }
   EXPECT_EQ(joints, kNumJoints);
 }
+#endif  // RGMT_HAVE_UNITREE_XML
 
 TEST_F(G1ModelTest, TrackedAndAnchorBodies) {
   const mjModel* m = model();

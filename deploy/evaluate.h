@@ -1,0 +1,46 @@
+// Evaluation rollouts (Sec. "Evaluation Metrics", "Motion Stratification"): each rollout
+// starts at the first frame of a clip and runs with the policy's mean action until the clip
+// ends (success) or the root height deviates by more than the threshold (failure), tracking
+// MPJPE, d_vel and d_acc against the reference. Runs in parallel over threads, each with
+// its own BatchedEnv; deterministic for a fixed seed list whatever the thread count.
+#ifndef RGMT_DEPLOY_EVALUATE_H_
+#define RGMT_DEPLOY_EVALUATE_H_
+
+#include <memory>
+#include <vector>
+
+#include "common/metrics/metrics.h"
+#include "common/motion/motion_view.h"
+#include "common/nn/policy.h"
+#include "common/util/status.h"
+#include "proto/config.pb.h"
+#include "proto/motion.pb.h"
+
+namespace rgmt::deploy {
+
+struct EvalOptions {
+  config::EnvConfig env;          // termination threshold, control, DR rows
+  bool randomize = false;         // domain randomization during the rollouts
+  std::vector<uint64_t> seeds;    // one rollout per clip and seed
+  int threads = 0;                // 0 = all cores
+  bool per_frame_errors = false;  // keep each rollout's per-frame MPJPE (heatmaps)
+};
+
+// One rollout of one clip.
+struct RolloutResult {
+  int clip = 0;           // index into the clip list given
+  uint64_t seed = 0;
+  metrics::RolloutMetrics metrics;
+  std::vector<float> frame_mpjpe_mm;  // per frame, when asked
+};
+
+// Rolls out `policy` on every (clip, seed); results ordered clip-major, then by seed.
+// Errors: clips shorter than 2 frames, env creation.
+StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
+                                                   std::shared_ptr<const motion::MotionLibrary> library,
+                                                   const std::vector<motion::ClipRef>& clips,
+                                                   const EvalOptions& options);
+
+}  // namespace rgmt::deploy
+
+#endif  // RGMT_DEPLOY_EVALUATE_H_

@@ -1,0 +1,91 @@
+// `rgmt train`: Stage I or Stage II training from a run config.
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include "common/config/config.h"
+#include "common/util/flags.h"
+#include "common/util/log.h"
+#include "deploy/commands.h"
+#include "deploy/trainer.h"
+
+namespace rgmt::deploy {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
+
+}  // namespace
+
+int TrainMain(const std::vector<std::string>& args) {
+  std::string config_path, run_dir, from;
+  std::vector<std::string> sets;
+  int64_t stage = 0, iterations = -1, actors = -1, inspect = -1;
+  bool in_process = true, resume = false, quiet = false;
+  FlagParser flags(
+      "rgmt train [--config FILE] [--set path=value]... [--run-dir DIR] [--stage 1|2 --from CKPT]",
+      "Trains a tracking policy on the configured motions (Stage I: the generalist base policy;\n"
+      "Stage II: PACE + STAR expansion from a Stage I checkpoint, on the mastered / challenging\n"
+      "sets of `rgmt stratify`). Without --config, the embedded defaults with the shipped motions.\n"
+      "Writes RUN/config.textproto, run.db, metrics.csv, TensorBoard events and checkpoints/.\n"
+      "Ctrl-C stops after the current update, writes a checkpoint and exits 0.");
+  flags.AddString("config", &config_path, "run config (text format)");
+  flags.AddRepeated("set", &sets, "override one config field, e.g. --set ppo.max_iterations=50");
+  flags.AddString("run-dir", &run_dir, "run folder (default runs/<run_id>)");
+  flags.AddInt("stage", &stage, "1 or 2 (default: the config's stage); 2 sets variant FULL unless configured");
+  flags.AddString("from", &from, "Stage II: the Stage I checkpoint pi_base");
+  flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
+  flags.AddInt("actors", &actors, "actor workers (default runtime.num_actors; 0 = one per core)");
+  flags.AddBool("in-process", &in_process, "actors, learner and sampler in this process (threads)");
+  flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw");
+  flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
+  flags.AddBool("quiet", &quiet, "no progress lines");
+  if (Status s = flags.Parse(args); !s.ok()) {
+    std::cerr << "rgmt train: " << s.message() << "\n";
+    return kExitBadInput;
+  }
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return kExitOk;
+  }
+  if (stage == 2) {
+    // The file's variant is Stage I's; FULL unless a --set chooses another Stage II variant.
+    sets.insert(sets.begin(), {"stage=STAGE_2", "variant=FULL"});
+  } else if (stage != 0 && stage != 1) {
+    std::cerr << "rgmt train: --stage (" << stage << ") must be 1 or 2\n";
+    return kExitBadInput;
+  }
+  if (actors >= 0) sets.push_back("runtime.num_actors=" + std::to_string(actors));
+  StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
+  if (!cfg.ok()) {
+    std::cerr << "rgmt train: " << cfg.status().message() << "\n";
+    return kExitBadInput;
+  }
+  if (!in_process) {
+    std::cerr << "rgmt train: the multi-process runtime is not built yet; use --in-process\n";
+    return kExitBadInput;
+  }
+  TrainOptions o;
+  o.config = *cfg;
+  o.run_dir = run_dir.empty() ? "runs/" + cfg->run_id() : run_dir;
+  o.iterations = iterations;
+  o.from_checkpoint = from;
+  o.resume = resume;
+  o.inspect_update = inspect;
+  o.stop = &g_stop;
+  if (!quiet) o.progress = [](const std::string& line) { RGMT_LOG(INFO) << line; };
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const Status s = TrainInProcess(o);
+  if (!s.ok()) {
+    std::cerr << "rgmt train: " << s.message() << "\n";
+    return s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kNotFound ||
+                   s.code() == StatusCode::kFailedPrecondition || s.code() == StatusCode::kDataLoss
+               ? kExitBadInput
+               : kExitFailure;
+  }
+  std::cout << "run folder: " << o.run_dir << "\n";
+  return kExitOk;
+}
+
+}  // namespace rgmt::deploy

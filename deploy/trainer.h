@@ -1,0 +1,44 @@
+// The in-process trainer (`rgmt train --in-process`): actors' environments on threads, the
+// learner and the coordinator's sampler in one process, wired through the same library
+// classes the distributed runtime uses (actor::RolloutWorker, learner::PpoLearner,
+// sim::BinSampler). Synchronous PPO: every rollout is collected with the current weights.
+//
+// A run folder holds: config.textproto (the effective run config), run.db (SQLite: runs,
+// motions, clips, bins, iterations), metrics.csv and TensorBoard event files, checkpoints/
+// (ckpt_<update>.rgmtw and latest.rgmtw, written atomically).
+#ifndef RGMT_DEPLOY_TRAINER_H_
+#define RGMT_DEPLOY_TRAINER_H_
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/util/status.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::deploy {
+
+struct TrainOptions {
+  config::RunConfig config;       // the whole run (validated)
+  std::string run_dir;            // created if missing
+  int64_t iterations = -1;        // updates to run; -1 = ppo.max_iterations
+  std::string from_checkpoint;    // Stage II: pi_base (a Stage I checkpoint)
+  bool resume = false;            // continue from run_dir/checkpoints/latest.rgmtw
+  int64_t inspect_update = -1;    // write update N's internals to run_dir/inspect_N.json
+  const std::atomic<bool>* stop = nullptr;            // checked between updates
+  std::function<void(const std::string&)> progress;   // one line per update
+};
+
+// Runs the training; returns when the updates are done or *stop became true (after writing
+// a checkpoint). Errors: config, files, checkpoints, motions.
+Status TrainInProcess(const TrainOptions& options);
+
+// The checkpoint file an update writes (run_dir/checkpoints/ckpt_<update>.rgmtw).
+std::string CheckpointPath(const std::string& run_dir, int64_t update);
+std::string LatestCheckpointPath(const std::string& run_dir);
+
+}  // namespace rgmt::deploy
+
+#endif  // RGMT_DEPLOY_TRAINER_H_

@@ -1,0 +1,375 @@
+#include "learner/ppo_learner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <random>
+
+#include "common/nn/gaussian.h"
+#include "common/nn/losses.h"
+#include "common/util/files.h"
+#include "learner/gae.h"
+#include "learner/minibatch.h"
+#include "learner/star_json.h"
+
+namespace rgmt::learner {
+namespace {
+
+uint64_t Mix(uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+void Gather(const Eigen::MatrixXf& src, const std::vector<int32_t>& idx, Eigen::MatrixXf* dst) {
+  dst->resize(src.rows(), static_cast<Eigen::Index>(idx.size()));
+  for (size_t k = 0; k < idx.size(); ++k) dst->col(static_cast<Eigen::Index>(k)) = src.col(idx[k]);
+}
+
+void Gather(std::span<const float> src, const std::vector<int32_t>& idx, Eigen::VectorXf* dst) {
+  dst->resize(static_cast<Eigen::Index>(idx.size()));
+  for (size_t k = 0; k < idx.size(); ++k) (*dst)[static_cast<Eigen::Index>(k)] = src[idx[k]];
+}
+
+// Per-chunk statistics written by the concurrent loss callbacks, summed afterwards.
+struct ChunkStats {
+  double surrogate = 0, entropy = 0, kl = 0, clipped = 0, value = 0, l_con = 0;
+};
+
+}  // namespace
+
+std::vector<uint8_t> ValidTransitions(const RolloutStorage& s) {
+  const int E = s.num_envs(), T = s.horizon();
+  std::vector<uint8_t> valid(static_cast<size_t>(s.size()), 1);
+  for (int e = 0; e < E; ++e) {
+    // Walk backwards: a failure invalidates its fragment, back to the previous termination.
+    bool in_failed_fragment = false;
+    for (int t = T - 1; t >= 0; --t) {
+      const int i = s.Index(t, e);
+      const bool ends = s.failure()[i] || s.timeout()[i] || s.diverged()[i];
+      if (ends) in_failed_fragment = s.failure()[i] != 0;
+      if (in_failed_fragment) valid[i] = 0;
+    }
+  }
+  return valid;
+}
+
+PpoLearner::PpoLearner(const LearnerOptions& options, VariantSettings settings)
+    : options_(options),
+      settings_(std::move(settings)),
+      storage_(options.num_envs, options.config.ppo().horizon(), options.io.obs_dim(), options.critic_dim,
+               options.io.action_dim),
+      schedule_(options.config.ppo().learning_rate(), AdaptiveKlOptions::FromConfig(options.config.ppo())),
+      weight_(PaceOptions::FromConfig(options.config.pace()), settings_.lambda_mode) {
+  parallel_.threads = options.config.runtime().threads();
+}
+
+StatusOr<std::unique_ptr<PpoLearner>> PpoLearner::Create(const LearnerOptions& options) {
+  if (options.num_envs < 1) return InvalidArgumentError("learner: num_envs (" + std::to_string(options.num_envs) + ") must be >= 1");
+  if (options.critic_dim < 1) return InvalidArgumentError("learner: critic_dim must be >= 1");
+  RGMT_ASSIGN_OR_RETURN(VariantSettings settings, SettingsForVariant(options.config.variant(), options.config.pace()));
+  std::unique_ptr<PpoLearner> l(new PpoLearner(options, std::move(settings)));
+  const uint64_t seed = options.config.seed();
+  RGMT_ASSIGN_OR_RETURN(l->policy_, nn::Policy::Create(options.config.policy(), options.io, Mix(seed ^ 0xA1)));
+  l->critic_ = std::make_unique<nn::Critic>(l->policy_->config(), options.critic_dim, Mix(seed ^ 0xC1));
+  const config::PpoConfig& ppo = options.config.ppo();
+  nn::AdamOptions adam;
+  adam.learning_rate = ppo.learning_rate();
+  adam.beta1 = ppo.adam_beta1();
+  adam.beta2 = ppo.adam_beta2();
+  adam.eps = ppo.adam_eps();
+  adam.threads = options.config.runtime().threads();
+  l->actor_adam_ = std::make_unique<nn::Adam>(l->policy_->num_params(), adam);
+  l->critic_adam_ = std::make_unique<nn::Adam>(l->critic_->num_params(), adam);
+  return l;
+}
+
+Status PpoLearner::InitFromBase(const nn::WeightsFile& base, const std::string& source) {
+  const bool has_critic = base.FindBlock("critic") != nullptr;
+  RGMT_RETURN_IF_ERROR(nn::LoadNetworks(base, source, policy_.get(), has_critic ? critic_.get() : nullptr));
+  reference_ = std::make_unique<nn::Policy>(policy_->config(), policy_->io(), 0);
+  reference_->params() = policy_->params();
+  return OkStatus();
+}
+
+UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
+                               std::span<const double> acq_bin_probs) {
+  RolloutStorage& s = storage_;
+  const config::PpoConfig& ppo = options_.config.ppo();
+  const int N = s.size();
+  UpdateStats st;
+  std::mt19937_64 rng(Mix(options_.config.seed() * 0x5851f42d4c957f2dULL + static_cast<uint64_t>(version_)));
+
+  // 1. Values and GAE.
+  {
+    Eigen::MatrixXf v(1, N), last(1, s.num_envs());
+    critic_->ForwardParallel(s.critic_obs(), v, parallel_, &critic_ws_);
+    critic_->ForwardParallel(last_critic_obs, last, parallel_, &critic_ws_);
+    std::span<float> values = s.mutable_values();
+    for (int i = 0; i < N; ++i) values[i] = v(0, i);
+    s.SetLastValues(last.row(0).transpose());
+  }
+  const GaeStats gae = ComputeGae(GaeInputsFrom(s), GaeOptions::FromConfig(ppo), s.advantages(), s.returns());
+  st.failures = gae.failures;
+  st.timeouts = gae.timeouts;
+  st.diverged = gae.diverged;
+
+  // 2. PACE counts and lambda_con.
+  const std::vector<uint8_t> valid = ValidTransitions(s);
+  const RoleCounts all = CountRoleSamples(s.roles());
+  const RoleCounts counts = CountRoleSamples(s.roles(), valid);
+  st.acquisition_samples = all.acquisition;
+  st.consolidation_samples = all.consolidation;
+  st.valid_acquisition = counts.acquisition;
+  st.valid_consolidation = counts.consolidation;
+  const double lambda = settings_.has_consolidation_envs ? weight_.Update(counts) : 0.0;
+  st.lambda_con = lambda;
+  st.rho = weight_.rho();
+  st.rho_bar = weight_.rho_bar();
+
+  // 3. Advantage normalisation and mini-batches.
+  const std::vector<int32_t> acq = s.RoleIndices(Role::kAcquisition);
+  const std::vector<int32_t> con = s.RoleIndices(Role::kConsolidation);
+  const int K = ppo.num_mini_batches();
+  std::unique_ptr<StarPlan> plan;
+  std::unique_ptr<StarMiniBatchSampler> star_sampler;
+  if (settings_.use_star && !acq.empty()) {
+    std::vector<float> w(static_cast<size_t>(N), 1.0f);
+    DifficultyWeights(s.bins(), acq_bin_probs, options_.num_acquisition_bins, w);
+    plan = std::make_unique<StarPlan>(
+        PlanStar(StarInputsFrom(s, w), StarOptions::FromConfig(options_.config.star()), s.normalized_advantages()));
+    star_sampler = std::make_unique<StarMiniBatchSampler>(*plan, K);
+    st.star_pool = static_cast<int64_t>(plan->pool.size());
+  } else {
+    NormalizeAdvantages(s.advantages(), s.roles(), static_cast<uint8_t>(Role::kAcquisition),
+                        options_.config.star().advantage_eps(), s.normalized_advantages());
+  }
+
+  // pi_ref's actions on the consolidation states, once per update.
+  Eigen::MatrixXf ref_mean;
+  std::vector<int32_t> con_column(static_cast<size_t>(N), -1);
+  const bool use_lcon = lambda > 0 && !con.empty() && reference_ != nullptr;
+  if (use_lcon) {
+    Eigen::MatrixXf con_obs;
+    Gather(s.actor_obs(), con, &con_obs);
+    ref_mean.resize(policy_->action_dim(), static_cast<Eigen::Index>(con.size()));
+    reference_->ForwardParallel(con_obs, ref_mean, parallel_, &reference_ws_);
+    for (size_t k = 0; k < con.size(); ++k) con_column[con[k]] = static_cast<int32_t>(k);
+  }
+
+  // 4. Epochs of mini-batch steps.
+  Eigen::VectorXf actor_grads(policy_->num_params()), critic_grads(critic_->num_params());
+  Eigen::MatrixXf obs_b, crit_b, act_b, mean_b, std_b, con_obs_b, con_ref_b;
+  Eigen::VectorXf oldlp_b, adv_b, ret_b, val_b;
+  const double clip = ppo.clip_param();
+  const double value_clip = ppo.clipped_value_loss() ? clip : 0.0;
+  double sum_kl = 0, sum_surr = 0, sum_value = 0, sum_entropy = 0, sum_clipped = 0, sum_lcon = 0, sum_norm = 0;
+  int64_t clip_den = 0;
+  int steps = 0;
+  std::vector<MiniBatch> acq_batches, con_batches, all_acq_batches;
+  const Eigen::Index chunk = parallel_.chunk_size;
+  // As many gradient slots as the batch has chunks (at most parallel_.slots): the bits
+  // depend on the batch size and config only, and small batches drain no idle slots.
+  auto SlotsFor = [&](Eigen::Index n) {
+    nn::ParallelOptions o = parallel_;
+    o.slots = static_cast<int>(std::clamp<Eigen::Index>((n + chunk - 1) / chunk, 1, parallel_.slots));
+    return o;
+  };
+  for (int epoch = 0; epoch < ppo.num_epochs(); ++epoch) {
+    acq_batches.clear();
+    con_batches.clear();
+    if (star_sampler) star_sampler->NextEpoch(epoch, rng, &acq_batches);
+    else PartitionMiniBatches(acq, K, epoch, rng, &acq_batches);
+    PartitionMiniBatches(con, K, epoch, rng, &con_batches);
+    if (options_.inspect_update == version_ + 1) all_acq_batches.insert(all_acq_batches.end(), acq_batches.begin(), acq_batches.end());
+    for (int k = 0; k < K; ++k) {
+      const std::vector<int32_t>& ia = acq_batches[k].indices;
+      const std::vector<int32_t>& ic = con_batches[k].indices;
+      if (ia.empty() && (ic.empty() || !use_lcon)) continue;
+      actor_grads.setZero();
+      critic_grads.setZero();
+      const double M = static_cast<double>(ia.size());
+      std::vector<ChunkStats> cs(static_cast<size_t>((std::max<size_t>(ia.size(), ic.size()) + chunk - 1) / chunk + 1));
+      double kl = 0;
+      if (!ia.empty()) {
+        Gather(s.actor_obs(), ia, &obs_b);
+        Gather(s.critic_obs(), ia, &crit_b);
+        Gather(s.actions(), ia, &act_b);
+        Gather(s.action_mean(), ia, &mean_b);
+        Gather(s.action_std(), ia, &std_b);
+        Gather(s.log_prob(), ia, &oldlp_b);
+        Gather(s.normalized_advantages(), ia, &adv_b);
+        Gather(s.returns(), ia, &ret_b);
+        Gather(s.values(), ia, &val_b);
+        const Eigen::VectorXf old_log_std = std_b.col(0).array().log().matrix();
+        auto ppo_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>& log_std,
+                            nn::MatOut<float> dmean, nn::VecOut<float> dlog_std) -> double {
+          const Eigen::Index n = mean.cols();
+          const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(1.0 / M));
+          const double surr = nn::PpoSurrogateLoss<float>(mean, log_std, act_b.middleCols(begin, n),
+                                                          oldlp_b.segment(begin, n), adv_b.segment(begin, n), w, clip,
+                                                          dmean, dlog_std);
+          const double ent = nn::EntropyLoss<float>(log_std, -ppo.entropy_coef() * n / M, dlog_std);
+          Eigen::VectorXf logp(n), klv(n);
+          nn::GaussianLogProb<float>(mean, log_std, act_b.middleCols(begin, n), logp);
+          nn::GaussianKl<float>(mean_b.middleCols(begin, n), old_log_std, mean, log_std, klv);
+          ChunkStats& c = cs[static_cast<size_t>(begin / chunk)];
+          c.surrogate = surr;
+          c.entropy = nn::GaussianEntropy<float>(log_std) * n / M;
+          c.kl = klv.cast<double>().sum() / M;
+          for (Eigen::Index i = 0; i < n; ++i) {
+            c.clipped += std::fabs(std::exp(static_cast<double>(logp[i]) - oldlp_b[begin + i]) - 1.0) > clip;
+          }
+          return surr + ent;
+        };
+        policy_->ForwardBackward(obs_b, ppo_loss, actor_grads, SlotsFor(obs_b.cols()), &policy_ws_);
+        auto value_loss = [&](Eigen::Index begin, const nn::VecIn<float>& value, nn::VecOut<float> dvalue) -> double {
+          const Eigen::Index n = value.size();
+          const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(ppo.value_loss_coef() / M));
+          const double l = nn::ValueLoss<float>(value, val_b.segment(begin, n), ret_b.segment(begin, n), w,
+                                                value_clip, dvalue);
+          cs[static_cast<size_t>(begin / chunk)].value = ppo.value_loss_coef() > 0 ? l / ppo.value_loss_coef() : 0;
+          return l;
+        };
+        critic_->ForwardBackward(crit_b, value_loss, critic_grads, SlotsFor(crit_b.cols()), &critic_ws_);
+        for (const ChunkStats& c : cs) {
+          sum_surr += c.surrogate;
+          sum_value += c.value;
+          sum_entropy += c.entropy;
+          kl += c.kl;
+          sum_clipped += c.clipped;
+        }
+        clip_den += static_cast<int64_t>(ia.size());
+      }
+      if (use_lcon && !ic.empty()) {
+        Gather(s.actor_obs(), ic, &con_obs_b);
+        con_ref_b.resize(policy_->action_dim(), static_cast<Eigen::Index>(ic.size()));
+        for (size_t j = 0; j < ic.size(); ++j) con_ref_b.col(static_cast<Eigen::Index>(j)) = ref_mean.col(con_column[ic[j]]);
+        const double Mc = static_cast<double>(ic.size());
+        std::vector<double> lcon(static_cast<size_t>((con_obs_b.cols() + chunk - 1) / chunk + 1), 0.0);
+        auto con_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>&,
+                            nn::MatOut<float> dmean, nn::VecOut<float>) -> double {
+          const Eigen::Index n = mean.cols();
+          const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(lambda / Mc));
+          const double l = nn::ConsolidationLoss<float>(mean, con_ref_b.middleCols(begin, n), w, dmean);
+          lcon[static_cast<size_t>(begin / chunk)] = l / lambda;
+          return l;
+        };
+        policy_->ForwardBackward(con_obs_b, con_loss, actor_grads, SlotsFor(con_obs_b.cols()), &consolidation_ws_);
+        for (double v : lcon) sum_lcon += v;
+      }
+      std::vector<nn::VecOut<float>> grads{actor_grads, critic_grads};
+      sum_norm += nn::ClipGradNorm(grads, ppo.max_grad_norm(), options_.config.runtime().threads());
+      if (!ia.empty() && ppo.schedule() == config::ADAPTIVE_KL) {
+        const double lr = schedule_.Update(kl);
+        actor_adam_->set_learning_rate(lr);
+        critic_adam_->set_learning_rate(lr);
+      }
+      sum_kl += kl;
+      actor_adam_->Step(policy_->params(), actor_grads);
+      critic_adam_->Step(critic_->params(), critic_grads);
+      ++steps;
+    }
+  }
+  ++version_;
+  st.update = version_;
+  const double n_steps = std::max(1, steps);
+  st.policy_loss = sum_surr / n_steps;
+  st.value_loss = sum_value / n_steps;
+  st.entropy = sum_entropy / n_steps;
+  st.kl = sum_kl / n_steps;
+  st.l_con = sum_lcon / n_steps;
+  st.grad_norm = sum_norm / n_steps;
+  st.clip_fraction = clip_den ? sum_clipped / static_cast<double>(clip_den) : 0.0;
+  st.learning_rate = actor_adam_->learning_rate();
+  st.action_std = policy_->log_std().array().exp().mean();
+
+  // Explained variance and means over the acquisition transitions.
+  double sr = 0, sr2 = 0, sd = 0, sd2 = 0, sv = 0, sa = 0;
+  for (int32_t i : acq) {
+    const double r = s.returns()[i], v = s.values()[i];
+    sr += r;
+    sr2 += r * r;
+    sd += r - v;
+    sd2 += (r - v) * (r - v);
+    sv += v;
+    sa += s.advantages()[i];
+  }
+  if (!acq.empty()) {
+    const double n = static_cast<double>(acq.size());
+    const double var_r = sr2 / n - (sr / n) * (sr / n);
+    const double var_d = sd2 / n - (sd / n) * (sd / n);
+    st.explained_variance = var_r > 1e-12 ? 1.0 - var_d / var_r : 0.0;
+    st.mean_return = sr / n;
+    st.mean_value = sv / n;
+    st.mean_advantage = sa / n;
+  }
+
+  if (options_.inspect_update == version_ && !options_.inspect_path.empty()) {
+    std::string json = "{\"update\": " + std::to_string(version_) + ", \"rho\": " + std::to_string(st.rho) +
+                       ", \"rho_bar\": " + std::to_string(st.rho_bar) + ", \"lambda_con\": " +
+                       std::to_string(st.lambda_con) + ", \"losses\": {\"policy\": " + std::to_string(st.policy_loss) +
+                       ", \"value\": " + std::to_string(st.value_loss) + ", \"entropy\": " +
+                       std::to_string(st.entropy) + ", \"l_con\": " + std::to_string(st.l_con) + ", \"kl\": " +
+                       std::to_string(st.kl) + "}, \"star\": " +
+                       (plan ? StarPlanToJson(*plan, all_acq_batches) : std::string("null")) + "}\n";
+    (void)WriteFileAtomic(options_.inspect_path, json);
+  }
+  return st;
+}
+
+nn::WeightsFile PpoLearner::Checkpoint() const {
+  nn::WeightsFile file = nn::MakeWeightsFile(*policy_, critic_.get());
+  nn::AddAdamState("actor", *actor_adam_, &file);
+  nn::AddAdamState("critic", *critic_adam_, &file);
+  if (reference_) {
+    nn::WeightsFile ref = nn::MakeWeightsFile(*reference_, nullptr);
+    ref.blocks[0].name = "reference";
+    file.blocks.push_back(std::move(ref.blocks[0]));
+  }
+  file.SetInt("learner.version", version_);
+  file.SetDouble("learner.lr", schedule_.lr());
+  file.SetDouble("learner.rho", weight_.rho());
+  file.SetDouble("learner.rho_bar", weight_.rho_bar());
+  file.SetInt("learner.pace_updates", weight_.updates());
+  return file;
+}
+
+Status PpoLearner::Restore(const nn::WeightsFile& file, const std::string& source) {
+  auto version = file.GetInt("learner.version");
+  auto lr = file.GetDouble("learner.lr");
+  auto rho = file.GetDouble("learner.rho");
+  auto rho_bar = file.GetDouble("learner.rho_bar");
+  auto pace_updates = file.GetInt("learner.pace_updates");
+  if (!version || !lr || !rho || !rho_bar || !pace_updates) {
+    return InvalidArgumentError(source + ": not a learner checkpoint (learner.* counters missing)");
+  }
+  if (file.FindBlock("critic") == nullptr) return InvalidArgumentError(source + ": checkpoint has no critic");
+  const nn::WeightsBlock* ref = file.FindBlock("reference");
+  if (ref != nullptr && ref->data.size() != policy_->num_params()) {
+    return InvalidArgumentError(source + ": reference policy has " + std::to_string(ref->data.size()) +
+                                " parameters, expected " + std::to_string(policy_->num_params()));
+  }
+  // Load into copies first so that nothing changes on error.
+  nn::Policy actor(policy_->config(), policy_->io(), 0);
+  nn::Critic critic(policy_->config(), critic_->input_dim(), 0);
+  RGMT_RETURN_IF_ERROR(nn::LoadNetworks(file, source, &actor, &critic));
+  nn::Adam actor_adam(*actor_adam_), critic_adam(*critic_adam_);
+  RGMT_RETURN_IF_ERROR(nn::LoadAdamState(file, source, "actor", &actor_adam));
+  RGMT_RETURN_IF_ERROR(nn::LoadAdamState(file, source, "critic", &critic_adam));
+  policy_->params() = actor.params();
+  critic_->params() = critic.params();
+  *actor_adam_ = actor_adam;
+  *critic_adam_ = critic_adam;
+  if (ref != nullptr) {
+    reference_ = std::make_unique<nn::Policy>(policy_->config(), policy_->io(), 0);
+    reference_->params() = ref->data;
+  }
+  version_ = *version;
+  schedule_.set_lr(*lr);
+  weight_.Restore(*rho, *rho_bar, *pace_updates);
+  return OkStatus();
+}
+
+}  // namespace rgmt::learner

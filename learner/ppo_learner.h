@@ -1,0 +1,130 @@
+// The learner's update: PPO (Table "Architecture and Optimization Hyperparameters") with PACE
+// (Algorithm "PACE") and STAR (Sec. "STAR") as the run's variant selects. The caller fills
+// storage() with one rollout of E envs x horizon steps (values may be left zero: actors hold
+// no critic, the learner evaluates it here) and calls Update once per rollout.
+//
+// One update:
+//   1. V(s_t) and V(s_T) from the critic; GAE (time-outs and divergences bootstrapped).
+//   2. PACE: rho = N_A / (N_A + N_C) over *valid* transitions, rho_bar, lambda_con. A
+//      transition is valid when its fragment (the env's run of transitions inside the
+//      rollout, cut at terminations) does not end in a failure: early terminations on
+//      challenging motions are what shrink the acquisition side's useful experience, while
+//      an auto-resetting env stores a transition every step whatever happens.
+//   3. Advantages: STAR's H / E normalisation and pool, or one normalisation over the
+//      acquisition transitions.
+//   4. num_epochs x num_mini_batches steps of Adam on
+//        L = L_ppo(acq) + c_v L_value(acq) - c_e H + lambda_con L_con(cons),
+//      gradient-norm clipped; the learning rate follows the adaptive-KL schedule.
+// Deterministic: the same storage, tables and state give the same bits for any thread count.
+#ifndef RGMT_LEARNER_PPO_LEARNER_H_
+#define RGMT_LEARNER_PPO_LEARNER_H_
+
+#include <Eigen/Core>
+
+#include <memory>
+#include <span>
+#include <string>
+
+#include "common/nn/adam.h"
+#include "common/nn/critic.h"
+#include "common/nn/network_io.h"
+#include "common/nn/policy.h"
+#include "common/nn/weights_io.h"
+#include "common/util/status.h"
+#include "learner/adaptive_kl.h"
+#include "learner/pace.h"
+#include "learner/rollout_storage.h"
+#include "learner/star.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::learner {
+
+struct LearnerOptions {
+  config::RunConfig config;  // ppo, pace, star, policy, variant, runtime.threads, seed
+  nn::PolicyIo io;           // the actor's observation layout
+  int critic_dim = 0;        // privileged observation size
+  int num_envs = 0;          // E, all actors together
+  int num_acquisition_bins = 1;  // B of the acquisition sampling table (STAR's w = B p)
+  // Writes the update's internals as JSON to inspect_path at update inspect_update (-1: never).
+  int64_t inspect_update = -1;
+  std::string inspect_path;
+};
+
+// Everything a practitioner watches, per update.
+struct UpdateStats {
+  int64_t update = 0;           // 1-based count of updates done
+  double policy_loss = 0;       // clipped surrogate, mean over mini-batches
+  double value_loss = 0;
+  double entropy = 0;           // per-sample Gaussian entropy
+  double kl = 0;                // mean KL(old || new) over mini-batches
+  double learning_rate = 0;     // after the schedule
+  double clip_fraction = 0;     // |r - 1| > clip share of acquisition samples
+  double explained_variance = 0;
+  double grad_norm = 0;         // mean pre-clip global norm
+  double l_con = 0;             // consolidation loss (0 without consolidation samples)
+  double lambda_con = 0;
+  double rho = 0, rho_bar = 0;
+  int64_t acquisition_samples = 0, consolidation_samples = 0;
+  int64_t valid_acquisition = 0, valid_consolidation = 0;
+  int64_t failures = 0, timeouts = 0, diverged = 0;
+  double mean_advantage = 0, mean_return = 0, mean_value = 0;
+  int64_t star_pool = 0;        // |P| (0 without STAR)
+  double action_std = 0;        // mean exp(log_std)
+};
+
+class PpoLearner {
+ public:
+  // Builds the actor, critic and optimizers for `options` (errors: config, variant).
+  static StatusOr<std::unique_ptr<PpoLearner>> Create(const LearnerOptions& options);
+
+  RolloutStorage& storage() { return storage_; }
+  const nn::Policy& policy() const { return *policy_; }
+  nn::Policy& policy() { return *policy_; }
+  const nn::Critic& critic() const { return *critic_; }
+  const VariantSettings& settings() const { return settings_; }
+  // Updates done so far; the weights' version is this count.
+  int64_t version() const { return version_; }
+  double learning_rate() const { return schedule_.lr(); }
+  double rho_bar() const { return weight_.rho_bar(); }
+
+  // Stage II: copies pi_base (and its critic when present) from `base` and freezes a copy of
+  // the actor as pi_ref for L_con. Errors name `source` (another network config, sizes).
+  Status InitFromBase(const nn::WeightsFile& base, const std::string& source);
+
+  // One update on the filled storage. `last_critic_obs` (critic_dim x E) is the state after
+  // the last step; `acq_bin_probs` the acquisition sampling table (B values) that STAR turns
+  // into w_t = B p_{b_t}.
+  UpdateStats Update(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
+                     std::span<const double> acq_bin_probs);
+
+  // The learner's whole state: actor, critic, Adam moments, version, schedule and PACE
+  // state, and (Stage II) pi_ref.
+  nn::WeightsFile Checkpoint() const;
+  // Restores Checkpoint(); nothing changes on error.
+  Status Restore(const nn::WeightsFile& file, const std::string& source);
+
+ private:
+  explicit PpoLearner(const LearnerOptions& options, VariantSettings settings);
+
+  LearnerOptions options_;
+  VariantSettings settings_;
+  RolloutStorage storage_;
+  std::unique_ptr<nn::Policy> policy_;
+  std::unique_ptr<nn::Policy> reference_;  // pi_ref (Stage II), frozen
+  std::unique_ptr<nn::Critic> critic_;
+  std::unique_ptr<nn::Adam> actor_adam_, critic_adam_;
+  AdaptiveKlSchedule schedule_;
+  ConsolidationWeight weight_;
+  nn::ParallelOptions parallel_;
+  // Kept across updates: their buffers are sized once, not reallocated every mini-batch.
+  nn::Policy::Workspace policy_ws_, consolidation_ws_, reference_ws_;
+  nn::Critic::Workspace critic_ws_;
+  int64_t version_ = 0;
+};
+
+// 1 for every transition whose fragment does not end in a failure (see the file comment).
+std::vector<uint8_t> ValidTransitions(const RolloutStorage& storage);
+
+}  // namespace rgmt::learner
+
+#endif  // RGMT_LEARNER_PPO_LEARNER_H_

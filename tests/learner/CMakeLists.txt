@@ -1,0 +1,11 @@
+rgmt_test(learner_test
+  SOURCES adaptive_kl_test.cc gae_test.cc minibatch_test.cc pace_test.cc ppo_learner_test.cc
+          rollout_storage_test.cc star_test.cc star_json_test.cc
+  LIBS rgmt::learner rgmt::config)
+# Add() compiled here with EIGEN_RUNTIME_NO_MALLOC, so the test can forbid Eigen's heap.
+rgmt_test(learner_storage_nomalloc_test
+  SOURCES rollout_storage_nomalloc_test.cc ../../learner/rollout_storage.cc
+  LIBS rgmt::util Eigen3::Eigen)
+if(TARGET learner_storage_nomalloc_test)
+  target_compile_definitions(learner_storage_nomalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+endif()
