@@ -3,6 +3,9 @@ add_library(rgmt_deploy
   config_command.cc
   evaluate.cc
   motion_command.cc
+  pipeline_commands.cc
+  stats_command.cc
+  stratify.cc
   train_command.cc
   trainer.cc
 )

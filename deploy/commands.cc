@@ -13,6 +13,9 @@ struct Subcommand {
 
 const Subcommand kSubcommands[] = {
     {"train", TrainMain, "train a tracking policy (Stage I, or Stage II with --stage 2 --from CKPT)"},
+    {"stratify", StratifyMain, "split clips into mastered / challenging sets with pi_base"},
+    {"eval", EvalMain, "evaluate a checkpoint: success, MPJPE, d_vel, d_acc over seeds"},
+    {"stats", StatsMain, "query a run's database (bins, clips, actors, iterations), live-safe"},
     {"motion", MotionMain, "import, inspect and generate G1 reference motions"},
     {"config", ConfigMain, "show the effective run config or check a config file"},
 };

@@ -21,6 +21,13 @@ int MotionMain(const std::vector<std::string>& args);
 // `rgmt train ...` (deploy/train_command.cc).
 int TrainMain(const std::vector<std::string>& args);
 
+// `rgmt stratify ...` and `rgmt eval ...` (deploy/pipeline_commands.cc).
+int StratifyMain(const std::vector<std::string>& args);
+int EvalMain(const std::vector<std::string>& args);
+
+// `rgmt stats bins|clips|actors|iterations ...` (deploy/stats_command.cc).
+int StatsMain(const std::vector<std::string>& args);
+
 // `rgmt config show|check ...` (deploy/config_command.cc).
 int ConfigMain(const std::vector<std::string>& args);
 

@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# The main job on embedded defaults: installs what is missing, builds, and runs a small
-# local job on the shipped motions (see README). Extra arguments go to the job.
+# The main job on embedded defaults: installs what is missing, builds, and runs a small local
+# Stage I training on the shipped motions (deploy/configs/small.textproto, in-process), then
+# evaluates the result with the paper's metrics. Extra arguments go to `rgmt train`.
+#   RGMT_DEMO_ITERATIONS  updates to run (default 30; the config allows 200)
+#   RGMT_RUN_DIR          run folder (default runs/demo; an existing run is resumed)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -8,11 +11,15 @@ bash deploy/install-deps.sh
 build="${RGMT_BUILD_DIR:-build}"
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j"${RGMT_JOBS:-2}" --target rgmt
+rgmt="$build/bin/rgmt"
 run_dir="${RGMT_RUN_DIR:-runs/demo}"
 mkdir -p "$run_dir"
-rgmt="$build/bin/rgmt"
 echo "== shipped motions -> $run_dir/shipped.motionlib"
 "$rgmt" motion import common/assets/motions --source synthetic -o "$run_dir/shipped.motionlib"
 "$rgmt" motion inspect "$run_dir/shipped.motionlib"
-echo "== effective small config"
-"$rgmt" config check deploy/configs/small.textproto
+echo "== Stage I training -> $run_dir (progress every update; Ctrl-C checkpoints and stops)"
+"$rgmt" train --config deploy/configs/small.textproto --run-dir "$run_dir" --resume \
+  --iterations "${RGMT_DEMO_ITERATIONS:-30}" "$@"
+echo "== evaluation of $run_dir/checkpoints/latest.rgmtw (shipped motions, 2 seeds)"
+"$rgmt" eval --checkpoint "$run_dir/checkpoints/latest.rgmtw" --config deploy/configs/small.textproto --seeds 2
+echo "== done: metrics in $run_dir/metrics.csv, TensorBoard: tensorboard --logdir $run_dir"

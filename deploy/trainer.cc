@@ -202,6 +202,8 @@ Status TrainInProcess(const TrainOptions& options) {
       if (all[i].motion == c.motion && all[i].clip == c.clip) acq_clip_ids.push_back(static_cast<int64_t>(i));
     }
   }
+  // Episodes started / failed per acquisition bin, for the bins table.
+  std::vector<int64_t> bin_visits(sampler ? sampler->layout().num_bins() : 0, 0), bin_failures(bin_visits.size(), 0);
   auto write_bins = [&]() -> Status {
     if (!sampler) return OkStatus();
     std::vector<store::BinRow> bins;
@@ -215,6 +217,8 @@ Status TrainInProcess(const TrainOptions& options) {
       r.role = "acquisition";
       r.ema = sampler->ema()[b];
       r.probability = sampler->probabilities()[b];
+      r.visits = bin_visits[b];
+      r.failures = bin_failures[b];
       r.updated = now;
       bins.push_back(r);
     }
@@ -287,7 +291,11 @@ Status TrainInProcess(const TrainOptions& options) {
       }
       last_critic.middleCols(static_cast<Eigen::Index>(w) * per, E) = tr.last_critic_obs;
       for (const env::EpisodeStats& e : tr.episodes) {
-        if (e.role == env::Role::kAcquisition && sampler) sampler->RecordEpisode(e.start_bin, e.end_bin, e.failed);
+        if (e.role == env::Role::kAcquisition && sampler) {
+          sampler->RecordEpisode(e.start_bin, e.end_bin, e.failed);
+          ++bin_visits[e.start_bin];
+          if (e.failed) ++bin_failures[e.end_bin];
+        }
         if (e.role != env::Role::kAcquisition) continue;
         ep_len += e.length;
         ep_ret += e.return_sum;

@@ -110,6 +110,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
     for (int i = 0; i < N; ++i) values[i] = v(0, i);
     s.SetLastValues(last.row(0).transpose());
   }
+  RGMT_CHECK(s.complete()) << "Update on a rollout with unwritten steps or envs";
   const GaeStats gae = ComputeGae(GaeInputsFrom(s), GaeOptions::FromConfig(ppo), s.advantages(), s.returns());
   st.failures = gae.failures;
   st.timeouts = gae.timeouts;
@@ -163,7 +164,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   Eigen::MatrixXf obs_b, crit_b, act_b, mean_b, std_b, con_obs_b, con_ref_b;
   Eigen::VectorXf oldlp_b, adv_b, ret_b, val_b;
   const double clip = ppo.clip_param();
-  const double value_clip = ppo.clipped_value_loss() ? clip : 0.0;
+  const double value_clip = ppo.clipped_value_loss() ? ppo.value_clip() : 0.0;
   double sum_kl = 0, sum_surr = 0, sum_value = 0, sum_entropy = 0, sum_clipped = 0, sum_lcon = 0, sum_norm = 0;
   int64_t clip_den = 0;
   int steps = 0;

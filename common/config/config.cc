@@ -304,6 +304,18 @@ Status ApplyOverride(const std::string& assignment, RunConfig* config, FieldSour
       }
       if (f->is_repeated()) {
         msg->GetReflection()->ClearField(msg, f);
+        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && (text.empty() || text.front() != '[')) {
+          // a,b,c -> ["a", "b", "c"]
+          std::string quoted;
+          size_t begin = 0;
+          while (begin <= text.size()) {
+            const size_t comma = std::min(text.find(',', begin), text.size());
+            quoted += (quoted.empty() ? "" : ", ") + std::string("\"") +
+                      pb::CEscape(Trim(text.substr(begin, comma - begin))) + "\"";
+            begin = comma + 1;
+          }
+          text = quoted;
+        }
         if (text.empty() || text.front() != '[') text = "[" + text + "]";
       }
       const std::string line = name + ": " + text;

@@ -28,6 +28,10 @@ function(rgmt_nn_library name)
   if(OpenMP_CXX_FOUND)
     target_link_libraries(${name} PUBLIC OpenMP::OpenMP_CXX)
   endif()
+  # GCC 12 takes Eigen's AVX-512 intrinsics (_mm512_undefined_ps) for uninitialized reads.
+  if(RGMT_NATIVE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    target_compile_options(${name} PRIVATE -Wno-maybe-uninitialized)
+  endif()
 endfunction()
 
 rgmt_nn_library(rgmt_nn)

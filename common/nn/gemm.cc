@@ -97,10 +97,17 @@ GemmScratch<S>::~GemmScratch() {
 template <typename S>
 void GemmScratch<S>::Reserve(Index rows, Index depth) {
 #if RGMT_NN_DIRECT_GEBP
-  Index kc = 0, mc = 0, nc = 0;
-  // The depth blocking depends on the depth only; mc <= rows for any column count.
-  BlockingSizes<S>(rows, Index(1) << 20, depth, &kc, &mc, &nc);
-  Lhs(rows * std::max(kc, std::min<Index>(depth, 48)));
+  // Eigen blocks the depth only (kc depends on k alone; mc <= rows for any column count):
+  // kc(k) = k up to its largest block, then smaller. The widest block of any depth <= `depth`
+  // is the first k where blocking starts (or depth itself).
+  Index widest = 1;
+  for (Index k = 1; k <= depth; ++k) {
+    Index kc = 0, mc = 0, nc = 0;
+    BlockingSizes<S>(rows, Index(1) << 20, k, &kc, &mc, &nc);
+    widest = std::max(widest, kc);
+    if (kc < k) break;
+  }
+  Lhs(rows * widest);
   Rhs(RhsCapacity<S>());
 #endif
 }

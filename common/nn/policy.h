@@ -26,7 +26,8 @@
 // single-threaded (gemm.h), so a result never depends on how many threads exist.
 // ForwardParallel / ForwardBackward split the batch over OpenMP threads and are bitwise
 // identical for any thread count (parallel.h). ForwardInference uses the policy's own
-// workspace: one thread per Policy.
+// workspace: one thread per Policy. Copyable: a copy (e.g. PACE's frozen pi_ref) owns its
+// parameters and workspace.
 #ifndef RGMT_COMMON_NN_POLICY_H_
 #define RGMT_COMMON_NN_POLICY_H_
 

@@ -2,10 +2,16 @@
 // the dominant layer's shape (1024 x 1024 times 1024 x N) measured in the same run.
 //   build/bench/nn_bench [--threads N] [--minibatch 24576] [--critic_input 1728] [--seconds 1]
 // Forward: the inference path (ForwardInference, one thread) at batch 1, 64 and 4096, and
-// ForwardParallel at 4096 on all threads. Forward + backward: ForwardBackward over the
+// ForwardParallel at 64 and 4096 on all threads. Forward + backward: ForwardBackward over the
 // learner's mini-batch (4096 envs * 24 steps / 4 mini-batches = 24576 samples) on one thread
 // and on all threads. GFLOP/s count the matrix products (2 flops per multiply-add); each
 // figure is the best of several timed repetitions.
+// GCC 12 takes Eigen's AVX-512 intrinsics (_mm512_undefined_ps) for uninitialized reads
+// under -march=native (RGMT_NATIVE).
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 #include <Eigen/Core>
 
 #include <algorithm>
@@ -119,15 +125,18 @@ void BenchForward(Policy& policy, const MatrixXf& obs, const Options& o) {
     Row("actor forward (inference)", batch, 1, batch / t, flops,
         EigenGemmGflops(batch, 1, o.seconds));
   }
-  ParallelOptions options;
-  options.chunk_size = o.chunk;
-  options.threads = o.threads;
+  // All cores: the batch split into one chunk per thread at least (inference-sized chunks).
   Policy::Workspace ws;
-  const Index batch = 4096;
-  const double t = BestSeconds(
-      [&] { policy.ForwardParallel(obs.leftCols(batch), mean, options, &ws); }, o.seconds);
-  Row("actor forward (parallel)", batch, o.threads, batch / t, flops,
-      EigenGemmGflops(batch, o.threads, o.seconds));
+  for (Index batch : {Index(64), Index(4096)}) {
+    ParallelOptions options;
+    options.threads = o.threads;
+    options.chunk_size = std::min(Policy::kInferenceChunk, (batch + o.threads - 1) / o.threads);
+    const double t = BestSeconds(
+        [&] { policy.ForwardParallel(obs.leftCols(batch), mean.leftCols(batch), options, &ws); },
+        o.seconds);
+    Row("actor forward (parallel)", batch, o.threads, batch / t, flops,
+        EigenGemmGflops(batch, o.threads, o.seconds));
+  }
 }
 
 void BenchTrain(const Policy& policy, const MatrixXf& obs, const Options& o) {

@@ -9,3 +9,9 @@ rgmt_test(learner_storage_nomalloc_test
 if(TARGET learner_storage_nomalloc_test)
   target_compile_definitions(learner_storage_nomalloc_test PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 endif()
+# PPO learns a MuJoCo pendulum swing-up (< 2 min on one core in Release).
+rgmt_test(ppo_learns_test SOURCES ppo_learns_test.cc LIBS rgmt::learner rgmt::sim)
+if(TARGET ppo_learns_test)
+  target_compile_definitions(ppo_learns_test PRIVATE
+    RGMT_PENDULUM_XML="${CMAKE_CURRENT_SOURCE_DIR}/assets/pendulum.xml")
+endif()

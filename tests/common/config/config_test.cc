@@ -108,13 +108,15 @@ TEST(ConfigTest, SetOverrides) {
   StatusOr<RunConfig> c = ParseRunConfig("ppo { gamma: 0.9 }", "f",
                                          {"ppo.gamma=0.98", "policy.actor_hidden_dims=[256,128]",
                                           "runtime.transport=UDP", "runtime.discovery_server=127.0.0.1:11811",
-                                          "run_id=abc"});
+                                          "run_id=abc", "motions.library=a.motionlib,dir/b.motionlib"});
   ASSERT_TRUE(c.ok()) << c.status().message();
   EXPECT_DOUBLE_EQ(c->ppo().gamma(), 0.98);
   ASSERT_EQ(c->policy().actor_hidden_dims_size(), 2);
   EXPECT_EQ(c->policy().actor_hidden_dims(1), 128);
   EXPECT_EQ(c->runtime().transport(), UDP);
   EXPECT_EQ(c->run_id(), "abc");
+  ASSERT_EQ(c->motions().library_size(), 2);
+  EXPECT_EQ(c->motions().library(1), "dir/b.motionlib");
 }
 
 TEST(ConfigTest, SetErrors) {

@@ -6,8 +6,10 @@
 #include <atomic>
 #include <cstdlib>
 #include <new>
+#include <thread>
 
 #include "common/nn/critic.h"
+#include "common/nn/gemm.h"
 #include "common/nn/policy.h"
 #include "tests/common/nn/test_configs.h"
 
@@ -57,6 +59,27 @@ TEST(NoMallocTest, TheCheckIsLive) {
         v.setZero();
       },
       "heap allocation is forbidden");
+}
+
+// A fresh thread's scratch reserved for (rows, depth) covers every smaller product.
+TEST(NoMallocTest, GemmScratchReserveCoversSmallerShapes) {
+  std::thread([] {
+    ThreadGemmScratch<float>().Reserve(1024, 1024);
+    for (bool transpose : {false, true}) {
+      for (Index m : {1024, 700, 64}) {
+        for (Index k : {1024, 900, 400, 157, 29}) {
+          for (Index n : {2, 64, 513, 3000}) {
+            const MatrixXf a = transpose ? MatrixXf::Random(k, m) : MatrixXf::Random(m, k);
+            const MatrixXf b = MatrixXf::Random(k, n);
+            MatrixXf c(m, n);
+            NoAllocScope scope;
+            MatMul<float>(a, transpose, b, false, c, false);
+            EXPECT_EQ(scope.news(), 0) << m << "x" << n << "x" << k;
+          }
+        }
+      }
+    }
+  }).join();
 }
 
 TEST(NoMallocTest, InferenceAtPaperSize) {

@@ -1,0 +1,14 @@
+# The message bus (DESIGN.md section 2): the only folder that includes Fast DDS headers.
+add_library(rgmt_bus
+  bus.cc
+  bytes_type.cc
+  dds_qos.cc
+  dds_bus.cc
+  in_memory_bus.cc
+  make_bus.cc
+  shm_cleanup.cc
+)
+add_library(rgmt::bus ALIAS rgmt_bus)
+target_link_libraries(rgmt_bus
+  PUBLIC rgmt::proto rgmt::util Threads::Threads
+  PRIVATE fastrtps fastcdr)

@@ -1,0 +1,547 @@
+#include "common/bus/dds_bus.h"
+
+#include <google/protobuf/message_lite.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdlib>
+#include <deque>
+#include <fastdds/dds/core/condition/GuardCondition.hpp>
+#include <fastdds/dds/core/condition/WaitSet.hpp>
+#include <fastdds/dds/core/status/StatusMask.hpp>
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/publisher/qos/PublisherQos.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <fastdds/dds/subscriber/qos/SubscriberQos.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/dds/topic/qos/TopicQos.hpp>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "common/bus/bytes_type.h"
+#include "common/bus/dds_qos.h"
+#include "common/util/log.h"
+
+namespace rgmt::bus {
+
+namespace dds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
+using eprosima::fastrtps::Duration_t;
+using eprosima::fastrtps::types::ReturnCode_t;
+
+namespace {
+
+constexpr size_t kMinShmSegment = size_t{1} << 20;
+constexpr size_t kMaxShmSegment = size_t{4} << 30;  // Fast DDS keeps it in a uint32
+
+std::string ToString(ReturnCode_t rc) {
+  switch (rc()) {
+    case ReturnCode_t::RETCODE_OK:
+      return "ok";
+    case ReturnCode_t::RETCODE_ERROR:
+      return "error";
+    case ReturnCode_t::RETCODE_UNSUPPORTED:
+      return "unsupported";
+    case ReturnCode_t::RETCODE_BAD_PARAMETER:
+      return "bad parameter";
+    case ReturnCode_t::RETCODE_PRECONDITION_NOT_MET:
+      return "precondition not met";
+    case ReturnCode_t::RETCODE_OUT_OF_RESOURCES:
+      return "out of resources";
+    case ReturnCode_t::RETCODE_NOT_ENABLED:
+      return "not enabled";
+    case ReturnCode_t::RETCODE_IMMUTABLE_POLICY:
+      return "immutable policy";
+    case ReturnCode_t::RETCODE_INCONSISTENT_POLICY:
+      return "inconsistent policy";
+    case ReturnCode_t::RETCODE_ALREADY_DELETED:
+      return "already deleted";
+    case ReturnCode_t::RETCODE_TIMEOUT:
+      return "timeout";
+    case ReturnCode_t::RETCODE_NO_DATA:
+      return "no data";
+    case ReturnCode_t::RETCODE_ILLEGAL_OPERATION:
+      return "illegal operation";
+    default:
+      return "return code " + std::to_string(rc());
+  }
+}
+
+Clock::time_point DeadlineAfter(Duration timeout) {
+  if (timeout.count() > 1e9) return Clock::time_point::max();
+  return Clock::now() +
+         std::chrono::duration_cast<Clock::duration>(timeout.count() > 0 ? timeout : Duration(0));
+}
+
+}  // namespace
+
+// The participant, its one DDS publisher and subscriber, the registered type and the
+// topics, each deleted in order when the last bus endpoint lets go.
+class DdsBus::Participant {
+ public:
+  static StatusOr<std::shared_ptr<Participant>> Create(const DdsBusOptions& options) {
+    std::shared_ptr<Participant> p(new Participant(options));
+    dds::DomainParticipantQos pq;
+    RGMT_RETURN_IF_ERROR(MakeParticipantQos(options, &pq));
+    auto* factory = dds::DomainParticipantFactory::get_instance();
+    DisableIntraprocessDelivery();
+    p->participant_ =
+        factory->create_participant(options.domain_id, pq, nullptr, dds::StatusMask::none());
+    const std::string where = "dds bus (domain " + std::to_string(options.domain_id) + ")";
+    if (p->participant_ == nullptr) {
+      return InternalError(where + ": Fast DDS refused the participant (see its log above)");
+    }
+    p->type_ = dds::TypeSupport(new BytesType(options.max_message_bytes));
+    if (ReturnCode_t rc = p->type_.register_type(p->participant_); rc != ReturnCode_t::RETCODE_OK) {
+      return InternalError(where + ": register_type: " + ToString(rc));
+    }
+    p->publisher_ =
+        p->participant_->create_publisher(dds::PublisherQos(), nullptr, dds::StatusMask::none());
+    p->subscriber_ =
+        p->participant_->create_subscriber(dds::SubscriberQos(), nullptr, dds::StatusMask::none());
+    if (p->publisher_ == nullptr || p->subscriber_ == nullptr) {
+      return InternalError(where + ": Fast DDS refused the publisher or subscriber");
+    }
+    return p;
+  }
+
+  ~Participant() {
+    if (participant_ == nullptr) return;
+    if (publisher_ != nullptr) participant_->delete_publisher(publisher_);
+    if (subscriber_ != nullptr) participant_->delete_subscriber(subscriber_);
+    for (auto& [name, entry] : topics_) participant_->delete_topic(entry.first);
+    participant_->delete_contained_entities();
+    dds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+  }
+
+  Participant(const Participant&) = delete;
+  Participant& operator=(const Participant&) = delete;
+
+  StatusOr<dds::DataWriter*> CreateWriter(const std::string& name, QosKind kind) {
+    std::lock_guard<std::mutex> lock(mu_);
+    RGMT_ASSIGN_OR_RETURN(dds::Topic * topic, AcquireTopicLocked(name));
+    dds::DataWriter* writer = publisher_->create_datawriter(topic, MakeWriterQos(kind, options_),
+                                                            nullptr, dds::StatusMask::none());
+    if (writer == nullptr) {
+      ReleaseTopicLocked(name);
+      return InternalError("bus topic '" + name + "': Fast DDS refused the " + QosKindName(kind) +
+                           " writer (see its log above)");
+    }
+    return writer;
+  }
+
+  StatusOr<dds::DataReader*> CreateReader(const std::string& name, QosKind kind) {
+    std::lock_guard<std::mutex> lock(mu_);
+    RGMT_ASSIGN_OR_RETURN(dds::Topic * topic, AcquireTopicLocked(name));
+    dds::DataReader* reader = subscriber_->create_datareader(topic, MakeReaderQos(kind, options_),
+                                                             nullptr, dds::StatusMask::none());
+    if (reader == nullptr) {
+      ReleaseTopicLocked(name);
+      return InternalError("bus topic '" + name + "': Fast DDS refused the " + QosKindName(kind) +
+                           " reader (see its log above)");
+    }
+    return reader;
+  }
+
+  void DeleteWriter(const std::string& name, dds::DataWriter* writer) {
+    std::lock_guard<std::mutex> lock(mu_);
+    publisher_->delete_datawriter(writer);
+    ReleaseTopicLocked(name);
+  }
+
+  void DeleteReader(const std::string& name, dds::DataReader* reader) {
+    std::lock_guard<std::mutex> lock(mu_);
+    subscriber_->delete_datareader(reader);
+    ReleaseTopicLocked(name);
+  }
+
+  const DdsBusOptions& options() const { return options_; }
+
+ private:
+  explicit Participant(const DdsBusOptions& options) : options_(options) {}
+
+  // A DDS participant holds one Topic per name: shared by its writers and readers.
+  StatusOr<dds::Topic*> AcquireTopicLocked(const std::string& name) {
+    auto it = topics_.find(name);
+    if (it != topics_.end()) {
+      ++it->second.second;
+      return it->second.first;
+    }
+    dds::Topic* topic = participant_->create_topic(name, type_.get_type_name(), dds::TopicQos());
+    if (topic == nullptr) {
+      return InternalError("bus topic '" + name + "': Fast DDS refused the topic");
+    }
+    topics_[name] = {topic, 1};
+    return topic;
+  }
+
+  void ReleaseTopicLocked(const std::string& name) {
+    auto it = topics_.find(name);
+    if (it == topics_.end()) return;
+    if (--it->second.second == 0) {
+      participant_->delete_topic(it->second.first);
+      topics_.erase(it);
+    }
+  }
+
+  const DdsBusOptions options_;
+  dds::DomainParticipant* participant_ = nullptr;
+  dds::Publisher* publisher_ = nullptr;
+  dds::Subscriber* subscriber_ = nullptr;
+  dds::TypeSupport type_;
+  std::mutex mu_;  // entity creation and deletion, topics_
+  std::map<std::string, std::pair<dds::Topic*, int>> topics_;
+};
+
+namespace {
+
+class DdsPublisher final : public Publisher {
+ public:
+  DdsPublisher(std::shared_ptr<DdsBus::Participant> participant, std::string name, QosKind kind,
+               dds::DataWriter* writer)
+      : participant_(std::move(participant)),
+        name_(std::move(name)),
+        kind_(kind),
+        writer_(writer) {}
+  ~DdsPublisher() override { participant_->DeleteWriter(name_, writer_); }
+
+  Status Publish(std::string_view bytes, Duration timeout) override {
+    BytesSample sample;
+    sample.out = bytes;
+    return Write(&sample, bytes.size(), timeout);
+  }
+
+  Status PublishMessage(const google::protobuf::MessageLite& message, Duration timeout) override {
+    if (!message.IsInitialized()) {
+      ++failed_;
+      return InvalidArgumentError("bus topic '" + name_ + "': a " + message.GetTypeName() +
+                                  " did not serialize (a required field is missing)");
+    }
+    BytesSample sample;
+    sample.message = &message;
+    sample.message_bytes = message.ByteSizeLong();
+    return Write(&sample, sample.message_bytes, timeout);
+  }
+
+  Status Flush(Duration timeout) override {
+    const ReturnCode_t rc = writer_->wait_for_acknowledgments(Duration_t(timeout.count()));
+    if (rc == ReturnCode_t::RETCODE_OK) return OkStatus();
+    return DeadlineExceededError("bus topic '" + name_ +
+                                 "': not every message acknowledged after " +
+                                 std::to_string(timeout.count()) + " s (" + ToString(rc) + ")");
+  }
+
+  int NumMatched() const override {
+    dds::PublicationMatchedStatus status;
+    if (writer_->get_publication_matched_status(status) != ReturnCode_t::RETCODE_OK) return 0;
+    return status.current_count;
+  }
+  PublisherCounters counters() const override {
+    return {published_.load(), timed_out_.load(), failed_.load()};
+  }
+  const std::string& topic() const override { return name_; }
+
+ private:
+  // Writes `sample` (`bytes` long), retrying one blocking slice at a time until `timeout`.
+  Status Write(BytesSample* sample, size_t bytes, Duration timeout) {
+    const size_t max_bytes = participant_->options().max_message_bytes;
+    if (bytes > max_bytes) {
+      ++failed_;
+      return InvalidArgumentError("bus topic '" + name_ + "': message of " + std::to_string(bytes) +
+                                  " bytes is over the bus's " + std::to_string(max_bytes) +
+                                  "-byte limit");
+    }
+    const Clock::time_point deadline = DeadlineAfter(timeout);
+    for (;;) {
+      // Each try blocks up to max_blocking_time (publish_slice_s) for history room.
+      const ReturnCode_t rc = writer_->write(sample, rtps::InstanceHandle_t());
+      if (rc == ReturnCode_t::RETCODE_OK) {
+        ++published_;
+        return OkStatus();
+      }
+      const bool full =
+          rc == ReturnCode_t::RETCODE_TIMEOUT || rc == ReturnCode_t::RETCODE_OUT_OF_RESOURCES;
+      if (!full) {
+        ++failed_;
+        return InternalError("bus topic '" + name_ + "': write: " + ToString(rc));
+      }
+      if (Clock::now() >= deadline) {
+        const uint64_t n = ++timed_out_;
+        return DeadlineExceededError("bus topic '" + name_ + "': no room in the " +
+                                     QosKindName(kind_) + " writer's history after " +
+                                     std::to_string(timeout.count()) +
+                                     " s (a subscriber is not acknowledging); message dropped (" +
+                                     std::to_string(n) + " so far)");
+      }
+    }
+  }
+
+  std::shared_ptr<DdsBus::Participant> participant_;
+  const std::string name_;
+  const QosKind kind_;
+  dds::DataWriter* const writer_;
+  std::atomic<uint64_t> published_{0};
+  std::atomic<uint64_t> timed_out_{0};
+  std::atomic<uint64_t> failed_{0};
+};
+
+class DdsSubscriber final : public Subscriber {
+ public:
+  static constexpr size_t kRecycleMinBytes = size_t{64} << 10;  // smaller: not worth it
+
+  DdsSubscriber(std::shared_ptr<DdsBus::Participant> participant, std::string name, QosKind kind,
+                dds::DataReader* reader, size_t capacity)
+      : participant_(std::move(participant)),
+        name_(std::move(name)),
+        kind_(kind),
+        reader_(reader),
+        capacity_(capacity) {
+    thread_ = std::thread([this] { ReaderLoop(); });
+  }
+
+  ~DdsSubscriber() override {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    room_cv_.notify_all();
+    stop_condition_.set_trigger_value(true);
+    thread_.join();
+    participant_->DeleteReader(name_, reader_);
+  }
+
+  std::optional<std::string> Take(Duration timeout) override {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!data_cv_.wait_until(lock, DeadlineAfter(timeout), [this] { return !queue_.empty(); })) {
+      return std::nullopt;
+    }
+    std::string message = std::move(queue_.front());
+    queue_.pop_front();
+    lock.unlock();
+    room_cv_.notify_all();
+    return message;
+  }
+
+  bool TakeInto(Duration timeout, std::string* out) override {
+    std::unique_lock<std::mutex> lock(mu_);
+    if (!data_cv_.wait_until(lock, DeadlineAfter(timeout), [this] { return !queue_.empty(); })) {
+      return false;
+    }
+    out->swap(queue_.front());  // the front now holds the caller's old buffer
+    // buffers in use never exceed queue + caller + reader: keep that many, no more
+    if (queue_.front().capacity() >= kRecycleMinBytes && spares_.size() <= capacity_) {
+      spares_.push_back(std::move(queue_.front()));
+    }
+    queue_.pop_front();
+    lock.unlock();
+    room_cv_.notify_all();
+    return true;
+  }
+
+  std::vector<std::string> TakeAll() override {
+    std::vector<std::string> out;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      out.reserve(queue_.size());
+      for (std::string& m : queue_) out.push_back(std::move(m));
+      queue_.clear();
+    }
+    room_cv_.notify_all();
+    return out;
+  }
+
+  int NumMatched() const override {
+    dds::SubscriptionMatchedStatus status;
+    if (reader_->get_subscription_matched_status(status) != ReturnCode_t::RETCODE_OK) return 0;
+    return status.current_count;
+  }
+  SubscriberCounters counters() const override {
+    std::lock_guard<std::mutex> lock(mu_);
+    return counters_;
+  }
+  void CountRejected() override {
+    std::lock_guard<std::mutex> lock(mu_);
+    ++counters_.rejected;
+  }
+  const std::string& topic() const override { return name_; }
+
+ private:
+  // Waits on the reader's data-available condition (or the stop guard) and drains it.
+  void ReaderLoop() {
+    dds::WaitSet wait_set;
+    dds::StatusCondition& data_condition = reader_->get_statuscondition();
+    data_condition.set_enabled_statuses(dds::StatusMask::data_available());
+    wait_set.attach_condition(data_condition);
+    wait_set.attach_condition(stop_condition_);
+    while (!Stopping()) {
+      dds::ConditionSeq active;
+      // the timeout only bounds a missed wake-up; data and stop wake it at once
+      wait_set.wait(active, Duration_t(0.25));
+      Drain();
+    }
+    wait_set.detach_condition(stop_condition_);
+    wait_set.detach_condition(data_condition);
+  }
+
+  // Moves every available sample into the queue. A stream waits for room first: while the
+  // queue is full, samples stay in the DDS reader and its unacknowledged history holds the
+  // publisher back.
+  void Drain() {
+    BytesSample& sample = sample_;
+    dds::SampleInfo info;
+    for (;;) {
+      if (kind_ == QosKind::kStream && !WaitForRoom()) return;
+      if (sample.in.capacity() < kRecycleMinBytes) {
+        std::lock_guard<std::mutex> lock(mu_);
+        if (!spares_.empty()) {
+          sample.in.swap(spares_.back());
+          spares_.pop_back();
+        }
+      }
+      if (reader_->take_next_sample(&sample, &info) != ReturnCode_t::RETCODE_OK) return;
+      if (!info.valid_data) continue;
+      std::unique_lock<std::mutex> lock(mu_);
+      if (stop_) return;
+      if (sample.malformed) {
+        ++counters_.rejected;
+        continue;
+      }
+      if (queue_.size() >= capacity_) {
+        queue_.pop_front();
+        ++counters_.dropped;
+      }
+      queue_.push_back(std::move(sample.in));
+      ++counters_.received;
+      lock.unlock();
+      data_cv_.notify_all();
+    }
+  }
+
+  bool WaitForRoom() {
+    std::unique_lock<std::mutex> lock(mu_);
+    room_cv_.wait(lock, [this] { return stop_ || queue_.size() < capacity_; });
+    return !stop_;
+  }
+
+  bool Stopping() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return stop_;
+  }
+
+  std::shared_ptr<DdsBus::Participant> participant_;
+  const std::string name_;
+  const QosKind kind_;
+  dds::DataReader* const reader_;
+  const size_t capacity_;
+  dds::GuardCondition stop_condition_;
+  BytesSample sample_;               // reader thread only: the take buffer, kept across wake-ups
+  mutable std::mutex mu_;            // guards everything below
+  std::condition_variable data_cv_;  // a message was queued
+  std::condition_variable room_cv_;  // a message was taken, or stop
+  std::deque<std::string> queue_;
+  std::vector<std::string> spares_;  // buffers handed back by TakeInto, reused by Drain
+  SubscriberCounters counters_;
+  bool stop_ = false;
+  std::thread thread_;  // last: starts after every member exists
+};
+
+}  // namespace
+
+Status DdsBusOptions::Validate() const {
+  RGMT_RETURN_IF_ERROR(ValidateRunId(run_id));
+  const auto bad = [](const std::string& field, const std::string& value, const std::string& rule) {
+    return InvalidArgumentError("dds bus " + field + " (" + value + ") " + rule);
+  };
+  if (domain_id < 0 || domain_id > 232) {
+    return bad("domain_id", std::to_string(domain_id), "must be in 0..232");
+  }
+  if (max_message_bytes < 1 || max_message_bytes > BytesType::kMaxPayloadLimit) {
+    return bad("max_message_bytes", std::to_string(max_message_bytes), "must be in 1..2^30");
+  }
+  if (transport == DdsTransport::kShm &&
+      (shm_segment_bytes < kMinShmSegment || shm_segment_bytes > kMaxShmSegment)) {
+    return bad("shm_segment_bytes", std::to_string(shm_segment_bytes), "must be in 1 MiB..4 GiB");
+  }
+  if (!(lease_duration_s >= 0.5)) {
+    return bad("lease_duration_s", std::to_string(lease_duration_s), "must be >= 0.5");
+  }
+  if (stream_depth < 1) return bad("stream_depth", std::to_string(stream_depth), "must be >= 1");
+  if (best_effort_depth < 1) {
+    return bad("best_effort_depth", std::to_string(best_effort_depth), "must be >= 1");
+  }
+  if (!(heartbeat_period_s > 0) || heartbeat_period_s >= lease_duration_s) {
+    return bad("heartbeat_period_s", std::to_string(heartbeat_period_s),
+               "must be > 0 and below lease_duration_s");
+  }
+  if (!(publish_slice_s >= 0.001 && publish_slice_s <= 10)) {
+    return bad("publish_slice_s", std::to_string(publish_slice_s), "must be in 0.001..10");
+  }
+  if (transport == DdsTransport::kUdp) {
+    if (udp_socket_buffer_bytes < 65536 || udp_socket_buffer_bytes > (size_t{1} << 30)) {
+      return bad("udp_socket_buffer_bytes", std::to_string(udp_socket_buffer_bytes),
+                 "must be in 64 KiB..1 GiB");
+    }
+    if (!discovery_server.empty()) {
+      rtps::RemoteServerList_t servers;
+      RGMT_RETURN_IF_ERROR(ParseDiscoveryServer(discovery_server, &servers));
+    }
+  } else if (!discovery_server.empty()) {
+    return bad("discovery_server", discovery_server,
+               "is for the UDP transport; shared memory discovers by itself");
+  }
+  return OkStatus();
+}
+
+DdsBus::DdsBus(DdsBusOptions options, std::shared_ptr<Participant> participant)
+    : Bus(options.run_id), options_(std::move(options)), participant_(std::move(participant)) {}
+
+DdsBus::~DdsBus() = default;
+
+StatusOr<std::unique_ptr<DdsBus>> DdsBus::Create(DdsBusOptions options) {
+  RGMT_RETURN_IF_ERROR(options.Validate());
+  if (options.transport == DdsTransport::kShm) {
+    if (const char* env = std::getenv("ROS_DISCOVERY_SERVER"); env != nullptr && *env != '\0') {
+      RGMT_LOG(WARNING) << "ROS_DISCOVERY_SERVER=" << env
+                        << " is set: Fast DDS turns a shared-memory participant into a "
+                           "discovery client that cannot reach it; unset it for SHM runs";
+    }
+  }
+  RGMT_ASSIGN_OR_RETURN(std::shared_ptr<Participant> participant, Participant::Create(options));
+  return std::unique_ptr<DdsBus>(new DdsBus(std::move(options), std::move(participant)));
+}
+
+StatusOr<std::unique_ptr<Publisher>> DdsBus::CreatePublisher(const std::string& topic,
+                                                             QosKind qos) {
+  RGMT_RETURN_IF_ERROR(ValidateTopicName(topic));
+  const std::string name = FullTopicName(run_id(), topic);
+  RGMT_ASSIGN_OR_RETURN(dds::DataWriter * writer, participant_->CreateWriter(name, qos));
+  return std::unique_ptr<Publisher>(new DdsPublisher(participant_, name, qos, writer));
+}
+
+StatusOr<std::unique_ptr<Subscriber>> DdsBus::CreateSubscriber(const std::string& topic,
+                                                               QosKind qos, int queue_capacity) {
+  RGMT_RETURN_IF_ERROR(ValidateTopicName(topic));
+  if (queue_capacity < 1) {
+    return InvalidArgumentError("bus topic '" + topic + "': queue_capacity (" +
+                                std::to_string(queue_capacity) + ") must be >= 1");
+  }
+  const std::string name = FullTopicName(run_id(), topic);
+  RGMT_ASSIGN_OR_RETURN(dds::DataReader * reader, participant_->CreateReader(name, qos));
+  return std::unique_ptr<Subscriber>(
+      new DdsSubscriber(participant_, name, qos, reader, static_cast<size_t>(queue_capacity)));
+}
+
+}  // namespace rgmt::bus

@@ -1,0 +1,186 @@
+#include "common/bus/dds_qos.h"
+
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/attributes/LibrarySettingsAttributes.h>
+#include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <memory>
+
+namespace rgmt::bus {
+
+namespace dds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
+using eprosima::fastrtps::Duration_t;
+
+namespace {
+
+constexpr uint32_t kUdpMaxMessage = 65500;  // the UDP datagram limit
+
+void SetCommonEndpointQos(const DdsBusOptions& o, rtps::MemoryManagementPolicy_t* policy,
+                          dds::DataSharingQosPolicy* sharing) {
+  // A bounded type makes PREALLOCATED(_WITH_REALLOC) reserve every history slot at the
+  // type's maximum size; only data-sharing needs that.
+  *policy = o.data_sharing ? rtps::PREALLOCATED_MEMORY_MODE : rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
+  if (o.data_sharing) {
+    sharing->automatic();
+  } else {
+    sharing->off();
+  }
+}
+
+void SetLimits(int depth, dds::ResourceLimitsQosPolicy* limits) {
+  limits->max_samples = depth;
+  limits->max_instances = 1;
+  limits->max_samples_per_instance = depth;
+  limits->allocated_samples = depth;
+  limits->extra_samples = 1;
+}
+
+}  // namespace
+
+// SHM max_message_size: the biggest message, capped at half the segment (a sample bigger
+// than that is fragmented into pieces of that size; it still arrives).
+uint32_t ShmMaxMessageSize(const DdsBusOptions& o) {
+  const size_t wanted = o.max_message_bytes + (size_t{64} << 10);  // + RTPS headers
+  const size_t cap = o.shm_segment_bytes / 2;
+  return static_cast<uint32_t>(wanted < cap ? wanted : cap);
+}
+
+// Parses "host:port" into a Fast DDS remote server list (server id 0, as started by
+// `fastdds discovery -i 0`).
+Status ParseDiscoveryServer(const std::string& address,
+                            eprosima::fastdds::rtps::RemoteServerList_t* servers) {
+  const size_t colon = address.rfind(':');
+  const std::string where = "discovery server '" + address + "'";
+  if (colon == std::string::npos || colon == 0 || colon + 1 == address.size()) {
+    return InvalidArgumentError(where + " must be host:port");
+  }
+  const std::string port_text = address.substr(colon + 1);
+  char* end = nullptr;
+  const long port = std::strtol(port_text.c_str(), &end, 10);
+  if (*end != '\0' || port < 1 || port > 65535) {
+    return InvalidArgumentError(where + ": port (" + port_text + ") must be in 1..65535");
+  }
+  servers->clear();
+  if (!eprosima::fastdds::rtps::load_environment_server_info(address, *servers) ||
+      servers->empty()) {
+    return InvalidArgumentError(where + ": Fast DDS could not resolve it (host:port, IPv4)");
+  }
+  return OkStatus();
+}
+
+dds::DataWriterQos MakeWriterQos(QosKind kind, const DdsBusOptions& o) {
+  dds::DataWriterQos q;
+  SetCommonEndpointQos(o, &q.endpoint().history_memory_policy, &q.data_sharing());
+  q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
+  q.reliability().max_blocking_time = Duration_t(o.publish_slice_s);
+  q.reliable_writer_qos().times.heartbeatPeriod = Duration_t(o.heartbeat_period_s);
+  switch (kind) {
+    case QosKind::kLatestState:
+      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 1;
+      SetLimits(1, &q.resource_limits());
+      break;
+    case QosKind::kStream:
+      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
+      q.history().depth = o.stream_depth;
+      SetLimits(o.stream_depth, &q.resource_limits());
+      break;
+    case QosKind::kBestEffort:
+      q.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 1;
+      SetLimits(1, &q.resource_limits());
+      break;
+  }
+  return q;
+}
+
+dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& o) {
+  dds::DataReaderQos q;
+  SetCommonEndpointQos(o, &q.endpoint().history_memory_policy, &q.data_sharing());
+  switch (kind) {
+    case QosKind::kLatestState:
+      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = 1;
+      SetLimits(1, &q.resource_limits());
+      break;
+    case QosKind::kStream:
+      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
+      q.history().depth = o.stream_depth;
+      SetLimits(o.stream_depth, &q.resource_limits());
+      break;
+    case QosKind::kBestEffort:
+      q.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
+      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q.history().depth = o.best_effort_depth;
+      SetLimits(o.best_effort_depth, &q.resource_limits());
+      break;
+  }
+  return q;
+}
+
+Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq) {
+  pq->name("rgmt/" + o.run_id + "/pid" + std::to_string(::getpid()));
+  auto& discovery = pq->wire_protocol().builtin.discovery_config;
+  discovery.leaseDuration = Duration_t(o.lease_duration_s);
+  discovery.leaseDuration_announcementperiod = Duration_t(o.lease_duration_s / 3.0);
+  pq->transport().use_builtin_transports = false;
+  if (o.transport == DdsTransport::kShm) {
+    auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
+    shm->segment_size(static_cast<uint32_t>(o.shm_segment_bytes));
+    shm->max_message_size(ShmMaxMessageSize(o));
+    pq->transport().user_transports.push_back(shm);
+    return OkStatus();
+  }
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->maxMessageSize = kUdpMaxMessage;
+  udp->sendBufferSize = static_cast<uint32_t>(o.udp_socket_buffer_bytes);
+  udp->receiveBufferSize = static_cast<uint32_t>(o.udp_socket_buffer_bytes);
+  if (o.localhost_only) udp->interfaceWhiteList.emplace_back("127.0.0.1");
+  pq->transport().user_transports.push_back(udp);
+  pq->transport().send_socket_buffer_size = static_cast<uint32_t>(o.udp_socket_buffer_bytes);
+  pq->transport().listen_socket_buffer_size = static_cast<uint32_t>(o.udp_socket_buffer_bytes);
+  if (!o.discovery_server.empty()) {
+    discovery.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+    RGMT_RETURN_IF_ERROR(ParseDiscoveryServer(o.discovery_server, &discovery.m_DiscoveryServers));
+  } else if (o.localhost_only) {
+    // simple discovery without multicast on loopback: unicast initial peer 127.0.0.1
+    rtps::Locator_t peer;
+    rtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
+    pq->wire_protocol().builtin.initialPeersList.push_back(peer);
+  }
+  return OkStatus();
+}
+
+// Measured on 2.9.1: with intraprocess delivery (the default), a keep-all reader whose
+// history is full rejects a sample from a writer of the same process and the writer never
+// resends it: the stream stalls. Endpoints of one process therefore talk over the transport
+// like any others. Process-wide; set after the XML profiles are loaded so they cannot undo it.
+void DisableIntraprocessDelivery() {
+  namespace xml = eprosima::fastrtps::xmlparser;
+  dds::DomainParticipantFactory::get_instance()->load_profiles();
+  eprosima::fastrtps::LibrarySettingsAttributes settings =
+      xml::XMLProfileManager::library_settings();
+  if (settings.intraprocess_delivery != eprosima::fastrtps::INTRAPROCESS_OFF) {
+    settings.intraprocess_delivery = eprosima::fastrtps::INTRAPROCESS_OFF;
+    xml::XMLProfileManager::library_settings(settings);
+  }
+}
+
+}  // namespace rgmt::bus

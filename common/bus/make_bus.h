@@ -1,0 +1,30 @@
+// MakeBus: the bus a process of a run uses, from the run config's RuntimeConfig.
+#ifndef RGMT_COMMON_BUS_MAKE_BUS_H_
+#define RGMT_COMMON_BUS_MAKE_BUS_H_
+
+#include <memory>
+#include <string>
+
+#include "common/bus/bus.h"
+#include "common/bus/dds_bus.h"
+#include "common/util/status.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::bus {
+
+// The DdsBusOptions of `runtime` for `run_id`: dds_domain_id, transport (SHM or UDP; unset
+// is SHM), discovery_server (UDP), shm_segment_mb, lease_duration_s. The environment can
+// narrow it for tests: RGMT_DDS_LOCALHOST_ONLY=1 pins UDP to 127.0.0.1.
+// kInvalidArgument for INPROCESS (no DDS) or options that do not validate.
+StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& runtime,
+                                                const std::string& run_id);
+
+// transport INPROCESS: an InMemoryBus on the process-wide default domain (every MakeBus of
+// the process talks to every other); SHM / UDP (or unset: SHM): a DdsBus. Errors as
+// DdsBusOptionsFromConfig and DdsBus::Create.
+StatusOr<std::unique_ptr<Bus>> MakeBus(const config::RuntimeConfig& runtime,
+                                       const std::string& run_id);
+
+}  // namespace rgmt::bus
+
+#endif  // RGMT_COMMON_BUS_MAKE_BUS_H_

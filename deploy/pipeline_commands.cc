@@ -1,0 +1,182 @@
+// `rgmt stratify` and `rgmt eval`: the steps between and after the training stages.
+#include <cmath>
+#include <iostream>
+#include <map>
+
+#include "common/config/config.h"
+#include "common/metrics/metrics.h"
+#include "common/motion/library.h"
+#include "common/nn/network_io.h"
+#include "common/store/format.h"
+#include "common/store/run_db.h"
+#include "common/util/flags.h"
+#include "deploy/commands.h"
+#include "deploy/evaluate.h"
+#include "deploy/stratify.h"
+
+namespace rgmt::deploy {
+namespace {
+
+int ExitFor(const Status& s) {
+  switch (s.code()) {
+    case StatusCode::kInvalidArgument:
+    case StatusCode::kNotFound:
+    case StatusCode::kDataLoss:
+    case StatusCode::kFailedPrecondition:
+      return kExitBadInput;
+    default:
+      return kExitFailure;
+  }
+}
+
+}  // namespace
+
+int StratifyMain(const std::vector<std::string>& args) {
+  std::string config_path, checkpoint, run_dir;
+  std::vector<std::string> sets;
+  int64_t threads = 0;
+  FlagParser flags("rgmt stratify --checkpoint CKPT --run-dir DIR [--config FILE] [--set path=value]...",
+                   "Rolls every clip out stratify.rollouts_per_clip (5) times with randomization from its\n"
+                   "first frame with pi_base and assigns completion >= stratify.mastered_threshold (80 %)\n"
+                   "to the mastered set D_m, the rest to the challenging set D_c (into DIR/run.db). Prints\n"
+                   "the paper's Role-Specific Motion Sets table and the sets' kinematic comparison.");
+  flags.AddString("checkpoint", &checkpoint, "the Stage I checkpoint (pi_base)", true);
+  flags.AddString("run-dir", &run_dir, "run folder whose run.db receives the sets", true);
+  flags.AddString("config", &config_path, "run config (motions, env); default the embedded one");
+  flags.AddRepeated("set", &sets, "override one config field");
+  flags.AddInt("threads", &threads, "rollout threads (0 = all cores)");
+  if (Status s = flags.Parse(args); !s.ok()) {
+    std::cerr << "rgmt stratify: " << s.message() << "\n";
+    return kExitBadInput;
+  }
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return kExitOk;
+  }
+  StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
+  if (!cfg.ok()) {
+    std::cerr << "rgmt stratify: " << cfg.status().message() << "\n";
+    return kExitBadInput;
+  }
+  StatusOr<StratifyReport> report = Stratify({*cfg, checkpoint, run_dir, static_cast<int>(threads)});
+  if (!report.ok()) {
+    std::cerr << "rgmt stratify: " << report.status().message() << "\n";
+    return ExitFor(report.status());
+  }
+  std::cout << report->Table();
+  return kExitOk;
+}
+
+int EvalMain(const std::vector<std::string>& args) {
+  std::string config_path, checkpoint, run_dir, format = "table";
+  std::vector<std::string> sets, libraries;
+  int64_t seeds = -1, threads = 0;
+  bool randomize = false;
+  FlagParser flags("rgmt eval --checkpoint CKPT [--motions LIB]... [--seeds 5] [--format table|csv|json]",
+                   "Evaluates a policy with the paper's metrics: every clip is rolled out from its first\n"
+                   "frame to its end or to failure (root height deviation > 0.2 m) once per seed; prints\n"
+                   "success rate (%), MPJPE (mm), d_vel (mm/frame) and d_acc (mm/frame^2) as mean +- std\n"
+                   "over seeds, overall, per source and (with --run-dir) per stratification set.");
+  flags.AddString("checkpoint", &checkpoint, "policy checkpoint or weights file", true);
+  flags.AddRepeated("motions", &libraries, "motion library file (default: the config's, or the shipped motions)");
+  flags.AddString("config", &config_path, "run config (env, eval); default the embedded one");
+  flags.AddRepeated("set", &sets, "override one config field");
+  flags.AddInt("seeds", &seeds, "seeds (default eval.num_seeds = 5)");
+  flags.AddString("format", &format, "table, csv or json");
+  flags.AddString("run-dir", &run_dir, "a run folder whose run.db assigns clips to sets");
+  flags.AddBool("randomize", &randomize, "domain randomization during evaluation");
+  flags.AddInt("threads", &threads, "rollout threads (0 = all cores)");
+  if (Status s = flags.Parse(args); !s.ok()) {
+    std::cerr << "rgmt eval: " << s.message() << "\n";
+    return kExitBadInput;
+  }
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return kExitOk;
+  }
+  StatusOr<store::OutputFormat> fmt = store::ParseOutputFormat(format);
+  StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
+  if (!fmt.ok() || !cfg.ok()) {
+    std::cerr << "rgmt eval: " << (!fmt.ok() ? fmt.status().message() : cfg.status().message()) << "\n";
+    return kExitBadInput;
+  }
+  config::MotionConfig mc = cfg->motions();
+  if (!libraries.empty()) {
+    mc.clear_library();
+    for (const std::string& l : libraries) mc.add_library(l);
+  }
+  StatusOr<motion::MotionLibrary> lib = motion::LoadConfiguredLibrary(mc);
+  StatusOr<std::unique_ptr<nn::Policy>> policy = nn::LoadPolicy(checkpoint);
+  if (!lib.ok() || !policy.ok()) {
+    std::cerr << "rgmt eval: " << (!lib.ok() ? lib.status().message() : policy.status().message()) << "\n";
+    return kExitBadInput;
+  }
+  auto library = std::make_shared<const motion::MotionLibrary>(std::move(lib).value());
+  std::vector<motion::ClipRef> clips;
+  for (const motion::ClipRef& c : motion::AllClips(*library)) {
+    if (c.num_frames >= 2) clips.push_back(c);
+  }
+  // Sets from the run database, by (motion name, clip index).
+  std::map<std::pair<std::string, int>, std::string> set_of;
+  if (!run_dir.empty()) {
+    StatusOr<std::unique_ptr<store::RunDb>> db = store::RunDb::Open(run_dir + "/run.db", store::Mode::kReadOnly);
+    if (!db.ok()) {
+      std::cerr << "rgmt eval: " << db.status().message() << "\n";
+      return kExitBadInput;
+    }
+    auto motions = (*db)->ListMotions();
+    auto rows = (*db)->ListClips();
+    if (motions.ok() && rows.ok()) {
+      std::map<int64_t, std::string> names;
+      for (const auto& m : *motions) names[m.id] = m.name;
+      for (const auto& r : *rows) set_of[{names[r.motion_id], r.clip_index}] = store::ClipSetName(r.set);
+    }
+  }
+  EvalOptions eo;
+  eo.env = cfg->env();
+  eo.env.mutable_termination()->set_root_height_threshold_m(cfg->eval().failure_height_threshold_m());
+  eo.randomize = randomize || cfg->eval().randomization();
+  eo.threads = static_cast<int>(threads);
+  const int64_t n_seeds = seeds > 0 ? seeds : cfg->eval().num_seeds();
+  for (int64_t s = 0; s < n_seeds; ++s) eo.seeds.push_back(static_cast<uint64_t>(s + 1));
+  StatusOr<std::vector<RolloutResult>> results = EvaluateClips(**policy, library, clips, eo);
+  if (!results.ok()) {
+    std::cerr << "rgmt eval: " << results.status().message() << "\n";
+    return ExitFor(results.status());
+  }
+  // Groups: overall, per source, per set; each summarised per seed, then mean +- std.
+  std::map<std::string, std::map<uint64_t, std::vector<metrics::RolloutMetrics>>> groups;
+  for (const RolloutResult& r : *results) {
+    const motion::ClipRef& c = clips[r.clip];
+    const motion::Motion& m = library->motions(c.motion);
+    groups["all"][r.seed].push_back(r.metrics);
+    groups["source:" + m.source()][r.seed].push_back(r.metrics);
+    if (auto it = set_of.find({m.name(), c.clip}); it != set_of.end()) groups["set:" + it->second][r.seed].push_back(r.metrics);
+  }
+  store::Table t;
+  t.columns = {"group", "rollouts", "success_pct", "success_std", "mpjpe_mm", "mpjpe_std", "dvel_mm", "dvel_std",
+               "dacc_mm", "dacc_std"};
+  t.kinds.assign(t.columns.size(), store::ColumnKind::kNumber);
+  t.kinds[0] = store::ColumnKind::kText;
+  for (const auto& [name, by_seed] : groups) {
+    std::vector<double> succ, mpjpe, dvel, dacc;
+    int rollouts = 0;
+    for (const auto& [seed, rs] : by_seed) {
+      const metrics::Summary s = metrics::Summarize(rs);
+      succ.push_back(s.success_rate);
+      mpjpe.push_back(s.mpjpe_mm);
+      dvel.push_back(s.dvel_mm);
+      dacc.push_back(s.dacc_mm);
+      rollouts += s.rollouts;
+    }
+    const auto a = metrics::MeanAndStd(succ), b = metrics::MeanAndStd(mpjpe), c = metrics::MeanAndStd(dvel),
+               d = metrics::MeanAndStd(dacc);
+    t.rows.push_back({name, store::NumberCell(rollouts), store::NumberCell(a.mean, 4), store::NumberCell(a.std, 4),
+                      store::NumberCell(b.mean, 4), store::NumberCell(b.std, 4), store::NumberCell(c.mean, 4),
+                      store::NumberCell(c.std, 4), store::NumberCell(d.mean, 4), store::NumberCell(d.std, 4)});
+  }
+  std::cout << store::FormatTable(t, *fmt);
+  return kExitOk;
+}
+
+}  // namespace rgmt::deploy

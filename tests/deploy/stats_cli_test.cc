@@ -1,0 +1,61 @@
+// `rgmt stats` on a real run database, through the real binary.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <string>
+
+#include "common/config/config.h"
+#include "deploy/trainer.h"
+#include "tests/testing/testing.h"
+
+namespace rgmt::deploy {
+namespace {
+
+// Runs `command`, returns its stdout; *rc receives the exit code.
+std::string RunCommand(const std::string& command, int* rc) {
+  std::string out;
+  FILE* p = popen((command + " 2>/dev/null").c_str(), "r");
+  std::array<char, 4096> buf;
+  while (p != nullptr && fgets(buf.data(), buf.size(), p) != nullptr) out += buf.data();
+  const int status = p != nullptr ? pclose(p) : -1;
+  *rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+TEST(StatsCliTest, QueriesARunDatabase) {
+  testing::TempDir dir;
+  StatusOr<config::RunConfig> cfg = config::LoadRunConfig(
+      std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto",
+      {"runtime.num_actors=1", "runtime.envs_per_actor=4", "ppo.horizon=8", "runtime.threads=1"});
+  ASSERT_TRUE(cfg.ok());
+  TrainOptions o;
+  o.config = *cfg;
+  o.run_dir = dir.path();
+  o.iterations = 2;
+  ASSERT_TRUE(TrainInProcess(o).ok());
+  const std::string rgmt = testing::BinPath("rgmt") + " stats ";
+  const std::string db = " --db " + dir.File("run.db");
+  int rc = 0;
+  const std::string its = RunCommand(rgmt + "iterations" + db + " --format csv", &rc);
+  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(its.rfind("iteration,samples_per_s,", 0), 0u) << its;
+  EXPECT_EQ(std::count(its.begin(), its.end(), '\n'), 3);  // header + 2 updates
+  const std::string bins = RunCommand(rgmt + "bins" + db + " --format json --role acquisition", &rc);
+  EXPECT_EQ(rc, 0);
+  EXPECT_NE(bins.find("\"probability\":"), std::string::npos) << bins;
+  const std::string clips = RunCommand(rgmt + "clips" + db, &rc);
+  EXPECT_EQ(rc, 0);
+  EXPECT_NE(clips.find("walk_in_place"), std::string::npos);
+  EXPECT_NE(clips.find("unassigned"), std::string::npos);
+  RunCommand(rgmt + "bogus" + db, &rc);
+  EXPECT_EQ(rc, 2);
+  RunCommand(rgmt + "bins --db " + dir.File("missing.db"), &rc);
+  EXPECT_EQ(rc, 2);
+}
+
+}  // namespace
+}  // namespace rgmt::deploy
