@@ -35,6 +35,18 @@ void PrintHelp(std::ostream& out) {
 
 }  // namespace
 
+std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>& args, const char* name) {
+  if (Status s = flags.Parse(args); !s.ok()) {
+    std::cerr << "rgmt " << name << ": " << s.message() << "\n";
+    return kExitBadInput;
+  }
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return kExitOk;
+  }
+  return std::nullopt;
+}
+
 int RgmtMain(const std::vector<std::string>& args) {
   if (args.empty()) {
     PrintHelp(std::cerr);

@@ -3,14 +3,21 @@
 #ifndef RGMT_DEPLOY_COMMANDS_H_
 #define RGMT_DEPLOY_COMMANDS_H_
 
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "common/util/flags.h"
 
 namespace rgmt::deploy {
 
 inline constexpr int kExitOk = 0;
 inline constexpr int kExitFailure = 1;
 inline constexpr int kExitBadInput = 2;
+
+// Parses `args` into `flags`. Returns the exit code to return at once (after printing the
+// help: 0; after printing "rgmt NAME: message": 2), or nullopt to go on.
+std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>& args, const char* name);
 
 // `rgmt ARGS...`: dispatches on ARGS[0].
 int RgmtMain(const std::vector<std::string>& args);

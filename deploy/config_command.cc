@@ -16,14 +16,7 @@ int ConfigShow(const std::vector<std::string>& args) {
                    "text format with every field, defaults included.");
   flags.AddString("config", &config_path, "run config (text format); empty = embedded defaults");
   flags.AddRepeated("set", &sets, "override one field, e.g. --set ppo.gamma=0.98");
-  if (Status s = flags.Parse(args); !s.ok()) {
-    std::cerr << "rgmt config show: " << s.message() << "\n";
-    return kExitBadInput;
-  }
-  if (flags.help_requested()) {
-    std::cout << flags.Help();
-    return kExitOk;
-  }
+  if (auto rc = ParseOrExit(flags, args, "config show")) return *rc;
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!cfg.ok()) {
     std::cerr << "rgmt config show: " << cfg.status().message() << "\n";
@@ -41,14 +34,7 @@ int ConfigCheck(const std::vector<std::string>& args) {
                    "problem as FILE:LINE: field (value) must be ...; exits 2 if any.");
   flags.SetPositionals("FILE", &files, "run config files (text format)", 1);
   flags.AddRepeated("set", &sets, "override one field before checking");
-  if (Status s = flags.Parse(args); !s.ok()) {
-    std::cerr << "rgmt config check: " << s.message() << "\n";
-    return kExitBadInput;
-  }
-  if (flags.help_requested()) {
-    std::cout << flags.Help();
-    return kExitOk;
-  }
+  if (auto rc = ParseOrExit(flags, args, "config check")) return *rc;
   int rc = kExitOk;
   for (const std::string& f : files) {
     StatusOr<config::RunConfig> cfg = config::LoadRunConfig(f, sets);

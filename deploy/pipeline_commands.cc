@@ -45,14 +45,7 @@ int StratifyMain(const std::vector<std::string>& args) {
   flags.AddString("config", &config_path, "run config (motions, env); default the embedded one");
   flags.AddRepeated("set", &sets, "override one config field");
   flags.AddInt("threads", &threads, "rollout threads (0 = all cores)");
-  if (Status s = flags.Parse(args); !s.ok()) {
-    std::cerr << "rgmt stratify: " << s.message() << "\n";
-    return kExitBadInput;
-  }
-  if (flags.help_requested()) {
-    std::cout << flags.Help();
-    return kExitOk;
-  }
+  if (auto rc = ParseOrExit(flags, args, "stratify")) return *rc;
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!cfg.ok()) {
     std::cerr << "rgmt stratify: " << cfg.status().message() << "\n";
@@ -86,14 +79,7 @@ int EvalMain(const std::vector<std::string>& args) {
   flags.AddString("run-dir", &run_dir, "a run folder whose run.db assigns clips to sets");
   flags.AddBool("randomize", &randomize, "domain randomization during evaluation");
   flags.AddInt("threads", &threads, "rollout threads (0 = all cores)");
-  if (Status s = flags.Parse(args); !s.ok()) {
-    std::cerr << "rgmt eval: " << s.message() << "\n";
-    return kExitBadInput;
-  }
-  if (flags.help_requested()) {
-    std::cout << flags.Help();
-    return kExitOk;
-  }
+  if (auto rc = ParseOrExit(flags, args, "eval")) return *rc;
   StatusOr<store::OutputFormat> fmt = store::ParseOutputFormat(format);
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!fmt.ok() || !cfg.ok()) {

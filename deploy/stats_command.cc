@@ -99,14 +99,7 @@ int StatsMain(const std::vector<std::string>& args) {
   flags.AddString("role", &role, "bins of one role only");
   flags.AddInt("from", &from, "iterations from this one");
   flags.AddInt("limit", &limit, "at most this many iterations (-1 = all)");
-  if (Status s = flags.Parse(args); !s.ok()) {
-    std::cerr << "rgmt stats: " << s.message() << "\n";
-    return kExitBadInput;
-  }
-  if (flags.help_requested()) {
-    std::cout << flags.Help();
-    return kExitOk;
-  }
+  if (auto rc = ParseOrExit(flags, args, "stats")) return *rc;
   StatusOr<store::OutputFormat> fmt = store::ParseOutputFormat(format);
   if (!fmt.ok()) {
     std::cerr << "rgmt stats: " << fmt.status().message() << "\n";

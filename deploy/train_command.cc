@@ -40,14 +40,7 @@ int TrainMain(const std::vector<std::string>& args) {
   flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw");
   flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
   flags.AddBool("quiet", &quiet, "no progress lines");
-  if (Status s = flags.Parse(args); !s.ok()) {
-    std::cerr << "rgmt train: " << s.message() << "\n";
-    return kExitBadInput;
-  }
-  if (flags.help_requested()) {
-    std::cout << flags.Help();
-    return kExitOk;
-  }
+  if (auto rc = ParseOrExit(flags, args, "train")) return *rc;
   if (stage == 2) {
     // The file's variant is Stage I's; FULL unless a --set chooses another Stage II variant.
     sets.insert(sets.begin(), {"stage=STAGE_2", "variant=FULL"});

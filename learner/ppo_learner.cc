@@ -8,19 +8,13 @@
 #include "common/nn/gaussian.h"
 #include "common/nn/losses.h"
 #include "common/util/files.h"
+#include "common/util/random.h"
 #include "learner/gae.h"
 #include "learner/minibatch.h"
 #include "learner/star_json.h"
 
 namespace rgmt::learner {
 namespace {
-
-uint64_t Mix(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
 
 void Gather(const Eigen::MatrixXf& src, const std::vector<int32_t>& idx, Eigen::MatrixXf* dst) {
   dst->resize(src.rows(), static_cast<Eigen::Index>(idx.size()));
@@ -71,8 +65,8 @@ StatusOr<std::unique_ptr<PpoLearner>> PpoLearner::Create(const LearnerOptions& o
   RGMT_ASSIGN_OR_RETURN(VariantSettings settings, SettingsForVariant(options.config.variant(), options.config.pace()));
   std::unique_ptr<PpoLearner> l(new PpoLearner(options, std::move(settings)));
   const uint64_t seed = options.config.seed();
-  RGMT_ASSIGN_OR_RETURN(l->policy_, nn::Policy::Create(options.config.policy(), options.io, Mix(seed ^ 0xA1)));
-  l->critic_ = std::make_unique<nn::Critic>(l->policy_->config(), options.critic_dim, Mix(seed ^ 0xC1));
+  RGMT_ASSIGN_OR_RETURN(l->policy_, nn::Policy::Create(options.config.policy(), options.io, SplitMix64(seed ^ 0xA1)));
+  l->critic_ = std::make_unique<nn::Critic>(l->policy_->config(), options.critic_dim, SplitMix64(seed ^ 0xC1));
   const config::PpoConfig& ppo = options.config.ppo();
   nn::AdamOptions adam;
   adam.learning_rate = ppo.learning_rate();
@@ -99,7 +93,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   const config::PpoConfig& ppo = options_.config.ppo();
   const int N = s.size();
   UpdateStats st;
-  std::mt19937_64 rng(Mix(options_.config.seed() * 0x5851f42d4c957f2dULL + static_cast<uint64_t>(version_)));
+  std::mt19937_64 rng(SplitMix64(options_.config.seed() * 0x5851f42d4c957f2dULL + static_cast<uint64_t>(version_)));
 
   // 1. Values and GAE.
   {

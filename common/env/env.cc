@@ -6,16 +6,10 @@
 #include <cstring>
 
 #include "common/util/files.h"
+#include "common/util/random.h"
 
 namespace rgmt::env {
 namespace {
-
-uint64_t SplitMix64(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
 
 int RoleIndex(Role r) { return r == Role::kAcquisition ? 0 : 1; }
 

@@ -3,3 +3,4 @@ rgmt_bench(env_bench SOURCES env_bench.cc LIBS rgmt::env rgmt::config rgmt::moti
 rgmt_bench(motion_import_bench SOURCES motion_import_bench.cc LIBS rgmt::motion rgmt::testing)
 rgmt_bench(bus_bench SOURCES bus_bench.cc ../common/bus/bus_test_util.cc LIBS rgmt::bus fastrtps fastcdr)
 rgmt_bench(nn_bench SOURCES nn_bench.cc LIBS rgmt::nn rgmt::util)
+rgmt_bench(learner_bench SOURCES learner_bench.cc LIBS rgmt::learner rgmt::config rgmt::env)

@@ -50,12 +50,17 @@ int main(int argc, char** argv) {
   const Eigen::MatrixXf zero = Eigen::MatrixXf::Zero(env::kActionDim, envs);
   int64_t episodes = 0;
   for (int t = 0; t < 50; ++t) batched->Step(zero);
-  auto t0 = Clock::now();
-  for (int64_t t = 0; t < steps; ++t) {
-    batched->Step(zero);
-    episodes += static_cast<int64_t>(batched->result().finished.size());
-  }
-  const double pipeline_s = Seconds(t0, Clock::now());
+  // The two loops alternate in rounds so that a change of machine load hits both alike.
+  const int64_t rounds = 10, per_round = std::max<int64_t>(1, steps / rounds);
+  double pipeline_s = 0;
+  auto run_pipeline = [&] {
+    const auto t0 = Clock::now();
+    for (int64_t t = 0; t < per_round; ++t) {
+      batched->Step(zero);
+      episodes += static_cast<int64_t>(batched->result().finished.size());
+    }
+    pipeline_s += Seconds(t0, Clock::now());
+  };
 
   // Bare: the same models and start states, the same reference PD targets and the same
   // failure resets, with nothing but mj_step around them (no observations, rewards, DR).
@@ -85,8 +90,10 @@ int main(int argc, char** argv) {
     reset(bare[i]);
   }
   int64_t bare_episodes = 0;
-  t0 = Clock::now();
-  for (int64_t t = 0; t < steps; ++t) {
+  double bare_s = 0;
+  auto run_bare = [&] {
+  const auto t0 = Clock::now();
+  for (int64_t t = 0; t < per_round; ++t) {
     for (Bare& b : bare) {
       mjData* d = b.d.get();
       const motion::MotionView& v = views[clips[b.clip].motion];
@@ -106,7 +113,13 @@ int main(int argc, char** argv) {
       }
     }
   }
-  const double bare_s = Seconds(t0, Clock::now());
+  bare_s += Seconds(t0, Clock::now());
+  };
+  for (int64_t r = 0; r < rounds; ++r) {
+    run_pipeline();
+    run_bare();
+  }
+  steps = rounds * per_round;
   const double pipeline_rate = envs * steps / pipeline_s;
   const double bare_rate = envs * steps / bare_s;
   std::printf("envs %lld, steps %lld, randomization %s, episodes ended %lld (bare loop %lld)\n", (long long)envs,
