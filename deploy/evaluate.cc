@@ -50,8 +50,18 @@ Status RunJobs(const nn::Policy& prototype, std::shared_ptr<const motion::Motion
     if (options.per_frame_errors) (*results)[begin + i].frame_mpjpe_mm.push_back(static_cast<float>(trackers[i].last_frame_mpjpe_mm()));
   };
   for (int i = 0; i < n; ++i) record(i);
+  if (options.kinematic_replay) {
+    for (int i = 0; i < n; ++i) {
+      for (int f = 1; f < job_clips[i].num_frames - 1; ++f) {
+        env->ResetEnvTo(i, i, f);
+        record(i);
+      }
+      success[i] = 1;
+      done[i] = 1;
+    }
+  }
   Eigen::MatrixXf mean(env::kActionDim, n);
-  int remaining = n;
+  int remaining = options.kinematic_replay ? 0 : n;
   while (remaining > 0) {
     policy.ForwardInference(env->actor_obs(), mean);
     for (int i = 0; i < n; ++i) {

@@ -24,6 +24,10 @@ struct EvalOptions {
   std::vector<uint64_t> seeds;    // one rollout per clip and seed
   int threads = 0;                // 0 = all cores
   bool per_frame_errors = false;  // keep each rollout's per-frame MPJPE (heatmaps)
+  // Kinematic replay instead of the policy: the robot is put on the reference every frame
+  // (no physics). A check of the evaluation pipeline and of a motion library: 100 % success
+  // and zero errors up to float storage.
+  bool kinematic_replay = false;
 };
 
 // One rollout of one clip.

@@ -64,7 +64,7 @@ int EvalMain(const std::vector<std::string>& args) {
   std::string config_path, checkpoint, run_dir, format = "table";
   std::vector<std::string> sets, libraries;
   int64_t seeds = -1, threads = 0;
-  bool randomize = false;
+  bool randomize = false, replay = false;
   FlagParser flags("rgmt eval --checkpoint CKPT [--motions LIB]... [--seeds 5] [--format table|csv|json]",
                    "Evaluates a policy with the paper's metrics: every clip is rolled out from its first\n"
                    "frame to its end or to failure (root height deviation > 0.2 m) once per seed; prints\n"
@@ -78,6 +78,7 @@ int EvalMain(const std::vector<std::string>& args) {
   flags.AddString("format", &format, "table, csv or json");
   flags.AddString("run-dir", &run_dir, "a run folder whose run.db assigns clips to sets");
   flags.AddBool("randomize", &randomize, "domain randomization during evaluation");
+  flags.AddBool("replay", &replay, "kinematic replay of the references instead of the policy (a pipeline check)");
   flags.AddInt("threads", &threads, "rollout threads (0 = all cores)");
   if (auto rc = ParseOrExit(flags, args, "eval")) return *rc;
   StatusOr<store::OutputFormat> fmt = store::ParseOutputFormat(format);
@@ -123,6 +124,7 @@ int EvalMain(const std::vector<std::string>& args) {
   eo.env.mutable_termination()->set_root_height_threshold_m(cfg->eval().failure_height_threshold_m());
   eo.randomize = randomize || cfg->eval().randomization();
   eo.threads = static_cast<int>(threads);
+  eo.kinematic_replay = replay;
   const int64_t n_seeds = seeds > 0 ? seeds : cfg->eval().num_seeds();
   for (int64_t s = 0; s < n_seeds; ++s) eo.seeds.push_back(static_cast<uint64_t>(s + 1));
   StatusOr<std::vector<RolloutResult>> results = EvaluateClips(**policy, library, clips, eo);
