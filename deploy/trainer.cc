@@ -17,6 +17,7 @@
 #include "common/store/run_db.h"
 #include "common/util/files.h"
 #include "common/util/log.h"
+#include "deploy/evaluate.h"
 #include "learner/pace.h"
 #include "learner/ppo_learner.h"
 
@@ -224,6 +225,38 @@ Status TrainInProcess(const TrainOptions& options) {
     }
     return db->UpsertBins(bins);
   };
+  // During training (Sec. "Acquisition and Retention Training Dynamics"): every
+  // eval.every_updates, the current policy on a fixed sample of clips. Generalist = the
+  // mastered set (Stage I: the whole library), specialist = the challenging set (Stage II).
+  auto sample_clips = [&](const std::vector<motion::ClipRef>& from) {
+    std::vector<motion::ClipRef> out;
+    const size_t k = std::min<size_t>(from.size(), static_cast<size_t>(cfg.eval().clips_per_set()));
+    for (size_t i = 0; i < k; ++i) out.push_back(from[i * from.size() / std::max<size_t>(k, 1)]);
+    return out;
+  };
+  const bool stage2 = settings.init_from_base;
+  const std::vector<motion::ClipRef> generalist_clips = sample_clips(stage2 ? con_clips : acq_clips);
+  const std::vector<motion::ClipRef> specialist_clips = stage2 ? sample_clips(acq_clips) : std::vector<motion::ClipRef>{};
+  struct EvalPoint {
+    double success = std::nan(""), mpjpe = std::nan("");
+  };
+  auto evaluate = [&](const std::vector<motion::ClipRef>& clips) -> StatusOr<EvalPoint> {
+    EvalPoint p;
+    if (clips.empty()) return p;
+    EvalOptions eo;
+    eo.env = cfg.env();
+    eo.env.mutable_termination()->set_root_height_threshold_m(cfg.eval().failure_height_threshold_m());
+    eo.randomize = cfg.eval().randomization();
+    eo.seeds = {cfg.seed()};
+    RGMT_ASSIGN_OR_RETURN(std::vector<RolloutResult> rs, EvaluateClips(learner->policy(), library, clips, eo));
+    std::vector<metrics::RolloutMetrics> m;
+    for (const RolloutResult& r : rs) m.push_back(r.metrics);
+    const metrics::Summary sum = metrics::Summarize(m);
+    p.success = sum.success_rate / 100.0;
+    p.mpjpe = sum.mpjpe_mm;
+    return p;
+  };
+
   auto write_checkpoint = [&]() -> Status {
     RGMT_RETURN_IF_ERROR(write_bins());
     nn::WeightsFile ckpt = learner->Checkpoint();
@@ -344,6 +377,16 @@ Status TrainInProcess(const TrainOptions& options) {
     logger->Log("perf/samples_per_s", sps);
     logger->Log("perf/collect_s", collect_s);
     logger->Log("perf/update_s", update_s);
+    EvalPoint gen, spec;
+    const int every = cfg.eval().every_updates();
+    if (every > 0 && st.update % every == 0) {
+      RGMT_ASSIGN_OR_RETURN(gen, evaluate(generalist_clips));
+      RGMT_ASSIGN_OR_RETURN(spec, evaluate(specialist_clips));
+    }
+    logger->Log("eval/generalist_success", gen.success);
+    logger->Log("eval/generalist_mpjpe_mm", gen.mpjpe);
+    logger->Log("eval/specialist_success", spec.success);
+    logger->Log("eval/specialist_mpjpe_mm", spec.mpjpe);
     RGMT_RETURN_IF_ERROR(logger->Commit(st.update));
 
     store::IterationRow row;
@@ -369,6 +412,14 @@ Status TrainInProcess(const TrainOptions& options) {
     row.l_con = st.l_con;
     row.acquisition_samples = st.acquisition_samples;
     row.consolidation_samples = st.consolidation_samples;
+    if (!std::isnan(gen.success)) {
+      row.generalist_success = gen.success;
+      row.generalist_mpjpe = gen.mpjpe;
+    }
+    if (!std::isnan(spec.success)) {
+      row.specialist_success = spec.success;
+      row.specialist_mpjpe = spec.mpjpe;
+    }
     RGMT_RETURN_IF_ERROR(db->UpsertIteration(row));
 
     if (options.progress) {

@@ -128,7 +128,8 @@ TEST(TrainerTest, StratifyThenStageTwoFull) {
     for (size_t i = 0; i < clips.size(); ++i) clips[i].set = i < 3 ? store::ClipSet::kMastered : store::ClipSet::kChallenging;
     ASSERT_TRUE(db->UpsertClips(clips).ok());
   }
-  const config::RunConfig cfg = Tiny({"stage=STAGE_2", "variant=FULL", "runtime.envs_per_actor=5"});
+  const config::RunConfig cfg =
+      Tiny({"stage=STAGE_2", "variant=FULL", "runtime.envs_per_actor=5", "eval.every_updates=2", "eval.clips_per_set=2"});
   ASSERT_TRUE(Train(cfg, stage2.path(), 2, false, ckpt).ok());
   auto db = store::RunDb::Open(stage2.File("run.db"), store::Mode::kReadOnly).value();
   const auto its = db->ListIterations().value();
@@ -138,6 +139,13 @@ TEST(TrainerTest, StratifyThenStageTwoFull) {
   EXPECT_EQ(its[0].consolidation_samples.value_or(0), 8);
   EXPECT_GE(its[0].lambda_con.value_or(0), 0.3);
   EXPECT_TRUE(its[0].rho_bar.has_value());
+  // Generalist (mastered) and specialist (challenging) evaluation at update 2 only.
+  EXPECT_FALSE(its[0].generalist_success.has_value());
+  ASSERT_TRUE(its[1].generalist_success.has_value());
+  ASSERT_TRUE(its[1].specialist_success.has_value());
+  EXPECT_GE(*its[1].generalist_success, 0.0);
+  EXPECT_LE(*its[1].specialist_success, 1.0);
+  EXPECT_GT(its[1].generalist_mpjpe.value_or(0), 0.0);
   auto stage2_ckpt = nn::ReadWeightsFile(LatestCheckpointPath(stage2.path()));
   ASSERT_TRUE(stage2_ckpt.ok());
   EXPECT_NE(stage2_ckpt->FindBlock("reference"), nullptr);  // pi_ref travels with the run
