@@ -130,8 +130,14 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   std::unique_ptr<StarPlan> plan;
   std::unique_ptr<StarMiniBatchSampler> star_sampler;
   if (settings_.use_star && !acq.empty()) {
+    // w = B p_b over the acquisition table; consolidation transitions (not in D, their bins
+    // index the consolidation layout) are mapped to bin 0 and never read.
+    std::vector<int32_t> acq_bins(s.bins().begin(), s.bins().end());
+    for (int i = 0; i < N; ++i) {
+      if (s.roles()[i] != static_cast<uint8_t>(Role::kAcquisition)) acq_bins[i] = 0;
+    }
     std::vector<float> w(static_cast<size_t>(N), 1.0f);
-    DifficultyWeights(s.bins(), acq_bin_probs, options_.num_acquisition_bins, w);
+    DifficultyWeights(acq_bins, acq_bin_probs, options_.num_acquisition_bins, w);
     plan = std::make_unique<StarPlan>(
         PlanStar(StarInputsFrom(s, w), StarOptions::FromConfig(options_.config.star()), s.normalized_advantages()));
     star_sampler = std::make_unique<StarMiniBatchSampler>(*plan, K);

@@ -93,7 +93,8 @@ void FillRollout(PpoLearner* l, uint64_t seed, Eigen::MatrixXf* last_critic) {
       fail[e] = (t == 3 && e % 3 == 0) || (t == 6 && e == 1);
       to[e] = t == 5 && e == 2;
       role[e] = e >= kEnvs - 2 ? 1 : 0;
-      bin[e] = (t + e) % 4;
+      // Consolidation bins index their own (larger) layout, outside the acquisition table.
+      bin[e] = role[e] ? 10 + t : (t + e) % 4;
     }
     s.Add(t, {o, c, act, mean, stdm, logp, zero, rew, fail, to, div, role, clip, bin, ver});
   }
