@@ -3,9 +3,11 @@ include(GoogleTest)
 # Test binaries live in build/tests, apart from the user-facing build/bin.
 set(RGMT_TEST_BIN_DIR ${CMAKE_BINARY_DIR}/tests)
 
-# rgmt_test(NAME SOURCES a.cc b.cc LIBS rgmt::x [LABELS l])
+# rgmt_test(NAME SOURCES a.cc b.cc LIBS rgmt::x [LABELS l] [SERIAL])
+# SERIAL: never run beside another test (tests that sweep machine-wide state such as
+# /dev/shm).
 function(rgmt_test name)
-  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "SERIAL" "" "SOURCES;LIBS;LABELS" ${ARGN})
   if(RGMT_DEV_SKIP_MISSING)
     foreach(src ${T_SOURCES})
       if(NOT EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${src})
@@ -18,6 +20,9 @@ function(rgmt_test name)
   target_link_libraries(${name} PRIVATE ${T_LIBS} rgmt::testing GTest::gtest GTest::gtest_main)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${RGMT_TEST_BIN_DIR})
   set(props TIMEOUT 600)
+  if(T_SERIAL)
+    list(APPEND props RUN_SERIAL TRUE)
+  endif()
   if(T_LABELS)
     list(APPEND props LABELS "${T_LABELS}")
   endif()

@@ -298,7 +298,9 @@ TEST_F(DdsMultiProcessTest, CleanupRemovesAKilledProcessFilesOnly) {
   }
   // what only the dead peer had mapped (its segment, its own ports) is gone
   for (const std::string& name : peer_mapped) {
-    if (own.count(name) == 0 && name.rfind("fastrtps_port", 0) != 0) {
+    // Port segments and their mutexes ("fastrtps_port*", "sem.fastrtps_port*_mutex") are
+    // shared by every participant of the domain on this machine: not the peer's alone.
+    if (own.count(name) == 0 && name.find("fastrtps_port") == std::string::npos) {
       EXPECT_FALSE(std::filesystem::exists("/dev/shm/" + name)) << name << " was left";
     }
   }
