@@ -74,64 +74,49 @@ Status ParseDiscoveryServer(const std::string& address,
   return OkStatus();
 }
 
+// The QoS table of DESIGN.md section 2, shared by writers and readers (both Qos types have
+// the same reliability / durability / history / resource-limit accessors).
+template <typename Qos>
+void SetKindQos(QosKind kind, const DdsBusOptions& o, int best_effort_depth, Qos* q) {
+  switch (kind) {
+    case QosKind::kLatestState:
+      q->reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+      q->durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      q->history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q->history().depth = 1;
+      SetLimits(1, &q->resource_limits());
+      break;
+    case QosKind::kStream:
+      q->reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
+      q->durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q->history().kind = dds::KEEP_ALL_HISTORY_QOS;
+      q->history().depth = o.stream_depth;
+      SetLimits(o.stream_depth, &q->resource_limits());
+      break;
+    case QosKind::kBestEffort:
+      q->reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
+      q->durability().kind = dds::VOLATILE_DURABILITY_QOS;
+      q->history().kind = dds::KEEP_LAST_HISTORY_QOS;
+      q->history().depth = best_effort_depth;
+      SetLimits(best_effort_depth, &q->resource_limits());
+      break;
+  }
+}
+
 dds::DataWriterQos MakeWriterQos(QosKind kind, const DdsBusOptions& o) {
   dds::DataWriterQos q;
   SetCommonEndpointQos(o, &q.endpoint().history_memory_policy, &q.data_sharing());
   q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
   q.reliability().max_blocking_time = Duration_t(o.publish_slice_s);
   q.reliable_writer_qos().times.heartbeatPeriod = Duration_t(o.heartbeat_period_s);
-  switch (kind) {
-    case QosKind::kLatestState:
-      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
-      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-      q.history().depth = 1;
-      SetLimits(1, &q.resource_limits());
-      break;
-    case QosKind::kStream:
-      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-      q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
-      q.history().depth = o.stream_depth;
-      SetLimits(o.stream_depth, &q.resource_limits());
-      break;
-    case QosKind::kBestEffort:
-      q.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
-      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-      q.history().depth = 1;
-      SetLimits(1, &q.resource_limits());
-      break;
-  }
+  SetKindQos(kind, o, /*best_effort_depth=*/1, &q);
   return q;
 }
 
 dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& o) {
   dds::DataReaderQos q;
   SetCommonEndpointQos(o, &q.endpoint().history_memory_policy, &q.data_sharing());
-  switch (kind) {
-    case QosKind::kLatestState:
-      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-      q.durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
-      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-      q.history().depth = 1;
-      SetLimits(1, &q.resource_limits());
-      break;
-    case QosKind::kStream:
-      q.reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
-      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-      q.history().kind = dds::KEEP_ALL_HISTORY_QOS;
-      q.history().depth = o.stream_depth;
-      SetLimits(o.stream_depth, &q.resource_limits());
-      break;
-    case QosKind::kBestEffort:
-      q.reliability().kind = dds::BEST_EFFORT_RELIABILITY_QOS;
-      q.durability().kind = dds::VOLATILE_DURABILITY_QOS;
-      q.history().kind = dds::KEEP_LAST_HISTORY_QOS;
-      q.history().depth = o.best_effort_depth;
-      SetLimits(o.best_effort_depth, &q.resource_limits());
-      break;
-  }
+  SetKindQos(kind, o, o.best_effort_depth, &q);
   return q;
 }
 
