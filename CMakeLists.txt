@@ -49,6 +49,7 @@ add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(actor)
 add_subdirectory(learner)
+add_subdirectory(coordinator)
 add_subdirectory(deploy)
 
 if(RGMT_BUILD_TESTS)

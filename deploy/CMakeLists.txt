@@ -1,7 +1,6 @@
 add_library(rgmt_deploy
   commands.cc
   config_command.cc
-  evaluate.cc
   motion_command.cc
   pipeline_commands.cc
   stats_command.cc
@@ -10,7 +9,7 @@ add_library(rgmt_deploy
   trainer.cc
 )
 add_library(rgmt::deploy ALIAS rgmt_deploy)
-target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::config rgmt::env rgmt::learner rgmt::metrics
+target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::bus rgmt::config rgmt::coordinator rgmt::env rgmt::eval rgmt::learner rgmt::metrics
                       rgmt::metrics_log rgmt::motion rgmt::nn rgmt::sim rgmt::store rgmt::util)
 
 add_executable(rgmt rgmt_main.cc)

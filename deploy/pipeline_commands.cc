@@ -11,7 +11,7 @@
 #include "common/store/run_db.h"
 #include "common/util/flags.h"
 #include "deploy/commands.h"
-#include "deploy/evaluate.h"
+#include "common/eval/evaluate.h"
 #include "deploy/stratify.h"
 
 namespace rgmt::deploy {
@@ -119,7 +119,7 @@ int EvalMain(const std::vector<std::string>& args) {
       for (const auto& r : *rows) set_of[{names[r.motion_id], r.clip_index}] = store::ClipSetName(r.set);
     }
   }
-  EvalOptions eo;
+  eval::EvalOptions eo;
   eo.env = cfg->env();
   eo.env.mutable_termination()->set_root_height_threshold_m(cfg->eval().failure_height_threshold_m());
   eo.randomize = randomize || cfg->eval().randomization();
@@ -127,14 +127,14 @@ int EvalMain(const std::vector<std::string>& args) {
   eo.kinematic_replay = replay;
   const int64_t n_seeds = seeds > 0 ? seeds : cfg->eval().num_seeds();
   for (int64_t s = 0; s < n_seeds; ++s) eo.seeds.push_back(static_cast<uint64_t>(s + 1));
-  StatusOr<std::vector<RolloutResult>> results = EvaluateClips(**policy, library, clips, eo);
+  StatusOr<std::vector<eval::RolloutResult>> results = eval::EvaluateClips(**policy, library, clips, eo);
   if (!results.ok()) {
     std::cerr << "rgmt eval: " << results.status().message() << "\n";
     return ExitFor(results.status());
   }
   // Groups: overall, per source, per set; each summarised per seed, then mean +- std.
   std::map<std::string, std::map<uint64_t, std::vector<metrics::RolloutMetrics>>> groups;
-  for (const RolloutResult& r : *results) {
+  for (const eval::RolloutResult& r : *results) {
     const motion::ClipRef& c = clips[r.clip];
     const motion::Motion& m = library->motions(c.motion);
     groups["all"][r.seed].push_back(r.metrics);

@@ -9,7 +9,7 @@
 #include "common/nn/weights_io.h"
 #include "common/store/run_db.h"
 #include "common/util/files.h"
-#include "deploy/evaluate.h"
+#include "common/eval/evaluate.h"
 
 namespace rgmt::deploy {
 
@@ -29,17 +29,17 @@ StatusOr<StratifyReport> Stratify(const StratifyOptions& options) {
       rollable_index.push_back(static_cast<int>(i));
     }
   }
-  EvalOptions eo;
+  eval::EvalOptions eo;
   eo.env = cfg.env();
   eo.randomize = true;
   eo.threads = options.threads;
   for (int s = 0; s < cfg.stratify().rollouts_per_clip(); ++s) eo.seeds.push_back(cfg.seed() * 7919 + s);
-  RGMT_ASSIGN_OR_RETURN(std::vector<RolloutResult> results, EvaluateClips(*policy, library, rollable, eo));
+  RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> results, eval::EvaluateClips(*policy, library, rollable, eo));
 
   StratifyReport report;
   report.policy_version = file.GetInt("learner.version").value_or(0);
   std::vector<double> completion(all.size(), 0.0);
-  for (const RolloutResult& r : results) completion[rollable_index[r.clip]] += r.metrics.success ? 1.0 : 0.0;
+  for (const eval::RolloutResult& r : results) completion[rollable_index[r.clip]] += r.metrics.success ? 1.0 : 0.0;
   RGMT_RETURN_IF_ERROR(MakeDirs(options.run_dir));
   RGMT_ASSIGN_OR_RETURN(std::unique_ptr<store::RunDb> db, store::RunDb::Open(options.run_dir + "/run.db", store::Mode::kReadWrite));
   std::vector<store::MotionRow> motions;

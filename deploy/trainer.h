@@ -1,7 +1,9 @@
-// The in-process trainer (`rgmt train --in-process`): actors' environments on threads, the
-// learner and the coordinator's sampler in one process, wired through the same library
-// classes the distributed runtime uses (actor::RolloutWorker, learner::PpoLearner,
-// sim::BinSampler). Synchronous PPO: every rollout is collected with the current weights.
+// The in-process trainer (`rgmt train --in-process`): the coordinator, the learner and
+// runtime.num_actors actors (0: one per core) as threads of one process, connected by an
+// in-memory bus. It is wiring, not a second implementation: the same ActorService,
+// LearnerService and CoordinatorService the rgmt-actor / rgmt-learner / rgmt-coordinator
+// processes run, over the same messages, so a DDS run with the same seeds and one actor
+// gives the same weights.
 //
 // A run folder holds: config.textproto (the effective run config), run.db (SQLite: runs,
 // motions, clips, bins, iterations), metrics.csv and TensorBoard event files, checkpoints/
@@ -34,6 +36,9 @@ struct TrainOptions {
 // Runs the training; returns when the updates are done or *stop became true (after writing
 // a checkpoint). Errors: config, files, checkpoints, motions.
 Status TrainInProcess(const TrainOptions& options);
+
+// runtime.num_actors, or one per core when it is 0.
+int ResolveNumActors(const config::RuntimeConfig& runtime);
 
 // The checkpoint file an update writes (run_dir/checkpoints/ckpt_<update>.rgmtw).
 std::string CheckpointPath(const std::string& run_dir, int64_t update);

@@ -1,6 +1,7 @@
 add_library(rgmt_learner
   adaptive_kl.cc
   gae.cc
+  learner_service.cc
   minibatch.cc
   ppo_learner.cc
   pace.cc
@@ -9,4 +10,9 @@ add_library(rgmt_learner
   star_json.cc
 )
 add_library(rgmt::learner ALIAS rgmt_learner)
-target_link_libraries(rgmt_learner PUBLIC rgmt::nn rgmt::proto rgmt::util Eigen3::Eigen)
+target_link_libraries(rgmt_learner PUBLIC rgmt::bus rgmt::config rgmt::env rgmt::eval rgmt::metrics_log rgmt::motion
+                      rgmt::nn rgmt::protocol rgmt::proto rgmt::store rgmt::util Eigen3::Eigen)
+
+add_executable(rgmt-learner main.cc)
+target_link_libraries(rgmt-learner PRIVATE rgmt::learner)
+install(TARGETS rgmt-learner RUNTIME DESTINATION bin)

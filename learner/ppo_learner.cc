@@ -79,6 +79,13 @@ StatusOr<std::unique_ptr<PpoLearner>> PpoLearner::Create(const LearnerOptions& o
   return l;
 }
 
+void PpoLearner::SetNumEnvs(int num_envs) {
+  RGMT_CHECK(num_envs >= 1) << "num_envs " << num_envs;
+  if (num_envs == storage_.num_envs()) return;
+  storage_ = RolloutStorage(num_envs, storage_.horizon(), storage_.obs_dim(), storage_.critic_dim(), storage_.action_dim());
+  options_.num_envs = num_envs;
+}
+
 Status PpoLearner::InitFromBase(const nn::WeightsFile& base, const std::string& source) {
   const bool has_critic = base.FindBlock("critic") != nullptr;
   RGMT_RETURN_IF_ERROR(nn::LoadNetworks(base, source, policy_.get(), has_critic ? critic_.get() : nullptr));

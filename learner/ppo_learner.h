@@ -78,6 +78,10 @@ class PpoLearner {
   static StatusOr<std::unique_ptr<PpoLearner>> Create(const LearnerOptions& options);
 
   RolloutStorage& storage() { return storage_; }
+  // Resizes the storage to `num_envs` envs (>= 1) when it holds another count: a distributed
+  // batch has as many envs as the actors alive when it was assembled. Allocates only on a
+  // change; the storage is then empty.
+  void SetNumEnvs(int num_envs);
   const nn::Policy& policy() const { return *policy_; }
   nn::Policy& policy() { return *policy_; }
   const nn::Critic& critic() const { return *critic_; }

@@ -5,5 +5,3 @@ target_compile_definitions(trainer_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_
 rgmt_test(stats_cli_test SOURCES stats_cli_test.cc LIBS rgmt::deploy)
 target_compile_definitions(stats_cli_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(stats_cli_test rgmt)
-rgmt_test(evaluate_test SOURCES evaluate_test.cc LIBS rgmt::deploy)
-target_compile_definitions(evaluate_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

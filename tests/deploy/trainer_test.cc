@@ -48,7 +48,6 @@ TEST(TrainerTest, StageOneWritesEveryArtifact) {
   StatusOr<nn::WeightsFile> ckpt = nn::ReadWeightsFile(LatestCheckpointPath(dir.path()));
   ASSERT_TRUE(ckpt.ok()) << ckpt.status().message();
   EXPECT_EQ(ckpt->GetInt("learner.version").value_or(-1), 2);
-  ASSERT_NE(ckpt->FindBlock("sampler.ema"), nullptr);
   EXPECT_NE(ckpt->FindBlock("critic"), nullptr);
   EXPECT_NE(ckpt->FindBlock("actor.adam.m"), nullptr);
   // Database: run, motions, clips, iterations, bins.
@@ -56,7 +55,12 @@ TEST(TrainerTest, StageOneWritesEveryArtifact) {
   EXPECT_EQ(db->ListIterations()->size(), 2u);
   EXPECT_EQ(db->ListMotions()->size(), 5u);
   EXPECT_GE(db->ListClips()->size(), 5u);
-  EXPECT_EQ(static_cast<int>(db->ListBins("acquisition")->size()), static_cast<int>(ckpt->FindBlock("sampler.ema")->data.size()));
+  // The coordinator's bins: 1 s bins over every shipped clip, a probability table summing to 1.
+  const std::vector<store::BinRow> bins = db->ListBins("acquisition").value();
+  ASSERT_GE(bins.size(), 5u);
+  double p = 0;
+  for (const store::BinRow& b : bins) p += b.probability;
+  EXPECT_NEAR(p, 1.0, 1e-9);
   EXPECT_EQ(db->ListRuns()->at(0).run_id, "small");
   // CSV: header + 2 rows; TensorBoard: every tag at steps 1 and 2.
   StatusOr<std::string> csv = ReadFile(dir.File("metrics.csv"));

@@ -3,8 +3,8 @@
 // ends (success) or the root height deviates by more than the threshold (failure), tracking
 // MPJPE, d_vel and d_acc against the reference. Runs in parallel over threads, each with
 // its own BatchedEnv; deterministic for a fixed seed list whatever the thread count.
-#ifndef RGMT_DEPLOY_EVALUATE_H_
-#define RGMT_DEPLOY_EVALUATE_H_
+#ifndef RGMT_COMMON_EVAL_EVALUATE_H_
+#define RGMT_COMMON_EVAL_EVALUATE_H_
 
 #include <memory>
 #include <vector>
@@ -16,7 +16,7 @@
 #include "proto/config.pb.h"
 #include "proto/motion.pb.h"
 
-namespace rgmt::deploy {
+namespace rgmt::eval {
 
 struct EvalOptions {
   config::EnvConfig env;          // termination threshold, control, DR rows
@@ -45,6 +45,6 @@ StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
                                                    const std::vector<motion::ClipRef>& clips,
                                                    const EvalOptions& options);
 
-}  // namespace rgmt::deploy
+}  // namespace rgmt::eval
 
-#endif  // RGMT_DEPLOY_EVALUATE_H_
+#endif  // RGMT_COMMON_EVAL_EVALUATE_H_

@@ -1,4 +1,4 @@
-#include "deploy/evaluate.h"
+#include "common/eval/evaluate.h"
 
 #include <algorithm>
 #include <mutex>
@@ -6,7 +6,7 @@
 
 #include "common/env/env.h"
 
-namespace rgmt::deploy {
+namespace rgmt::eval {
 namespace {
 
 // Rolls out jobs [begin, end) of (clip, seed) pairs, one env per job, in one BatchedEnv.
@@ -143,4 +143,4 @@ StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
   return results;
 }
 
-}  // namespace rgmt::deploy
+}  // namespace rgmt::eval

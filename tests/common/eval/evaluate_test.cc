@@ -1,4 +1,4 @@
-#include "deploy/evaluate.h"
+#include "common/eval/evaluate.h"
 
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include "common/motion/library.h"
 #include "common/nn/policy.h"
 
-namespace rgmt::deploy {
+namespace rgmt::eval {
 namespace {
 
 struct EvalFixture {
@@ -79,4 +79,4 @@ TEST(EvaluateTest, RefusesNoSeeds) {
 }
 
 }  // namespace
-}  // namespace rgmt::deploy
+}  // namespace rgmt::eval

@@ -1,0 +1,381 @@
+#include "actor/actor_service.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
+#include "common/config/variant.h"
+#include "common/motion/library.h"
+#include "common/protocol/protocol.h"
+#include "common/util/log.h"
+
+namespace rgmt::actor {
+
+using protocol::Inbox;
+using Seconds = bus::Duration;
+
+void PackTrajectory(const Trajectory& t, int actor_id, int env_offset, int64_t sampling_version,
+                    wire::TrajectoryChunk* c) {
+  c->set_actor_id(actor_id);
+  c->set_env_offset(env_offset);
+  c->set_policy_version(t.policy_version);
+  c->set_sampling_version(sampling_version);
+  c->set_num_envs(t.num_envs);
+  c->set_horizon(t.horizon);
+  c->set_obs_dim(static_cast<int>(t.actor_obs.rows()));
+  c->set_critic_dim(static_cast<int>(t.critic_obs.rows()));
+  c->set_action_dim(static_cast<int>(t.actions.rows()));
+  protocol::PackArray(t.actor_obs.data(), t.actor_obs.size(), c->mutable_actor_obs());
+  protocol::PackArray(t.critic_obs.data(), t.critic_obs.size(), c->mutable_critic_obs());
+  protocol::PackArray(t.actions.data(), t.actions.size(), c->mutable_actions());
+  protocol::PackArray(t.mean.data(), t.mean.size(), c->mutable_mean());
+  protocol::PackArray(t.std.data(), t.std.size(), c->mutable_std());
+  protocol::PackArray(t.log_prob.data(), t.log_prob.size(), c->mutable_log_prob());
+  protocol::PackArray(t.reward.data(), t.reward.size(), c->mutable_reward());
+  protocol::PackArray(t.failure.data(), t.failure.size(), c->mutable_failure());
+  protocol::PackArray(t.timeout.data(), t.timeout.size(), c->mutable_timeout());
+  protocol::PackArray(t.diverged.data(), t.diverged.size(), c->mutable_diverged());
+  protocol::PackArray(t.role.data(), t.role.size(), c->mutable_role());
+  protocol::PackArray(t.clip.data(), t.clip.size(), c->mutable_clip());
+  protocol::PackArray(t.bin.data(), t.bin.size(), c->mutable_bin());
+  protocol::PackArray(t.last_critic_obs.data(), t.last_critic_obs.size(), c->mutable_last_critic_obs());
+  c->clear_term_sum();
+  for (double v : t.term_sum) c->add_term_sum(v);
+  c->set_term_count(t.term_count);
+  c->clear_episodes();
+  for (const env::EpisodeStats& e : t.episodes) {
+    wire::EpisodeSummary* s = c->add_episodes();
+    s->set_role(static_cast<int>(e.role));
+    s->set_clip(e.clip);
+    s->set_start_bin(e.start_bin);
+    s->set_end_bin(e.end_bin);
+    s->set_failed(e.failed);
+    s->set_timed_out(e.timed_out);
+    s->set_length(e.length);
+    s->set_return_sum(e.return_sum);
+  }
+}
+
+struct ActorService::Impl {
+  ActorOptions options;
+  bus::Bus* bus = nullptr;
+  std::unique_ptr<protocol::HeaderStamper> stamper;
+  std::shared_ptr<const motion::MotionLibrary> library;
+  std::vector<motion::ClipRef> all_clips;
+  uint32_t library_crc = 0;
+  config::EnvSplit split;
+  nn::PolicyIo io;
+  std::unique_ptr<nn::Policy> prototype;
+
+  std::unique_ptr<Inbox<wire::PolicyWeights>> weights_in;
+  std::unique_ptr<Inbox<wire::SamplingTable>> table_in;
+  std::unique_ptr<Inbox<wire::RunControl>> control_in;
+  std::unique_ptr<bus::TypedPublisher<wire::TrajectoryChunk>> chunk_out;
+  std::unique_ptr<bus::TypedPublisher<wire::EpisodeReport>> report_out;
+  std::unique_ptr<bus::TypedPublisher<wire::Heartbeat>> heartbeat_out;
+
+  // Shared with the heartbeat thread.
+  std::atomic<int> state{wire::Heartbeat::STARTING};
+  std::atomic<int64_t> version{-1};
+  std::atomic<int64_t> chunks{0};
+  std::atomic<double> steps_per_s{0};
+  std::mutex mu;
+  std::condition_variable cv;
+  bool heartbeat_done = false;
+  ActorCounters counters;  // guarded by mu
+
+  bool stop_requested = false;  // RunControl STOP seen
+
+  bool Stopped() {
+    if (options.stop != nullptr && options.stop->load()) return true;
+    wire::RunControl c;
+    if (control_in->TakeLatest(&c) && c.command() == wire::RunControl::STOP) stop_requested = true;
+    return stop_requested;
+  }
+
+  int64_t Refused() const {
+    return static_cast<int64_t>(weights_in->refusals().total() + table_in->refusals().total() +
+                                control_in->refusals().total());
+  }
+
+  void HeartbeatLoop() {
+    const double period = options.config.runtime().heartbeat_period_s();
+    std::unique_lock<std::mutex> lock(mu);
+    while (!heartbeat_done) {
+      lock.unlock();
+      wire::Heartbeat h;
+      stamper->Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+      h.set_actor_id(options.actor_id);
+      h.set_host(protocol::HostName());
+      h.set_pid(static_cast<int>(getpid()));
+      h.set_num_envs(split.acquisition + split.consolidation);
+      h.set_num_acquisition(split.acquisition);
+      h.set_num_consolidation(split.consolidation);
+      h.set_policy_version(std::max<int64_t>(0, version.load()));
+      h.set_state(static_cast<wire::Heartbeat::State>(state.load()));
+      h.set_steps_per_s(steps_per_s.load());
+      h.set_chunks(chunks.load());
+      h.set_refused(Refused());
+      const Status s = heartbeat_out->Publish(h, Seconds(0));
+      if (!s.ok()) RGMT_LOG(WARNING) << "actor " << options.actor_id << ": heartbeat: " << s.message();
+      lock.lock();
+      cv.wait_for(lock, std::chrono::duration<double>(period), [&] { return heartbeat_done; });
+    }
+  }
+
+  // Checks a table against the clip lists and bin count this actor was built with.
+  Status MatchesBuilt(const wire::SamplingTable& t, const wire::SamplingTable& built, int num_bins) const {
+    if (!std::equal(t.acquisition_clips().begin(), t.acquisition_clips().end(), built.acquisition_clips().begin(),
+                    built.acquisition_clips().end()) ||
+        !std::equal(t.consolidation_clips().begin(), t.consolidation_clips().end(),
+                    built.consolidation_clips().begin(), built.consolidation_clips().end())) {
+      return InvalidArgumentError("its clip sets differ from the ones this actor started with (restart the actor "
+                                  "to follow a new stratification)");
+    }
+    if (split.acquisition > 0 && t.probabilities_size() != num_bins) {
+      return InvalidArgumentError("it has " + std::to_string(t.probabilities_size()) + " probabilities, this actor's "
+                                  "acquisition clips have " + std::to_string(num_bins) + " bins");
+    }
+    return OkStatus();
+  }
+};
+
+ActorService::ActorService(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+ActorService::~ActorService() = default;
+
+StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions& options, bus::Bus* bus) {
+  if (options.actor_id < 0) return InvalidArgumentError("actor id (" + std::to_string(options.actor_id) + ") must be >= 0");
+  auto impl = std::make_unique<Impl>();
+  Impl& m = *impl;
+  m.options = options;
+  m.bus = bus;
+  const config::RunConfig& cfg = options.config;
+  m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(),
+                                                         protocol::MakeSenderId("actor" + std::to_string(options.actor_id)));
+  RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib, motion::LoadConfiguredLibrary(cfg.motions()));
+  m.library = std::make_shared<const motion::MotionLibrary>(std::move(lib));
+  m.all_clips = motion::AllClips(*m.library);
+  m.library_crc = protocol::LibraryCrc(m.all_clips);
+  RGMT_ASSIGN_OR_RETURN(config::VariantSettings settings, config::SettingsForVariant(cfg.variant(), cfg.pace()));
+  m.split = config::SplitEnvs(cfg.runtime().envs_per_actor(), settings.acquisition_fraction);
+  m.io.history_length = cfg.env().observation().history_length();
+  m.io.ref_tokens = 2 * cfg.env().observation().ref_half_window() + 1;
+  RGMT_ASSIGN_OR_RETURN(m.prototype, nn::Policy::Create(cfg.policy(), m.io, 0));
+  const int num_params = static_cast<int>(m.prototype->num_params());
+  const int num_clips = static_cast<int>(m.all_clips.size());
+  const uint32_t crc = m.library_crc;
+  using bus::QosKind;
+  RGMT_ASSIGN_OR_RETURN(m.weights_in, Inbox<wire::PolicyWeights>::Create(
+                                          *bus, protocol::kWeightsTopic, QosKind::kLatestState, 1,
+                                          [num_params](const wire::PolicyWeights& w) {
+                                            return protocol::CheckWeights(w, num_params);
+                                          }));
+  RGMT_ASSIGN_OR_RETURN(m.table_in, Inbox<wire::SamplingTable>::Create(
+                                        *bus, protocol::kSamplingTopic, QosKind::kLatestState, 1,
+                                        [num_clips, crc](const wire::SamplingTable& t) {
+                                          return protocol::CheckSamplingTable(t, num_clips, crc);
+                                        }));
+  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControlTopic,
+                                                                      QosKind::kLatestState, 1,
+                                                                      protocol::CheckRunControl));
+  RGMT_ASSIGN_OR_RETURN(m.chunk_out, bus::TypedPublisher<wire::TrajectoryChunk>::Create(
+                                         *bus, protocol::kTrajectoryTopic, QosKind::kStream));
+  RGMT_ASSIGN_OR_RETURN(m.report_out, bus::TypedPublisher<wire::EpisodeReport>::Create(
+                                          *bus, protocol::kEpisodeTopic, QosKind::kStream));
+  RGMT_ASSIGN_OR_RETURN(m.heartbeat_out, bus::TypedPublisher<wire::Heartbeat>::Create(
+                                             *bus, protocol::kHeartbeatTopic, QosKind::kBestEffort));
+  return std::unique_ptr<ActorService>(new ActorService(std::move(impl)));
+}
+
+ActorCounters ActorService::counters() const {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  ActorCounters c = impl_->counters;
+  c.refused = impl_->Refused();
+  return c;
+}
+
+Status ActorService::Run() {
+  Impl& m = *impl_;
+  const config::RunConfig& cfg = m.options.config;
+  const int id = m.options.actor_id;
+  const std::string me = "actor " + std::to_string(id);
+  std::thread heartbeat([&m] { m.HeartbeatLoop(); });
+  struct JoinHeartbeat {
+    Impl& m;
+    std::thread& t;
+    ~JoinHeartbeat() {
+      {
+        std::lock_guard<std::mutex> lock(m.mu);
+        m.heartbeat_done = true;
+      }
+      m.cv.notify_all();
+      t.join();
+    }
+  } join_heartbeat{m, heartbeat};
+
+  // 1. The first sampling table (clip sets) and weights.
+  wire::SamplingTable table, built;
+  wire::PolicyWeights weights;
+  bool have_table = false, have_weights = false;
+  double last_note = protocol::SteadySeconds();
+  while (!(have_table && have_weights)) {
+    if (m.Stopped()) return OkStatus();
+    if (!have_table) have_table = m.table_in->Take(Seconds(0.02), &table);
+    if (!have_weights) have_weights = m.weights_in->Take(Seconds(0.02), &weights);
+    if (protocol::SteadySeconds() - last_note > 10) {
+      last_note = protocol::SteadySeconds();
+      RGMT_LOG(INFO) << me << ": waiting for " << (have_table ? "" : "the coordinator's sampling table ")
+                     << (have_table || have_weights ? "" : "and ") << (have_weights ? "" : "the learner's weights");
+    }
+  }
+  m.table_in->TakeLatest(&table);
+  built = table;
+  std::vector<motion::ClipRef> acq, con;
+  for (int32_t c : table.acquisition_clips()) acq.push_back(m.all_clips[c]);
+  for (int32_t c : table.consolidation_clips()) con.push_back(m.all_clips[c]);
+  if (m.split.acquisition > 0 && acq.empty()) {
+    return FailedPreconditionError(me + ": the sampling table has no acquisition clips for its " +
+                                   std::to_string(m.split.acquisition) + " acquisition envs");
+  }
+  if (m.split.consolidation > 0 && con.empty()) {
+    return FailedPreconditionError(me + ": the sampling table has no consolidation clips for its " +
+                                   std::to_string(m.split.consolidation) + " consolidation envs");
+  }
+  WorkerOptions wo;
+  wo.env.env = cfg.env();
+  wo.env.sampling = cfg.sampling();
+  wo.env.num_envs = cfg.runtime().envs_per_actor();
+  wo.env.num_consolidation = m.split.consolidation;
+  wo.env.seed = cfg.seed() + 1000003ULL * static_cast<uint64_t>(weights.version());
+  wo.env.first_env_index = static_cast<int64_t>(id) * wo.env.num_envs;
+  wo.horizon = cfg.ppo().horizon();
+  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<RolloutWorker> worker,
+                        RolloutWorker::Create(wo, m.library, std::move(acq), std::move(con), *m.prototype));
+  const int num_bins = m.split.acquisition > 0 ? worker->env().acquisition_sampler().layout().num_bins() : 0;
+  RGMT_RETURN_IF_ERROR(m.MatchesBuilt(table, built, num_bins));
+
+  Eigen::VectorXf params(m.prototype->num_params());
+  auto install_weights = [&](const wire::PolicyWeights& w) {
+    protocol::UnpackArray(w.params(), params.data(), static_cast<size_t>(params.size()));
+    worker->SetWeights(params, w.version());
+    m.version.store(w.version());
+    std::lock_guard<std::mutex> lock(m.mu);
+    ++m.counters.weights_installed;
+  };
+  // Returns false (and keeps the old one) for a table that does not fit this actor.
+  auto install_table = [&](const wire::SamplingTable& t) {
+    const Status s = m.MatchesBuilt(t, built, num_bins);
+    if (!s.ok()) {
+      RGMT_LOG(WARNING) << me << ": ignoring a sampling table: " << s.message();
+      return false;
+    }
+    if (num_bins > 0) {
+      worker->env().acquisition_sampler().SetProbabilities(
+          std::span<const double>(t.probabilities().data(), static_cast<size_t>(t.probabilities_size())));
+    }
+    table = t;
+    std::lock_guard<std::mutex> lock(m.mu);
+    ++m.counters.tables_installed;
+    return true;
+  };
+  install_weights(weights);
+  install_table(table);
+  RGMT_LOG(INFO) << me << ": " << m.split.acquisition << " acquisition + " << m.split.consolidation
+                 << " consolidation envs, weights version " << weights.version() << ", "
+                 << (cfg.runtime().sync() ? "sync" : "async (max lag " + std::to_string(cfg.runtime().max_policy_lag()) + ")");
+
+  Trajectory traj;
+  wire::TrajectoryChunk chunk;
+  wire::EpisodeReport report;
+  const bool sync = cfg.runtime().sync();
+  const double table_wait_s = cfg.runtime().actor_timeout_s();
+  for (;;) {
+    if (m.Stopped()) break;
+    m.state.store(wire::Heartbeat::COLLECTING);
+    const double t0 = protocol::SteadySeconds();
+    worker->Collect(&traj);
+    m.steps_per_s.store(traj.num_envs * traj.horizon / std::max(1e-9, protocol::SteadySeconds() - t0));
+    PackTrajectory(traj, id, static_cast<int>(wo.env.first_env_index), table.through_version(), &chunk);
+    m.stamper->Stamp(protocol::kTrajectoryTopic, chunk.mutable_header());
+    report.set_actor_id(id);
+    report.set_policy_version(traj.policy_version);
+    *report.mutable_episodes() = chunk.episodes();
+    m.stamper->Stamp(protocol::kEpisodeTopic, report.mutable_header());
+
+    // Back-pressure: a full learner queue makes Publish wait; retry until it has room.
+    m.state.store(wire::Heartbeat::WAITING);
+    for (;;) {
+      const Status s = m.chunk_out->Publish(chunk, Seconds(1.0));
+      if (s.ok()) break;
+      if (s.code() != StatusCode::kDeadlineExceeded) return InternalError(me + ": publishing a chunk: " + s.message());
+      if (m.Stopped()) return OkStatus();
+    }
+    for (;;) {
+      const Status s = m.report_out->Publish(report, Seconds(1.0));
+      if (s.ok()) break;
+      if (s.code() != StatusCode::kDeadlineExceeded) return InternalError(me + ": publishing episodes: " + s.message());
+      if (m.Stopped()) return OkStatus();
+    }
+    m.chunks.fetch_add(1);
+    {
+      std::lock_guard<std::mutex> lock(m.mu);
+      ++m.counters.chunks;
+      m.counters.last_version = traj.policy_version;
+    }
+
+    // Next weights and table.
+    wire::PolicyWeights next;
+    if (sync) {
+      const int64_t used = weights.version();
+      const std::string used_sender = weights.header().sender();
+      bool got = false;
+      while (!got) {
+        if (m.Stopped()) return OkStatus();
+        if (m.weights_in->Take(Seconds(0.05), &next)) {
+          got = next.version() != used || next.header().sender() != used_sender;
+        }
+      }
+      weights = next;
+      install_weights(weights);
+      if (num_bins > 0) {
+        const double deadline = protocol::SteadySeconds() + table_wait_s;
+        wire::SamplingTable t;
+        bool fresh = table.through_version() >= weights.version() - 1;
+        while (!fresh) {
+          if (m.Stopped()) return OkStatus();
+          if (m.table_in->Take(Seconds(0.02), &t) && install_table(t)) {
+            fresh = table.through_version() >= weights.version() - 1;
+          }
+          if (!fresh && protocol::SteadySeconds() > deadline) {
+            RGMT_LOG(WARNING) << me << ": no sampling table with the episodes of version " << weights.version() - 1
+                              << " after " << table_wait_s << " s; going on with version " << table.through_version();
+            std::lock_guard<std::mutex> lock(m.mu);
+            ++m.counters.table_waits_timed_out;
+            break;
+          }
+        }
+      }
+      wire::SamplingTable t;
+      if (m.table_in->TakeLatest(&t)) install_table(t);
+    } else {
+      if (m.weights_in->TakeLatest(&next) &&
+          (next.version() != weights.version() || next.header().sender() != weights.header().sender())) {
+        weights = next;
+        install_weights(weights);
+      }
+      wire::SamplingTable t;
+      if (m.table_in->TakeLatest(&t)) install_table(t);
+    }
+  }
+  m.state.store(wire::Heartbeat::STOPPING);
+  // Let the last chunk and report reach their readers before the endpoints go away.
+  (void)m.chunk_out->raw().Flush(Seconds(2.0));
+  (void)m.report_out->raw().Flush(Seconds(2.0));
+  RGMT_LOG(INFO) << me << ": stopped after " << m.chunks.load() << " chunks";
+  return OkStatus();
+}
+
+}  // namespace rgmt::actor

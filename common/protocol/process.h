@@ -1,0 +1,40 @@
+// The shared front of the run's process mains (rgmt-actor, rgmt-learner, rgmt-coordinator):
+// --config FILE and --set path=value (plus the process's own flags), RGMT_* environment
+// overrides for cluster scripts, the bus of the run, SIGINT / SIGTERM as a stop request,
+// and exit codes: 0 done, 1 runtime failure, 2 bad input (config, flags, files).
+//
+// Environment (applied before --set, so flags win): RGMT_RUN_ID -> run_id,
+// RGMT_TRANSPORT -> runtime.transport (SHM | UDP), RGMT_DISCOVERY_SERVER ->
+// runtime.discovery_server (host:port), RGMT_DDS_DOMAIN -> runtime.dds_domain_id.
+#ifndef RGMT_COMMON_PROTOCOL_PROCESS_H_
+#define RGMT_COMMON_PROTOCOL_PROCESS_H_
+
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "common/bus/bus.h"
+#include "common/util/flags.h"
+#include "common/util/status.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::protocol {
+
+// --set overrides from the RGMT_* variables above that are set.
+std::vector<std::string> EnvironmentOverrides();
+
+// 2 for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss), else 1.
+int ExitCodeFor(const Status& status);
+
+using ProcessBody = std::function<Status(const config::RunConfig& config, bus::Bus* bus,
+                                         const std::atomic<bool>* stop)>;
+
+// Adds --config and --set to `flags`, parses `argc/argv`, loads the config, makes its bus and
+// runs `body` with a stop flag that SIGINT / SIGTERM set. Returns the exit code; errors go to
+// stderr as "<name>: message".
+int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flags, const ProcessBody& body);
+
+}  // namespace rgmt::protocol
+
+#endif  // RGMT_COMMON_PROTOCOL_PROCESS_H_

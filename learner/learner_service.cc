@@ -1,0 +1,547 @@
+#include "learner/learner_service.h"
+
+#include <google/protobuf/text_format.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include "common/config/variant.h"
+#include "common/env/layout.h"
+#include "common/env/reward.h"
+#include "common/eval/evaluate.h"
+#include "common/metrics_log/metrics_logger.h"
+#include "common/motion/library.h"
+#include "common/nn/network_io.h"
+#include "common/protocol/protocol.h"
+#include "common/store/run_db.h"
+#include "common/util/files.h"
+#include "common/util/log.h"
+#include "learner/ppo_learner.h"
+
+namespace rgmt::learner {
+namespace {
+
+using protocol::Inbox;
+using Seconds = bus::Duration;
+constexpr int kNumRewardTerms = env::kNumRewardTerms;
+
+std::string Fmt(const char* fmt, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), fmt, v);
+  return buf;
+}
+
+// A float32 matrix view of a chunk field (the bytes were size-checked by CheckChunk).
+Eigen::Map<const Eigen::MatrixXf> FloatMatrix(const std::string& bytes, int rows, int cols) {
+  return Eigen::Map<const Eigen::MatrixXf>(reinterpret_cast<const float*>(bytes.data()), rows, cols);
+}
+Eigen::Map<const Eigen::VectorXf> FloatVector(const std::string& bytes, int n) {
+  return Eigen::Map<const Eigen::VectorXf>(reinterpret_cast<const float*>(bytes.data()), n);
+}
+std::span<const uint8_t> Bytes(const std::string& bytes, size_t offset, size_t n) {
+  return {reinterpret_cast<const uint8_t*>(bytes.data()) + offset, n};
+}
+std::span<const int32_t> Ints(const std::string& bytes, size_t offset, size_t n) {
+  return {reinterpret_cast<const int32_t*>(bytes.data()) + offset, n};
+}
+
+}  // namespace
+
+std::string CheckpointPath(const std::string& run_dir, int64_t update) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "ckpt_%06lld.rgmtw", static_cast<long long>(update));
+  return run_dir + "/checkpoints/" + name;
+}
+
+std::string LatestCheckpointPath(const std::string& run_dir) { return run_dir + "/checkpoints/latest.rgmtw"; }
+
+struct LearnerService::Impl {
+  LearnerServiceOptions options;
+  config::VariantSettings settings;
+  std::unique_ptr<protocol::HeaderStamper> stamper;
+  std::shared_ptr<const motion::MotionLibrary> library;
+  std::vector<motion::ClipRef> all;
+  uint32_t library_crc = 0;
+  nn::PolicyIo io;
+  int critic_dim = 0;
+  std::unique_ptr<PpoLearner> learner;
+  std::unique_ptr<store::RunDb> db;
+  std::unique_ptr<metrics_log::MetricsLogger> logger;
+
+  std::unique_ptr<Inbox<wire::TrajectoryChunk>> chunks_in;
+  std::unique_ptr<Inbox<wire::SamplingTable>> tables_in;
+  std::unique_ptr<Inbox<wire::Heartbeat>> heartbeats_in;
+  std::unique_ptr<bus::TypedPublisher<wire::PolicyWeights>> weights_out;
+  std::unique_ptr<bus::TypedPublisher<wire::RunControl>> control_out;
+
+  protocol::LivenessTracker liveness{10.0};
+  std::map<int64_t, wire::SamplingTable> tables;  // by through_version, the last few
+  wire::SamplingTable latest_table;
+  int64_t stale_chunks = 0;
+  IngestStats ingest;
+  int64_t target = 0;
+
+  bool Stopped() const { return options.stop != nullptr && options.stop->load(); }
+
+  void PollSideChannels(double now) {
+    wire::Heartbeat h;
+    while (heartbeats_in->Take(Seconds(0), &h)) {
+      if (h.state() != wire::Heartbeat::STOPPING) liveness.Seen(h.actor_id(), now);
+    }
+    wire::SamplingTable t;
+    while (tables_in->Take(Seconds(0), &t)) {
+      tables[t.through_version()] = t;
+      latest_table = t;
+      while (tables.size() > 64) tables.erase(tables.begin());
+    }
+    for (int id : liveness.Update(now)) {
+      RGMT_LOG(WARNING) << "learner: actor " << id << " lost (silent for " << options.config.runtime().actor_timeout_s()
+                        << " s); batches go on without it";
+    }
+  }
+
+  Status PublishWeights() {
+    wire::PolicyWeights w;
+    stamper->Stamp(protocol::kWeightsTopic, w.mutable_header());
+    w.set_version(learner->version());
+    w.set_num_params(static_cast<int>(learner->policy().num_params()));
+    protocol::PackArray(learner->policy().params().data(), learner->policy().params().size(), w.mutable_params());
+    RGMT_RETURN_IF_ERROR(weights_out->Publish(w, Seconds(0)));
+    return PublishControl(wire::RunControl::RUN);
+  }
+
+  Status PublishControl(wire::RunControl::Command command) {
+    wire::RunControl c;
+    stamper->Stamp(protocol::kControlTopic, c.mutable_header());
+    c.set_command(command);
+    c.set_learner_version(learner ? learner->version() : 0);
+    c.set_target_version(target);
+    return control_out->Publish(c, Seconds(0));
+  }
+
+  Status CheckChunkFits(const wire::TrajectoryChunk& c) const {
+    if (c.obs_dim() != io.obs_dim() || c.critic_dim() != critic_dim || c.action_dim() != io.action_dim ||
+        c.horizon() != options.config.ppo().horizon()) {
+      return InvalidArgumentError("chunk of actor " + std::to_string(c.actor_id()) + " has dims " +
+                                  std::to_string(c.obs_dim()) + "/" + std::to_string(c.critic_dim()) + "/" +
+                                  std::to_string(c.action_dim()) + " x " + std::to_string(c.horizon()) +
+                                  " steps; this learner takes " + std::to_string(io.obs_dim()) + "/" +
+                                  std::to_string(critic_dim) + "/" + std::to_string(io.action_dim) + " x " +
+                                  std::to_string(options.config.ppo().horizon()) + " (another config?)");
+    }
+    return OkStatus();
+  }
+
+  // Gathers one batch (see the header); false if stopped first.
+  bool GatherBatch(std::vector<wire::TrajectoryChunk>* batch, bool first) {
+    const config::RuntimeConfig& rt = options.config.runtime();
+    const bool sync = rt.sync();
+    const int64_t version = learner->version();
+    const double start = protocol::SteadySeconds();
+    double last_note = start;
+    std::map<int, std::vector<wire::TrajectoryChunk>> got;
+    int64_t count = 0;
+    wire::TrajectoryChunk c;
+    for (;;) {
+      if (Stopped()) return false;
+      const double now = protocol::SteadySeconds();
+      PollSideChannels(now);
+      if (chunks_in->Take(Seconds(0.02), &c)) {
+        liveness.Seen(c.actor_id(), protocol::SteadySeconds());
+        const Status fits = CheckChunkFits(c);
+        const int64_t lag = version - c.policy_version();
+        if (!fits.ok()) {
+          RGMT_LOG(WARNING) << "learner: refused a chunk: " << fits.message();
+        } else if (sync ? lag != 0 : (lag < 0 || lag > rt.max_policy_lag())) {
+          if (++stale_chunks <= 10 || stale_chunks % 100 == 0) {
+            RGMT_LOG(INFO) << "learner: dropped a chunk of actor " << c.actor_id() << " at version "
+                           << c.policy_version() << " (learner at " << version << "; " << stale_chunks
+                           << " dropped so far)";
+          }
+        } else {
+          ingest.chunks += 1;
+          ingest.bytes += static_cast<int64_t>(c.ByteSizeLong());
+          ingest.samples += static_cast<int64_t>(c.num_envs()) * c.horizon();
+          auto& v = got[c.actor_id()];
+          if (sync) v.clear();  // one per actor and version
+          v.push_back(std::move(c));
+          ++count;
+          c = wire::TrajectoryChunk();
+        }
+      }
+      if (options.ingest_only) {
+        if (protocol::SteadySeconds() - start >= options.ingest_seconds) break;
+        got.clear();
+        continue;
+      }
+      const std::vector<int> alive = liveness.Alive();
+      bool ready = false;
+      if (sync) {
+        ready = !got.empty();
+        for (int id : alive) ready = ready && got.count(id) > 0;
+      } else {
+        ready = count >= std::max<int64_t>(1, static_cast<int64_t>(alive.size()));
+      }
+      if (ready && first && rt.num_actors() > 0 && static_cast<int>(alive.size()) < rt.num_actors() &&
+          protocol::SteadySeconds() - start < 3 * rt.actor_timeout_s()) {
+        ready = false;  // start-up: let every launched actor join the first batch
+      }
+      if (ready) break;
+      if (protocol::SteadySeconds() - last_note > 30) {
+        last_note = protocol::SteadySeconds();
+        RGMT_LOG(INFO) << "learner: waiting for chunks of version " << version << " (" << got.size() << " of "
+                       << alive.size() << " live actors delivered)";
+      }
+    }
+    batch->clear();
+    for (auto& [id, v] : got) {
+      for (wire::TrajectoryChunk& x : v) batch->push_back(std::move(x));
+    }
+    return true;
+  }
+};
+
+LearnerService::LearnerService(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+LearnerService::~LearnerService() = default;
+
+IngestStats LearnerService::ingest() const { return impl_->ingest; }
+
+StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(const LearnerServiceOptions& options, bus::Bus* bus) {
+  auto impl = std::make_unique<Impl>();
+  Impl& m = *impl;
+  m.options = options;
+  const config::RunConfig& cfg = options.config;
+  const std::string& dir = options.run_dir;
+  RGMT_ASSIGN_OR_RETURN(m.settings, config::SettingsForVariant(cfg.variant(), cfg.pace()));
+  const bool can_resume = options.resume && std::filesystem::exists(LatestCheckpointPath(dir));
+  if (m.settings.init_from_base && options.from_checkpoint.empty() && !can_resume) {
+    return InvalidArgumentError(std::string("variant ") + config::Variant_Name(cfg.variant()) +
+                                " starts from pi_base: give --from CKPT (a Stage I checkpoint)");
+  }
+  m.liveness = protocol::LivenessTracker(cfg.runtime().actor_timeout_s());
+  m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(), protocol::MakeSenderId("learner"));
+  RGMT_RETURN_IF_ERROR(MakeDirs(dir + "/checkpoints"));
+  std::string cfg_text;
+  google::protobuf::TextFormat::PrintToString(cfg, &cfg_text);
+  RGMT_RETURN_IF_ERROR(WriteFileAtomic(dir + "/config.textproto", cfg_text));
+  RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib, motion::LoadConfiguredLibrary(cfg.motions()));
+  m.library = std::make_shared<const motion::MotionLibrary>(std::move(lib));
+  m.all = motion::AllClips(*m.library);
+  m.library_crc = protocol::LibraryCrc(m.all);
+  m.io.history_length = cfg.env().observation().history_length();
+  m.io.ref_tokens = 2 * cfg.env().observation().ref_half_window() + 1;
+  m.critic_dim = env::ObsLayout{m.io.history_length, cfg.env().observation().ref_half_window()}.critic_dim();
+
+  using bus::QosKind;
+  const int num_clips = static_cast<int>(m.all.size());
+  const uint32_t crc = m.library_crc;
+  // Room for two chunks per expected actor: actors block (back-pressure) beyond that.
+  const int queue = std::max(8, 2 * std::max(1, cfg.runtime().num_actors()));
+  RGMT_ASSIGN_OR_RETURN(m.chunks_in, Inbox<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectoryTopic,
+                                                                           QosKind::kStream, queue,
+                                                                           protocol::CheckChunk));
+  RGMT_ASSIGN_OR_RETURN(m.tables_in, Inbox<wire::SamplingTable>::Create(
+                                         *bus, protocol::kSamplingTopic, QosKind::kLatestState, 4,
+                                         [num_clips, crc](const wire::SamplingTable& t) {
+                                           return protocol::CheckSamplingTable(t, num_clips, crc);
+                                         }));
+  RGMT_ASSIGN_OR_RETURN(m.heartbeats_in, Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
+                                                                         QosKind::kBestEffort, 1024,
+                                                                         protocol::CheckHeartbeat));
+  RGMT_ASSIGN_OR_RETURN(m.weights_out, bus::TypedPublisher<wire::PolicyWeights>::Create(
+                                           *bus, protocol::kWeightsTopic, QosKind::kLatestState));
+  RGMT_ASSIGN_OR_RETURN(m.control_out, bus::TypedPublisher<wire::RunControl>::Create(
+                                           *bus, protocol::kControlTopic, QosKind::kLatestState));
+  return std::unique_ptr<LearnerService>(new LearnerService(std::move(impl)));
+}
+
+Status LearnerService::Run() {
+  Impl& m = *impl_;
+  const config::RunConfig& cfg = m.options.config;
+  const std::string& dir = m.options.run_dir;
+
+  // 1. The coordinator's first table: the clip sets and the acquisition bins (STAR's B).
+  double last_note = protocol::SteadySeconds();
+  while (m.latest_table.header().sequence() == 0) {
+    if (m.Stopped()) return OkStatus();
+    m.PollSideChannels(protocol::SteadySeconds());
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    if (protocol::SteadySeconds() - last_note > 10) {
+      last_note = protocol::SteadySeconds();
+      RGMT_LOG(INFO) << "learner: waiting for the coordinator's sampling table";
+    }
+  }
+  const wire::SamplingTable first_table = m.latest_table;
+  const int num_bins = std::max(1, first_table.probabilities_size());
+
+  LearnerOptions lo;
+  lo.config = cfg;
+  lo.io = m.io;
+  lo.critic_dim = m.critic_dim;
+  lo.num_envs = std::max(1, cfg.runtime().num_actors()) * cfg.runtime().envs_per_actor();
+  lo.num_acquisition_bins = num_bins;
+  lo.inspect_update = m.options.inspect_update;
+  lo.inspect_path = dir + "/inspect_" + std::to_string(m.options.inspect_update) + ".json";
+  RGMT_ASSIGN_OR_RETURN(m.learner, PpoLearner::Create(lo));
+  PpoLearner& learner = *m.learner;
+
+  const std::string latest = LatestCheckpointPath(dir);
+  if (m.options.resume && std::filesystem::exists(latest)) {
+    RGMT_ASSIGN_OR_RETURN(nn::WeightsFile ckpt, nn::ReadWeightsFile(latest));
+    RGMT_RETURN_IF_ERROR(learner.Restore(ckpt, latest));
+    RGMT_LOG(INFO) << "learner: resumed from " << latest << " at update " << learner.version();
+  } else if (!m.options.from_checkpoint.empty()) {
+    RGMT_ASSIGN_OR_RETURN(nn::WeightsFile base, nn::ReadWeightsFile(m.options.from_checkpoint));
+    RGMT_RETURN_IF_ERROR(learner.InitFromBase(base, m.options.from_checkpoint));
+    RGMT_LOG(INFO) << "learner: initialised from pi_base " << m.options.from_checkpoint;
+  } else if (m.options.resume) {
+    RGMT_LOG(INFO) << "learner: no checkpoint in " << dir << ": starting fresh";
+  }
+  m.target = m.options.iterations >= 0 ? learner.version() + m.options.iterations : cfg.ppo().max_iterations();
+
+  RGMT_ASSIGN_OR_RETURN(m.db, store::RunDb::Open(dir + "/run.db", store::Mode::kReadWrite));
+  RGMT_ASSIGN_OR_RETURN(m.logger, metrics_log::MetricsLogger::Create({dir, true, true, false}));
+
+  // Evaluation during training (Sec. "Acquisition and Retention Training Dynamics"): every
+  // eval.every_updates, the current policy on a fixed sample of clips. Generalist = the
+  // consolidation set D_m (Stage I: the whole library), specialist = the acquisition set D_c.
+  auto sample_clips = [&](const google::protobuf::RepeatedField<int32_t>& from) {
+    std::vector<motion::ClipRef> out;
+    const size_t n = static_cast<size_t>(from.size());
+    const size_t k = std::min<size_t>(n, static_cast<size_t>(cfg.eval().clips_per_set()));
+    for (size_t i = 0; i < k; ++i) out.push_back(m.all[from[static_cast<int>(i * n / std::max<size_t>(k, 1))]]);
+    return out;
+  };
+  const bool stage2 = m.settings.init_from_base;
+  const std::vector<motion::ClipRef> generalist_clips =
+      sample_clips(stage2 ? first_table.consolidation_clips() : first_table.acquisition_clips());
+  const std::vector<motion::ClipRef> specialist_clips =
+      stage2 ? sample_clips(first_table.acquisition_clips()) : std::vector<motion::ClipRef>{};
+  struct EvalPoint {
+    double success = std::nan(""), mpjpe = std::nan("");
+  };
+  auto evaluate = [&](const std::vector<motion::ClipRef>& clips) -> StatusOr<EvalPoint> {
+    EvalPoint p;
+    if (clips.empty()) return p;
+    eval::EvalOptions eo;
+    eo.env = cfg.env();
+    eo.env.mutable_termination()->set_root_height_threshold_m(cfg.eval().failure_height_threshold_m());
+    eo.randomize = cfg.eval().randomization();
+    eo.seeds = {cfg.seed()};
+    RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs, eval::EvaluateClips(learner.policy(), m.library, clips, eo));
+    std::vector<metrics::RolloutMetrics> mm;
+    for (const eval::RolloutResult& r : rs) mm.push_back(r.metrics);
+    const metrics::Summary sum = metrics::Summarize(mm);
+    p.success = sum.success_rate / 100.0;
+    p.mpjpe = sum.mpjpe_mm;
+    return p;
+  };
+  auto write_checkpoint = [&]() -> Status {
+    const nn::WeightsFile ckpt = learner.Checkpoint();
+    RGMT_RETURN_IF_ERROR(nn::WriteWeightsFile(CheckpointPath(dir, learner.version()), ckpt));
+    return nn::WriteWeightsFile(latest, ckpt);
+  };
+
+  RGMT_LOG(INFO) << "learner: " << config::Variant_Name(cfg.variant()) << ", " << learner.policy().num_params()
+                 << " actor parameters, " << num_bins << " acquisition bins, updates " << learner.version() << " -> "
+                 << m.target << ", " << (cfg.runtime().sync() ? "sync" : "async");
+  RGMT_RETURN_IF_ERROR(m.PublishWeights());
+
+  if (m.options.ingest_only) {
+    std::vector<wire::TrajectoryChunk> batch;
+    const double t0 = protocol::SteadySeconds();
+    m.GatherBatch(&batch, true);
+    m.ingest.seconds = protocol::SteadySeconds() - t0;
+    RGMT_RETURN_IF_ERROR(m.PublishControl(wire::RunControl::STOP));
+    (void)m.control_out->raw().Flush(Seconds(2));
+    return m.logger->Close();
+  }
+
+  std::vector<wire::TrajectoryChunk> batch;
+  bool first = true;
+  auto last_done = std::chrono::steady_clock::now();
+  while (learner.version() < m.target) {
+    if (!m.GatherBatch(&batch, first)) break;
+    first = false;
+    const auto t1 = std::chrono::steady_clock::now();
+
+    // Into the storage, in actor order.
+    int E = 0;
+    for (const wire::TrajectoryChunk& c : batch) E += c.num_envs();
+    learner.SetNumEnvs(E);
+    RolloutStorage& storage = learner.storage();
+    storage.Clear();
+    Eigen::MatrixXf last_critic(m.critic_dim, E);
+    double ep_len = 0, ep_ret = 0, succ = 0, ended = 0, acq_reward = 0;
+    int64_t acq_steps = 0, term_count = 0;
+    std::array<double, kNumRewardTerms> terms{};
+    int offset = 0;
+    for (const wire::TrajectoryChunk& c : batch) {
+      const int n = c.num_envs(), T = c.horizon();
+      const auto obs = FloatMatrix(c.actor_obs(), c.obs_dim(), n * T);
+      const auto cobs = FloatMatrix(c.critic_obs(), c.critic_dim(), n * T);
+      const auto act = FloatMatrix(c.actions(), c.action_dim(), n * T);
+      const auto mean = FloatMatrix(c.mean(), c.action_dim(), n * T);
+      const auto stdv = FloatMatrix(c.std(), c.action_dim(), n * T);
+      const auto logp = FloatVector(c.log_prob(), n * T);
+      const auto rew = FloatVector(c.reward(), n * T);
+      const std::vector<int64_t> versions(static_cast<size_t>(n), c.policy_version());
+      const Eigen::VectorXf zeros = Eigen::VectorXf::Zero(n);
+      for (int t = 0; t < T; ++t) {
+        const Eigen::Index c0 = static_cast<Eigen::Index>(t) * n;
+        const size_t o = static_cast<size_t>(c0);
+        StepBatch b{obs.middleCols(c0, n),
+                    cobs.middleCols(c0, n),
+                    act.middleCols(c0, n),
+                    mean.middleCols(c0, n),
+                    stdv.middleCols(c0, n),
+                    logp.segment(c0, n),
+                    zeros,
+                    rew.segment(c0, n),
+                    Bytes(c.failure(), o, n),
+                    Bytes(c.timeout(), o, n),
+                    Bytes(c.diverged(), o, n),
+                    Bytes(c.role(), o, n),
+                    Ints(c.clip(), o, n),
+                    Ints(c.bin(), o, n),
+                    versions};
+        storage.AddEnvs(t, offset, b);
+        for (int e = 0; e < n; ++e) {
+          if (static_cast<uint8_t>(c.role()[o + e]) == static_cast<uint8_t>(Role::kAcquisition)) {
+            acq_reward += rew[c0 + e];
+            ++acq_steps;
+          }
+        }
+      }
+      last_critic.middleCols(offset, n) = FloatMatrix(c.last_critic_obs(), c.critic_dim(), n);
+      for (const wire::EpisodeSummary& e : c.episodes()) {
+        if (e.role() != 0) continue;
+        ep_len += e.length();
+        ep_ret += e.return_sum();
+        succ += e.timed_out() ? 1 : 0;
+        ended += 1;
+      }
+      for (int k = 0; k < std::min(kNumRewardTerms, c.term_sum_size()); ++k) terms[k] += c.term_sum(k);
+      term_count += c.term_count();
+      offset += n;
+    }
+
+    // STAR's table: the one the chunks' starts were drawn from.
+    std::vector<double> probs;
+    const wire::SamplingTable* table = &m.latest_table;
+    if (auto it = m.tables.find(batch.front().sampling_version()); it != m.tables.end()) table = &it->second;
+    probs.assign(table->probabilities().begin(), table->probabilities().end());
+    if (static_cast<int>(probs.size()) != num_bins) probs.assign(num_bins, 1.0 / num_bins);
+
+    const UpdateStats st = learner.Update(last_critic, probs);
+    RGMT_RETURN_IF_ERROR(m.PublishWeights());
+    const auto t2 = std::chrono::steady_clock::now();
+    const double wait_s = std::chrono::duration<double>(t1 - last_done).count();
+    const double update_s = std::chrono::duration<double>(t2 - t1).count();
+    last_done = t2;
+    const int64_t samples = static_cast<int64_t>(E) * cfg.ppo().horizon();
+    const double sps = samples / std::max(1e-9, wait_s + update_s);
+    const double nan = std::nan("");
+    const double mean_len = ended ? ep_len / ended : nan, mean_ret = ended ? ep_ret / ended : nan;
+    const double success = ended ? succ / ended : nan;
+
+    metrics_log::MetricsLogger& log = *m.logger;
+    log.Log("episode/length", mean_len);
+    log.Log("episode/return", mean_ret);
+    log.Log("episode/success_rate", success);
+    log.Log("episode/count", ended);
+    log.Log("train/reward_per_step", acq_steps ? acq_reward / acq_steps : nan);
+    for (int k = 0; k < kNumRewardTerms; ++k) {
+      log.Log(std::string("reward/") + env::RewardTermName(k), term_count ? terms[k] / term_count : nan);
+    }
+    log.Log("loss/policy", st.policy_loss);
+    log.Log("loss/value", st.value_loss);
+    log.Log("loss/entropy", st.entropy);
+    log.Log("loss/l_con", st.l_con);
+    log.Log("ppo/kl", st.kl);
+    log.Log("ppo/learning_rate", st.learning_rate);
+    log.Log("ppo/clip_fraction", st.clip_fraction);
+    log.Log("ppo/explained_variance", st.explained_variance);
+    log.Log("ppo/grad_norm", st.grad_norm);
+    log.Log("ppo/action_std", st.action_std);
+    log.Log("pace/rho", st.rho);
+    log.Log("pace/rho_bar", st.rho_bar);
+    log.Log("pace/lambda_con", st.lambda_con);
+    log.Log("samples/acquisition", static_cast<double>(st.acquisition_samples));
+    log.Log("samples/consolidation", static_cast<double>(st.consolidation_samples));
+    log.Log("samples/valid_acquisition", static_cast<double>(st.valid_acquisition));
+    log.Log("samples/valid_consolidation", static_cast<double>(st.valid_consolidation));
+    log.Log("star/pool", static_cast<double>(st.star_pool));
+    log.Log("perf/samples_per_s", sps);
+    log.Log("perf/wait_s", wait_s);
+    log.Log("perf/update_s", update_s);
+    log.Log("runtime/actors", static_cast<double>(batch.size()));
+    log.Log("runtime/stale_chunks", static_cast<double>(m.stale_chunks));
+    log.Log("runtime/refused_chunks", static_cast<double>(m.chunks_in->refusals().total()));
+    EvalPoint gen, spec;
+    const int every = cfg.eval().every_updates();
+    if (every > 0 && st.update % every == 0) {
+      RGMT_ASSIGN_OR_RETURN(gen, evaluate(generalist_clips));
+      RGMT_ASSIGN_OR_RETURN(spec, evaluate(specialist_clips));
+    }
+    log.Log("eval/generalist_success", gen.success);
+    log.Log("eval/generalist_mpjpe_mm", gen.mpjpe);
+    log.Log("eval/specialist_success", spec.success);
+    log.Log("eval/specialist_mpjpe_mm", spec.mpjpe);
+    RGMT_RETURN_IF_ERROR(log.Commit(st.update));
+
+    store::IterationRow row;
+    row.iteration = st.update;
+    row.wall_time = protocol::UnixTime();
+    row.samples = samples;
+    row.samples_per_s = sps;
+    row.policy_loss = st.policy_loss;
+    row.value_loss = st.value_loss;
+    row.entropy = st.entropy;
+    row.kl = st.kl;
+    row.lr = st.learning_rate;
+    row.clip_fraction = st.clip_fraction;
+    row.explained_variance = st.explained_variance;
+    if (ended) {
+      row.mean_episode_length = mean_len;
+      row.mean_return = mean_ret;
+      row.success_rate = success;
+    }
+    row.rho = st.rho;
+    row.rho_bar = st.rho_bar;
+    row.lambda_con = st.lambda_con;
+    row.l_con = st.l_con;
+    row.acquisition_samples = st.acquisition_samples;
+    row.consolidation_samples = st.consolidation_samples;
+    if (!std::isnan(gen.success)) {
+      row.generalist_success = gen.success;
+      row.generalist_mpjpe = gen.mpjpe;
+    }
+    if (!std::isnan(spec.success)) {
+      row.specialist_success = spec.success;
+      row.specialist_mpjpe = spec.mpjpe;
+    }
+    RGMT_RETURN_IF_ERROR(m.db->UpsertIteration(row));
+
+    if (m.options.progress) {
+      m.options.progress("update " + std::to_string(st.update) + "/" + std::to_string(m.target) + " | " +
+                         Fmt("%.0f", sps) + " samples/s | ep_len " + Fmt("%.1f", mean_len) + " | return " +
+                         Fmt("%.3f", mean_ret) + " | success " + Fmt("%.2f", success) + " | rho_bar " +
+                         Fmt("%.3f", st.rho_bar) + " | lambda " + Fmt("%.2f", st.lambda_con) + " | kl " +
+                         Fmt("%.4f", st.kl) + " | lr " + Fmt("%.1e", st.learning_rate) + " | actors " +
+                         std::to_string(batch.size()));
+    }
+    if (st.update % cfg.runtime().checkpoint_every() == 0) RGMT_RETURN_IF_ERROR(write_checkpoint());
+  }
+  RGMT_RETURN_IF_ERROR(write_checkpoint());
+  RGMT_RETURN_IF_ERROR(m.PublishControl(wire::RunControl::STOP));
+  (void)m.control_out->raw().Flush(Seconds(2));
+  RGMT_LOG(INFO) << "learner: stopped at update " << learner.version();
+  return m.logger->Close();
+}
+
+}  // namespace rgmt::learner

@@ -1,0 +1,35 @@
+// rgmt-learner: the run's learner process (learner/learner_service.h).
+#include "common/protocol/process.h"
+#include "common/util/log.h"
+#include "learner/learner_service.h"
+
+int main(int argc, char** argv) {
+  std::string run_dir, from;
+  int64_t iterations = -1, inspect = -1;
+  bool resume = false, quiet = false;
+  rgmt::FlagParser flags("rgmt-learner --config FILE --run-dir RUN [--from CKPT] [--resume] [--set path=value]...",
+                         "The run's learner: PPO with PACE and STAR on the actors' trajectory chunks; publishes\n"
+                         "weights, writes checkpoints, TensorBoard / CSV metrics and the iterations table.\n"
+                         "SIGINT / SIGTERM: stops after the current update, checkpoints, ends the run.");
+  flags.AddString("run-dir", &run_dir, "run folder (default runs/<run_id>)");
+  flags.AddString("from", &from, "Stage II: the Stage I checkpoint pi_base");
+  flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
+  flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw when it exists");
+  flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
+  flags.AddBool("quiet", &quiet, "no progress lines");
+  return rgmt::protocol::ProcessMain(
+      "rgmt-learner", argc, argv, flags,
+      [&](const rgmt::config::RunConfig& cfg, rgmt::bus::Bus* bus, const std::atomic<bool>* stop) -> rgmt::Status {
+        rgmt::learner::LearnerServiceOptions o;
+        o.config = cfg;
+        o.run_dir = run_dir.empty() ? "runs/" + cfg.run_id() : run_dir;
+        o.iterations = iterations;
+        o.from_checkpoint = from;
+        o.resume = resume;
+        o.inspect_update = inspect;
+        o.stop = stop;
+        if (!quiet) o.progress = [](const std::string& line) { RGMT_LOG(INFO) << line; };
+        RGMT_ASSIGN_OR_RETURN(auto l, rgmt::learner::LearnerService::Create(o, bus));
+        return l->Run();
+      });
+}
