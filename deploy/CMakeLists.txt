@@ -1,6 +1,7 @@
 add_library(rgmt_deploy
   commands.cc
   config_command.cc
+  launcher.cc
   motion_command.cc
   pipeline_commands.cc
   stats_command.cc
@@ -14,6 +15,8 @@ target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::bus rgmt::config rgmt
 
 add_executable(rgmt rgmt_main.cc)
 target_link_libraries(rgmt PRIVATE rgmt::deploy)
+# `rgmt train` starts these from beside itself.
+add_dependencies(rgmt rgmt-actor rgmt-coordinator rgmt-learner)
 install(TARGETS rgmt RUNTIME DESTINATION bin)
 
 # The shipped motion library, built from the committed CSVs (rgmt motion generate writes them).

@@ -1,4 +1,6 @@
 // `rgmt train`: Stage I or Stage II training from a run config.
+#include <unistd.h>
+
 #include <csignal>
 #include <iostream>
 #include <thread>
@@ -7,13 +9,18 @@
 #include "common/util/flags.h"
 #include "common/util/log.h"
 #include "deploy/commands.h"
+#include "deploy/launcher.h"
 #include "deploy/trainer.h"
 
 namespace rgmt::deploy {
 namespace {
 
 std::atomic<bool> g_stop{false};
-void OnSignal(int) { g_stop.store(true); }
+// The first Ctrl-C asks for a clean stop (checkpoint first); a second one kills.
+void OnSignal(int sig) {
+  g_stop.store(true);
+  std::signal(sig, SIG_DFL);
+}
 
 }  // namespace
 
@@ -21,22 +28,27 @@ int TrainMain(const std::vector<std::string>& args) {
   std::string config_path, run_dir, from;
   std::vector<std::string> sets;
   int64_t stage = 0, iterations = -1, actors = -1, inspect = -1;
-  bool in_process = true, resume = false, quiet = false;
+  bool in_process = false, resume = false, quiet = false;
+  std::string bin_dir;
   FlagParser flags(
       "rgmt train [--config FILE] [--set path=value]... [--run-dir DIR] [--stage 1|2 --from CKPT]",
       "Trains a tracking policy on the configured motions (Stage I: the generalist base policy;\n"
       "Stage II: PACE + STAR expansion from a Stage I checkpoint, on the mastered / challenging\n"
       "sets of `rgmt stratify`). Without --config, the embedded defaults with the shipped motions.\n"
+      "Starts rgmt-coordinator, rgmt-learner and N rgmt-actor processes on this machine (their\n"
+      "logs: RUN/logs/), or with --in-process the same parts as threads of this process.\n"
       "Writes RUN/config.textproto, run.db, metrics.csv, TensorBoard events and checkpoints/.\n"
-      "Ctrl-C stops after the current update, writes a checkpoint and exits 0.");
+      "Ctrl-C stops after the current update, writes a checkpoint and exits 0 (twice: kill).\n"
+      "Exit 1 if a process died; for a cluster see the README's \"Cluster\" section.");
   flags.AddString("config", &config_path, "run config (text format)");
   flags.AddRepeated("set", &sets, "override one config field, e.g. --set ppo.max_iterations=50");
   flags.AddString("run-dir", &run_dir, "run folder (default runs/<run_id>)");
   flags.AddInt("stage", &stage, "1 or 2 (default: the config's stage); 2 sets variant FULL unless configured");
   flags.AddString("from", &from, "Stage II: the Stage I checkpoint pi_base");
   flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
-  flags.AddInt("actors", &actors, "actor workers (default runtime.num_actors; 0 = one per core)");
-  flags.AddBool("in-process", &in_process, "actors, learner and sampler in this process (threads)");
+  flags.AddInt("actors", &actors, "actor processes (default runtime.num_actors; 0 = one per core)");
+  flags.AddBool("in-process", &in_process, "coordinator, learner and actors as threads of this process");
+  flags.AddString("bin-dir", &bin_dir, "where rgmt-coordinator, rgmt-learner, rgmt-actor are (default: beside rgmt)");
   flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw");
   flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
   flags.AddBool("quiet", &quiet, "no progress lines");
@@ -54,10 +66,6 @@ int TrainMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt train: " << cfg.status().message() << "\n";
     return kExitBadInput;
   }
-  if (!in_process) {
-    std::cerr << "rgmt train: the multi-process runtime is not built yet; use --in-process\n";
-    return kExitBadInput;
-  }
   TrainOptions o;
   o.config = *cfg;
   o.run_dir = run_dir.empty() ? "runs/" + cfg->run_id() : run_dir;
@@ -69,6 +77,35 @@ int TrainMain(const std::vector<std::string>& args) {
   if (!quiet) o.progress = [](const std::string& line) { RGMT_LOG(INFO) << line; };
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
+  if (!in_process) {
+    LaunchOptions lo;
+    lo.config = o.config;
+    lo.run_dir = o.run_dir;
+    lo.num_actors = actors > 0 ? static_cast<int>(actors) : 0;
+    lo.iterations = iterations;
+    lo.from_checkpoint = from;
+    lo.resume = resume;
+    lo.inspect_update = inspect;
+    lo.bin_dir = bin_dir;
+    lo.stop = &g_stop;
+    const bool tty = ::isatty(STDOUT_FILENO);
+    if (!quiet) {
+      lo.progress = [tty](const std::string& line, bool final) {
+        if (tty) {
+          std::cout << "\r\033[K" << line << (final ? "\n" : "") << std::flush;
+        } else {
+          std::cout << line << "\n" << std::flush;
+        }
+      };
+    }
+    const LaunchResult r = LaunchLocal(lo);
+    if (r.exit_code != 0) {
+      std::cerr << "rgmt train: " << r.message << "\n";
+      return r.exit_code;
+    }
+    std::cout << "run folder: " << o.run_dir << "\n";
+    return kExitOk;
+  }
   const Status s = TrainInProcess(o);
   if (!s.ok()) {
     std::cerr << "rgmt train: " << s.message() << "\n";

@@ -1,0 +1,321 @@
+#include "deploy/launcher.h"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <google/protobuf/text_format.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <thread>
+
+#include "common/bus/shm_cleanup.h"
+#include "common/store/run_db.h"
+#include "common/util/files.h"
+#include "common/util/log.h"
+#include "deploy/trainer.h"
+
+namespace rgmt::deploy {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+struct Child {
+  std::string name;      // "learner", "coordinator", "actor 3"
+  std::string log_path;
+  pid_t pid = -1;
+  bool running = false;
+  bool is_actor = false;
+  int status = 0;        // waitpid status once exited
+};
+
+std::string Describe(int status) {
+  if (WIFEXITED(status)) return "exit " + std::to_string(WEXITSTATUS(status));
+  if (WIFSIGNALED(status)) return std::string("killed by ") + strsignal(WTERMSIG(status));
+  return "status " + std::to_string(status);
+}
+bool Clean(int status) { return WIFEXITED(status) && WEXITSTATUS(status) == 0; }
+
+std::string SelfDir() {
+  std::error_code ec;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  return ec ? "." : exe.parent_path().string();
+}
+
+// The last `n` lines of a log, for error messages.
+std::string Tail(const std::string& path, int n) {
+  StatusOr<std::string> text = ReadFile(path);
+  if (!text.ok()) return "";
+  size_t pos = text->size();
+  for (int i = 0; i <= n && pos > 0; ++i) {
+    pos = text->rfind('\n', pos - 1);
+    if (pos == std::string::npos) {
+      pos = 0;
+      break;
+    }
+  }
+  return text->substr(pos == 0 ? 0 : pos + 1);
+}
+
+// fork + exec with stdout / stderr appended to `log_path`, stdin from /dev/null, in process
+// group `pgid` (0: a new group led by the child), SIGTERM when the launcher dies.
+StatusOr<pid_t> Spawn(const std::string& exe, const std::vector<std::string>& args, const std::string& log_path,
+                      pid_t pgid) {
+  std::vector<std::string> all = {exe};
+  all.insert(all.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& a : all) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (log_fd < 0) return InternalError(log_path + ": " + std::strerror(errno));
+  const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  const pid_t parent = ::getpid();
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(log_fd);
+    if (null_fd >= 0) ::close(null_fd);
+    return InternalError(std::string("fork: ") + std::strerror(errno));
+  }
+  if (pid == 0) {
+    ::setpgid(0, pgid);
+    ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+    if (::getppid() != parent) ::_exit(1);
+    ::dup2(log_fd, 1);
+    ::dup2(log_fd, 2);
+    if (null_fd >= 0) ::dup2(null_fd, 0);
+    ::signal(SIGINT, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
+    ::execv(exe.c_str(), argv.data());
+    ::_exit(127);
+  }
+  ::setpgid(pid, pgid == 0 ? pid : pgid);
+  ::close(log_fd);
+  if (null_fd >= 0) ::close(null_fd);
+  return pid;
+}
+
+std::string Fmt(const char* fmt, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), fmt, v);
+  return buf;
+}
+
+}  // namespace
+
+LaunchResult LaunchLocal(const LaunchOptions& options) {
+  LaunchResult result;
+  auto fail = [&](int code, std::string message) {
+    result.exit_code = code;
+    result.message = std::move(message);
+    return result;
+  };
+  config::RunConfig cfg = options.config;
+  if (cfg.runtime().transport() == config::INPROCESS) {
+    return fail(2, "runtime.transport is INPROCESS: use `rgmt train --in-process` for one process");
+  }
+  if (options.num_actors > 0) cfg.mutable_runtime()->set_num_actors(options.num_actors);
+  const int num_actors = ResolveNumActors(cfg.runtime());
+  cfg.mutable_runtime()->set_num_actors(num_actors);
+  const std::string& dir = options.run_dir;
+  if (Status s = MakeDirs(dir + "/logs"); !s.ok()) return fail(2, s.message());
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(cfg, &text);
+  const std::string cfg_path = dir + "/config.textproto";
+  if (Status s = WriteFileAtomic(cfg_path, text); !s.ok()) return fail(2, s.message());
+
+  const std::string bin = options.bin_dir.empty() ? SelfDir() : options.bin_dir;
+  for (const char* exe : {"rgmt-coordinator", "rgmt-learner", "rgmt-actor"}) {
+    if (::access((bin + "/" + exe).c_str(), X_OK) != 0) {
+      return fail(2, bin + "/" + exe + " is missing or not executable (build the project, or pass --bin-dir)");
+    }
+  }
+  // The iteration the run starts from, for "update i/target".
+  int64_t start_iteration = 0;
+  if (options.resume && std::filesystem::exists(dir + "/run.db")) {
+    if (auto db = store::RunDb::Open(dir + "/run.db", store::Mode::kReadOnly); db.ok()) {
+      if (auto last = (*db)->LastIteration(); last.ok() && last->has_value()) start_iteration = (*last)->iteration;
+    }
+  }
+  const int64_t target = options.iterations >= 0 ? start_iteration + options.iterations : cfg.ppo().max_iterations();
+
+  std::vector<Child> children;
+  pid_t pgid = 0;
+  auto start = [&](const std::string& name, const std::string& exe, std::vector<std::string> args, bool is_actor,
+                   const std::string& log_name) -> Status {
+    Child c;
+    c.name = name;
+    c.is_actor = is_actor;
+    c.log_path = dir + "/logs/" + log_name + ".log";
+    args.insert(args.begin(), {"--config", cfg_path});
+    RGMT_ASSIGN_OR_RETURN(c.pid, Spawn(bin + "/" + exe, args, c.log_path, pgid));
+    if (pgid == 0) pgid = c.pid;
+    c.running = true;
+    children.push_back(c);
+    return OkStatus();
+  };
+  auto signal_all = [&](int sig, bool actors_and_coordinator_only) {
+    for (const Child& c : children) {
+      if (c.running && (!actors_and_coordinator_only || c.name != "learner")) ::kill(c.pid, sig);
+    }
+  };
+  auto reap = [&]() {
+    std::vector<Child*> exited;
+    for (Child& c : children) {
+      if (!c.running) continue;
+      int status = 0;
+      if (::waitpid(c.pid, &status, WNOHANG) == c.pid) {
+        c.running = false;
+        c.status = status;
+        exited.push_back(&c);
+      }
+    }
+    return exited;
+  };
+  auto any_running = [&]() {
+    for (const Child& c : children) {
+      if (c.running) return true;
+    }
+    return false;
+  };
+  // Waits up to `seconds` for every child to exit; then `sig` to those left.
+  auto wait_all = [&](double seconds, int sig) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(seconds);
+    while (any_running() && Clock::now() < deadline) {
+      reap();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (any_running()) signal_all(sig, false);
+  };
+
+  Status started = start("coordinator", "rgmt-coordinator", {"--run-dir", dir}, false, "coordinator");
+  std::vector<std::string> largs = {"--run-dir", dir, "--quiet"};
+  if (options.iterations >= 0) largs.insert(largs.end(), {"--iterations", std::to_string(options.iterations)});
+  if (!options.from_checkpoint.empty()) largs.insert(largs.end(), {"--from", options.from_checkpoint});
+  if (options.resume) largs.push_back("--resume");
+  if (options.inspect_update >= 0) largs.insert(largs.end(), {"--inspect-update", std::to_string(options.inspect_update)});
+  if (started.ok()) started = start("learner", "rgmt-learner", largs, false, "learner");
+  for (int a = 0; started.ok() && a < num_actors; ++a) {
+    started = start("actor " + std::to_string(a), "rgmt-actor", {"--actor-id", std::to_string(a)}, true,
+                    "actor_" + std::to_string(a));
+  }
+  if (!started.ok()) {
+    signal_all(SIGTERM, false);
+    wait_all(10, SIGKILL);
+    wait_all(5, SIGKILL);
+    return fail(1, started.message());
+  }
+  RGMT_LOG(INFO) << "started coordinator, learner and " << num_actors << " actor(s); logs in " << dir << "/logs";
+
+  std::unique_ptr<store::RunDb> db;
+  int64_t shown_iteration = -1;
+  std::string line;
+  auto refresh = [&](bool final) {
+    if (!db && std::filesystem::exists(dir + "/run.db")) {
+      if (auto d = store::RunDb::Open(dir + "/run.db", store::Mode::kReadOnly); d.ok()) db = std::move(*d);
+    }
+    if (!db) return;
+    auto last = db->LastIteration();
+    auto actors = db->ListActors();
+    if (!last.ok() || !actors.ok()) return;
+    int alive = 0;
+    for (const store::ActorRow& a : *actors) alive += a.state == store::ActorState::kAlive;
+    std::string l;
+    if (last->has_value()) {
+      const store::IterationRow& it = **last;
+      result.last_iteration = it.iteration;
+      auto opt = [](const std::optional<double>& v, const char* fmt) { return v ? Fmt(fmt, *v) : std::string("-"); };
+      l = "update " + std::to_string(it.iteration) + "/" + std::to_string(target) + " | " +
+          opt(it.samples_per_s, "%.0f") + " samples/s | success " + opt(it.success_rate, "%.2f") + " | rho_bar " +
+          opt(it.rho_bar, "%.3f") + " | lambda_con " + opt(it.lambda_con, "%.2f");
+    } else {
+      l = "starting";
+    }
+    l += " | actors " + std::to_string(alive) + "/" + std::to_string(num_actors) + " alive";
+    const int64_t now_it = last->has_value() ? (**last).iteration : 0;
+    if (options.progress && (l != line || final) && (now_it != shown_iteration || final || line.empty())) {
+      options.progress(l, final);
+      shown_iteration = now_it;
+    }
+    line = l;
+  };
+
+  bool stopping = false;
+  bool failed = false;
+  std::string first_failure;
+  while (any_running()) {
+    if (!stopping && options.stop != nullptr && options.stop->load()) {
+      stopping = true;
+      RGMT_LOG(INFO) << "stopping: the learner checkpoints and ends the run";
+      for (const Child& c : children) {
+        if (c.running && c.name == "learner") ::kill(c.pid, SIGTERM);
+      }
+    }
+    for (Child* c : reap()) {
+      if (c->name == "learner") {
+        if (!Clean(c->status)) {
+          failed = true;
+          const bool bad_input = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2;
+          if (first_failure.empty()) {
+            first_failure = "rgmt-learner " + Describe(c->status) + "; " + c->log_path + ":\n" + Tail(c->log_path, 6);
+          }
+          if (bad_input && result.last_iteration == 0) result.exit_code = 2;
+          signal_all(SIGTERM, false);
+        }
+        // Done (or dead): the others follow its STOP; then they are told.
+        wait_all(15, SIGTERM);
+        wait_all(5, SIGKILL);
+      } else if (c->is_actor) {
+        if (!Clean(c->status)) {
+          ++result.actors_died;
+          failed = true;
+          RGMT_LOG(WARNING) << c->name << " died (" << Describe(c->status) << "); the run goes on without it; see "
+                            << c->log_path;
+          if (first_failure.empty()) first_failure = "rgmt-" + c->name + " " + Describe(c->status) + "; see " + c->log_path;
+        }
+      } else {
+        // The coordinator exits on its own only after the learner's STOP.
+        bool learner_running = false;
+        for (const Child& o : children) learner_running |= o.name == "learner" && o.running;
+        if (!Clean(c->status) || learner_running) {
+          failed = true;
+          if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2 && result.last_iteration == 0) result.exit_code = 2;
+          if (first_failure.empty()) {
+            first_failure = "rgmt-coordinator " + Describe(c->status) + "; " + c->log_path + ":\n" + Tail(c->log_path, 6);
+          }
+          signal_all(SIGTERM, false);
+          wait_all(60, SIGKILL);
+          wait_all(5, SIGKILL);
+        }
+      }
+    }
+    refresh(false);
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  refresh(true);
+
+  // Shared-memory files our children left (a killed child leaves its segments behind).
+  std::vector<pid_t> pids;
+  for (const Child& c : children) pids.push_back(c.pid);
+  bus::ShmCleanupOptions so;
+  so.only_pids = pids;
+  so.min_age_s = 0;
+  if (auto r = bus::RemoveLeftoverShmFiles(so); r.ok() && !r->removed.empty()) {
+    RGMT_LOG(INFO) << "removed " << r->removed.size() << " shared-memory files of this run's processes";
+  }
+  bus::ShmCleanupOptions segs;
+  segs.name_prefix = "fastrtps_";
+  (void)bus::RemoveLeftoverShmFiles(segs);
+
+  if (failed) {
+    if (result.exit_code == 0) result.exit_code = 1;
+    result.message = first_failure;
+  }
+  return result;
+}
+
+}  // namespace rgmt::deploy

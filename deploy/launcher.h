@@ -1,0 +1,50 @@
+// `rgmt train` on one machine as processes (DESIGN.md section 2): starts rgmt-coordinator,
+// rgmt-learner and N rgmt-actor processes (the binaries beside `rgmt`), each logging to
+// RUN/logs/<name>.log, and shows a live progress line read from RUN/run.db (iteration,
+// samples/s, success rate, rho_bar, lambda_con, actors alive).
+//
+// Lifetime: the learner ends the run (it publishes STOP; the others exit by themselves). A
+// stop request (Ctrl-C) sends SIGTERM to the learner first, which checkpoints and ends the
+// run. A learner or coordinator that dies stops everything; an actor that dies is reported
+// and the run goes on with the others (the coordinator marks it lost), but the launcher's
+// exit code is then 1. Children are in their own process group, get SIGTERM if the launcher
+// dies (PR_SET_PDEATHSIG), and the shared-memory files they leave are removed at the end.
+#ifndef RGMT_DEPLOY_LAUNCHER_H_
+#define RGMT_DEPLOY_LAUNCHER_H_
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+#include "common/util/status.h"
+#include "proto/config.pb.h"
+
+namespace rgmt::deploy {
+
+struct LaunchOptions {
+  config::RunConfig config;     // the run (validated); runtime.num_actors is set from num_actors
+  std::string run_dir;
+  int num_actors = 0;           // 0: one per core
+  int64_t iterations = -1;      // as rgmt-learner --iterations
+  std::string from_checkpoint;  // Stage II pi_base
+  bool resume = false;
+  int64_t inspect_update = -1;
+  std::string bin_dir;          // where the process binaries are; "" = beside this executable
+  const std::atomic<bool>* stop = nullptr;
+  // The progress line (redrawn in place on a terminal, one line per update otherwise).
+  std::function<void(const std::string& line, bool final)> progress;
+};
+
+struct LaunchResult {
+  int exit_code = 0;            // 0 done; 1 a process died or failed; 2 bad input at start-up
+  int64_t last_iteration = 0;   // from run.db
+  int actors_died = 0;
+  std::string message;          // what went wrong, for stderr
+};
+
+// Runs the whole training; returns when every child has exited.
+LaunchResult LaunchLocal(const LaunchOptions& options);
+
+}  // namespace rgmt::deploy
+
+#endif  // RGMT_DEPLOY_LAUNCHER_H_
