@@ -169,17 +169,17 @@ StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions&
   const uint32_t crc = m.library_crc;
   using bus::QosKind;
   RGMT_ASSIGN_OR_RETURN(m.weights_in, Inbox<wire::PolicyWeights>::Create(
-                                          *bus, protocol::kWeightsTopic, QosKind::kLatestState, 1,
+                                          *bus, protocol::kWeightsTopic, QosKind::kLatestState, 4,
                                           [num_params](const wire::PolicyWeights& w) {
                                             return protocol::CheckWeights(w, num_params);
                                           }));
   RGMT_ASSIGN_OR_RETURN(m.table_in, Inbox<wire::SamplingTable>::Create(
-                                        *bus, protocol::kSamplingTopic, QosKind::kLatestState, 1,
+                                        *bus, protocol::kSamplingTopic, QosKind::kLatestState, 4,
                                         [num_clips, crc](const wire::SamplingTable& t) {
                                           return protocol::CheckSamplingTable(t, num_clips, crc);
                                         }));
   RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControlTopic,
-                                                                      QosKind::kLatestState, 1,
+                                                                      QosKind::kLatestState, 4,
                                                                       protocol::CheckRunControl));
   RGMT_ASSIGN_OR_RETURN(m.chunk_out, bus::TypedPublisher<wire::TrajectoryChunk>::Create(
                                          *bus, protocol::kTrajectoryTopic, QosKind::kStream));
@@ -231,7 +231,10 @@ Status ActorService::Run() {
                      << (have_table || have_weights ? "" : "and ") << (have_weights ? "" : "the learner's weights");
     }
   }
+  // Queues hold a few messages (so a refused stranger cannot push a real one out): start
+  // from the newest.
   m.table_in->TakeLatest(&table);
+  m.weights_in->TakeLatest(&weights);
   built = table;
   std::vector<motion::ClipRef> acq, con;
   for (int32_t c : table.acquisition_clips()) acq.push_back(m.all_clips[c]);

@@ -88,7 +88,8 @@ struct CoordinatorService::Impl {
 
   protocol::LivenessTracker liveness{10.0};
   struct ActorInfo {
-    int64_t first_version = -1, last_version = -1;
+    int64_t first_version = -1, last_version = -1;  // of its episode reports
+    int64_t heartbeat_version = 0;                  // weights version its heartbeats carry
     store::ActorRow row;
     bool dirty = true;
   };
@@ -126,9 +127,12 @@ struct CoordinatorService::Impl {
       auto it = pending.begin();
       const int64_t v = it->first;
       bool complete = true;
+      // Expected: live actors that run (or, before their first report, will run) version v
+      // or an older one. An actor that joined at a later version is not waited for.
       for (const auto& [id, info] : actors) {
-        if (!liveness.alive(id) || info.first_version > v || info.first_version < 0) continue;
-        if (info.last_version < v) complete = false;
+        if (!liveness.alive(id)) continue;
+        const int64_t joined = info.first_version >= 0 ? info.first_version : info.heartbeat_version;
+        if (joined <= v && info.last_version < v) complete = false;
       }
       if (!complete) break;
       for (const auto& [id, r] : it->second) Fold(r);
@@ -262,7 +266,7 @@ StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(const C
                                                                          QosKind::kBestEffort, 1024,
                                                                          protocol::CheckHeartbeat));
   RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControlTopic,
-                                                                      QosKind::kLatestState, 1,
+                                                                      QosKind::kLatestState, 4,
                                                                       protocol::CheckRunControl));
   RGMT_ASSIGN_OR_RETURN(m.table_out, bus::TypedPublisher<wire::SamplingTable>::Create(*bus, protocol::kSamplingTopic,
                                                                                       QosKind::kLatestState));
@@ -307,6 +311,7 @@ Status CoordinatorService::Run() {
                            " consolidation:" + std::to_string(h.num_consolidation());
       a.row.last_heartbeat = h.header().wall_time();
       a.row.policy_version = h.policy_version();
+      a.heartbeat_version = h.policy_version();
       a.row.state = h.state() == wire::Heartbeat::STOPPING ? store::ActorState::kStopped : store::ActorState::kAlive;
       a.dirty = true;
     }
