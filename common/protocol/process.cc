@@ -71,10 +71,7 @@ int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flag
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   const Status s = body(*cfg, bus->get(), &g_stop);
-  if (!s.ok()) {
-    std::cerr << name << ": " << s.message() << "\n";
-    RGMT_LOG(ERROR) << name << ": " << s.message();
-  }
+  if (!s.ok()) std::cerr << name << ": " << s.message() << "\n";
   return ExitCodeFor(s);
 }
 

@@ -5,3 +5,8 @@ target_compile_definitions(trainer_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_
 rgmt_test(stats_cli_test SOURCES stats_cli_test.cc LIBS rgmt::deploy)
 target_compile_definitions(stats_cli_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(stats_cli_test rgmt)
+# Real processes over Fast DDS shared memory; serial: they sweep /dev/shm and load the CPUs.
+rgmt_test(runtime_test SOURCES runtime_test.cc ${CMAKE_SOURCE_DIR}/tests/common/bus/bus_test_util.cc
+          LIBS rgmt::deploy rgmt::bus SERIAL)
+target_compile_definitions(runtime_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(runtime_test rgmt rgmt-actor rgmt-coordinator rgmt-learner)

@@ -1,0 +1,293 @@
+// Process-level tests of the distributed runtime: the real rgmt / rgmt-coordinator /
+// rgmt-learner / rgmt-actor binaries over Fast DDS shared memory, on a DDS domain of this
+// test process, each run with its own run id. Every child is in its own process group,
+// killed with it when the test ends (and by the kernel if the test dies).
+#include <signal.h>
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <functional>
+#include <thread>
+
+#include "common/bus/make_bus.h"
+#include "common/bus/shm_cleanup.h"
+#include "common/config/config.h"
+#include "common/nn/weights_io.h"
+#include "common/protocol/protocol.h"
+#include "common/store/run_db.h"
+#include "common/util/files.h"
+#include "deploy/trainer.h"
+#include "tests/common/bus/bus_test_util.h"
+#include "tests/testing/testing.h"
+
+namespace rgmt::deploy {
+namespace {
+
+using bus::testing::ChildProcess;
+
+const std::string kConfig = std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto";
+
+// Small and quick: 4 envs per actor, horizon 8, fast liveness.
+std::vector<std::string> Sets(const std::string& run_id) {
+  return {"run_id=" + run_id,
+          "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
+          "runtime.transport=SHM",
+          "runtime.envs_per_actor=4",
+          "ppo.horizon=8",
+          "runtime.threads=1",
+          "runtime.heartbeat_period_s=0.25",
+          "runtime.actor_timeout_s=2",
+          "runtime.sampling_publish_period_s=0.25",
+          "runtime.checkpoint_every=2"};
+}
+
+std::vector<std::string> Command(const std::string& binary, const std::string& run_id,
+                                 const std::vector<std::string>& args) {
+  // `rgmt train`: the subcommand comes first.
+  std::vector<std::string> argv = {testing::BinPath(binary)};
+  if (binary == "rgmt") argv.push_back("train");
+  argv.insert(argv.end(), {"--config", kConfig});
+  for (const std::string& s : Sets(run_id)) argv.insert(argv.end(), {"--set", s});
+  argv.insert(argv.end(), args.begin(), args.end());
+  return argv;
+}
+
+double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+// Polls `pred` on a read-only handle of RUN/run.db until it holds or `timeout_s` passes.
+bool WaitForDb(const std::string& db_path, double timeout_s, const std::function<bool(store::RunDb&)>& pred) {
+  const double deadline = Now() + timeout_s;
+  std::unique_ptr<store::RunDb> db;
+  while (Now() < deadline) {
+    if (!db && std::filesystem::exists(db_path)) {
+      if (auto d = store::RunDb::Open(db_path, store::Mode::kReadOnly); d.ok()) db = std::move(*d);
+    }
+    if (db && pred(*db)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return false;
+}
+
+int64_t LastIteration(store::RunDb& db) {
+  auto last = db.LastIteration();
+  return last.ok() && last->has_value() ? (**last).iteration : 0;
+}
+
+std::optional<store::ActorRow> ActorRow(store::RunDb& db, int id) {
+  auto actors = db.ListActors();
+  if (!actors.ok()) return std::nullopt;
+  for (const store::ActorRow& a : *actors) {
+    if (a.actor_id == std::to_string(id)) return a;
+  }
+  return std::nullopt;
+}
+
+Eigen::VectorXf ActorParams(const std::string& checkpoint) {
+  StatusOr<nn::WeightsFile> f = nn::ReadWeightsFile(checkpoint);
+  EXPECT_TRUE(f.ok()) << f.status().message();
+  if (!f.ok() || f->FindBlock("actor") == nullptr) return {};
+  return f->FindBlock("actor")->data;
+}
+
+class RuntimeTest : public ::testing::Test {
+ protected:
+  void TearDown() override {
+    // Segments our killed children left (their lock files are free once they are dead).
+    bus::ShmCleanupOptions o;
+    o.name_prefix = "fastrtps_";
+    (void)bus::RemoveLeftoverShmFiles(o);
+  }
+};
+
+// `rgmt train` with 2 actors completes K updates; the database holds bins, iterations and
+// both actors; no child outlives the launcher.
+TEST_F(RuntimeTest, LauncherRunsCoordinatorLearnerAndTwoActorsToKUpdates) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("launch");
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "2", "--iterations", "4", "--run-dir", dir.path()})));
+  ASSERT_EQ(train.Wait(240), 0);
+  auto db = store::RunDb::Open(dir.File("run.db"), store::Mode::kReadOnly).value();
+  const std::vector<store::IterationRow> its = db->ListIterations().value();
+  ASSERT_EQ(its.size(), 4u);
+  EXPECT_EQ(its.back().iteration, 4);
+  for (const store::IterationRow& it : its) EXPECT_EQ(it.samples, 2 * 4 * 8) << "two actors' chunks per batch";
+  const std::vector<store::BinRow> bins = db->ListBins("acquisition").value();
+  ASSERT_GE(bins.size(), 5u);
+  double p = 0;
+  for (const store::BinRow& b : bins) p += b.probability;
+  EXPECT_NEAR(p, 1.0, 1e-9);
+  const std::vector<store::ActorRow> actors = db->ListActors().value();
+  ASSERT_EQ(actors.size(), 2u);
+  for (const store::ActorRow& a : actors) {
+    EXPECT_EQ(a.envs, 4);
+    EXPECT_EQ(a.role_summary, "acquisition:4 consolidation:0");
+    EXPECT_NE(a.state, store::ActorState::kLost);
+    EXPECT_NE(::kill(static_cast<pid_t>(a.pid), 0), 0) << "actor " << a.actor_id << " outlived the launcher";
+  }
+  for (const char* log : {"coordinator", "learner", "actor_0", "actor_1"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir.File(std::string("logs/") + log + ".log"))) << log;
+  }
+  EXPECT_EQ(ActorParams(dir.File("checkpoints/latest.rgmtw")).size() > 0, true);
+}
+
+// Sync mode, one actor, fixed seeds: the DDS processes give the in-process trainer's weights,
+// bit for bit, even with a stranger publishing on the run's topics meanwhile (its messages,
+// of another run id, are refused and counted).
+TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId) {
+  const std::string run = bus::testing::UniqueRunId("determinism");
+  testing::TempDir dds_dir, local_dir;
+  ChildProcess train;
+  ASSERT_TRUE(
+      train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", "3", "--run-dir", dds_dir.path()})));
+
+  // The stranger: same topics, another run id in its headers.
+  std::vector<std::string> sets = Sets(run);
+  config::RunConfig cfg = config::LoadRunConfig(kConfig, sets).value();
+  auto bus = bus::MakeBus(cfg.runtime(), run).value();
+  auto weights = bus::TypedPublisher<wire::PolicyWeights>::Create(*bus, protocol::kWeightsTopic,
+                                                                  bus::QosKind::kLatestState).value();
+  auto chunks = bus::TypedPublisher<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectoryTopic,
+                                                                   bus::QosKind::kStream).value();
+  auto heartbeats = bus::TypedSubscriber<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
+                                                                  bus::QosKind::kBestEffort, 64).value();
+  protocol::HeaderStamper stranger("another-run", "stranger");
+  wire::Heartbeat h;
+  ASSERT_TRUE(heartbeats->Take(bus::Duration(60), &h)) << "no actor came up";
+  int64_t actor_refused = 0;
+  for (int i = 0; i < 3; ++i) {
+    wire::PolicyWeights w;
+    stranger.Stamp(protocol::kWeightsTopic, w.mutable_header());
+    w.set_version(1000 + i);
+    w.set_num_params(0);
+    ASSERT_TRUE(weights->Publish(w, bus::Duration(1)).ok());
+    wire::TrajectoryChunk c;
+    stranger.Stamp(protocol::kTrajectoryTopic, c.mutable_header());
+    c.set_num_envs(1);
+    ASSERT_TRUE(chunks->Publish(c, bus::Duration(1)).ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  while (heartbeats->Take(bus::Duration(1.0), &h)) actor_refused = std::max<int64_t>(actor_refused, h.refused());
+  ASSERT_EQ(train.Wait(240), 0);
+  EXPECT_GE(actor_refused, 1) << "the actor did not count the stranger's weights";
+  StatusOr<std::string> csv = ReadFile(dds_dir.File("metrics.csv"));
+  ASSERT_TRUE(csv.ok());
+  // The learner's count of refused chunks, in the last row of metrics.csv.
+  std::vector<std::string> lines;
+  for (size_t b = 0, e; b < csv->size(); b = e + 1) {
+    e = csv->find('\n', b);
+    if (e == std::string::npos) e = csv->size();
+    if (e > b) lines.push_back(csv->substr(b, e - b));
+  }
+  ASSERT_GE(lines.size(), 2u);
+  auto split = [](const std::string& line) {
+    std::vector<std::string> out;
+    for (size_t b = 0, e; b <= line.size(); b = e + 1) {
+      e = line.find(',', b);
+      if (e == std::string::npos) e = line.size();
+      out.push_back(line.substr(b, e - b));
+    }
+    return out;
+  };
+  const std::vector<std::string> header = split(lines.front()), last = split(lines.back());
+  const auto col = std::find(header.begin(), header.end(), "runtime/refused_chunks");
+  ASSERT_NE(col, header.end());
+  EXPECT_GE(std::stod(last[static_cast<size_t>(col - header.begin())]), 1.0) << "the stranger's chunks were not refused";
+
+  cfg.mutable_runtime()->set_num_actors(1);
+  TrainOptions o;
+  o.config = cfg;
+  o.run_dir = local_dir.path();
+  o.iterations = 3;
+  ASSERT_TRUE(TrainInProcess(o).ok());
+  const Eigen::VectorXf a = ActorParams(dds_dir.File("checkpoints/latest.rgmtw"));
+  const Eigen::VectorXf b = ActorParams(local_dir.File("checkpoints/latest.rgmtw"));
+  ASSERT_GT(a.size(), 0);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "the weights differ after 3 updates";
+  const Eigen::VectorXf init = ActorParams(dds_dir.File("checkpoints/ckpt_000002.rgmtw"));
+  EXPECT_GT((a - init).cwiseAbs().maxCoeff(), 0.0f) << "update 3 changed nothing";
+}
+
+// Coordinator, learner and 2 actors as separate processes: a SIGKILLed actor is marked lost
+// and the run goes on; restarted, it rejoins with the current weights; a SIGKILLed learner,
+// restarted with --resume, continues from its last checkpoint; SIGTERM ends the run cleanly.
+TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("faults");
+  const std::string db_path = dir.File("run.db");
+  const std::vector<std::string> run_dir = {"--run-dir", dir.path()};
+  ChildProcess coordinator, learner, actor0, actor1;
+  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, run_dir)));
+  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, {"--run-dir", dir.path(), "--iterations", "100000", "--quiet"})));
+  ASSERT_TRUE(actor0.Start(Command("rgmt-actor", run, {"--actor-id", "0"})));
+  ASSERT_TRUE(actor1.Start(Command("rgmt-actor", run, {"--actor-id", "1"})));
+  ASSERT_TRUE(WaitForDb(db_path, 120, [](store::RunDb& db) { return LastIteration(db) >= 3; })) << "no progress";
+
+  actor1.Kill();
+  ASSERT_TRUE(WaitForDb(db_path, 30, [](store::RunDb& db) {
+    auto a = ActorRow(db, 1);
+    return a && a->state == store::ActorState::kLost;
+  })) << "the killed actor was not marked lost";
+  int64_t after_loss = 0;
+  ASSERT_TRUE(WaitForDb(db_path, 5, [&](store::RunDb& db) { return (after_loss = LastIteration(db)) > 0; }));
+  ASSERT_TRUE(WaitForDb(db_path, 60, [&](store::RunDb& db) {
+    auto last = db.LastIteration();
+    return last.ok() && last->has_value() && (**last).iteration >= after_loss + 3 && (**last).samples == 4 * 8;
+  })) << "the run did not go on with one actor";
+
+  ChildProcess actor1_again;
+  ASSERT_TRUE(actor1_again.Start(Command("rgmt-actor", run, {"--actor-id", "1"})));
+  int64_t at_rejoin = 0;
+  ASSERT_TRUE(WaitForDb(db_path, 5, [&](store::RunDb& db) { return (at_rejoin = LastIteration(db)) > 0; }));
+  ASSERT_TRUE(WaitForDb(db_path, 60, [&](store::RunDb& db) {
+    auto a = ActorRow(db, 1);
+    auto last = db.LastIteration();
+    return a && a->state == store::ActorState::kAlive && a->policy_version >= at_rejoin && last.ok() &&
+           last->has_value() && (**last).samples == 2 * 4 * 8;
+  })) << "the restarted actor did not rejoin with the current weights";
+
+  // The learner dies; its last checkpoint is even (checkpoint_every=2).
+  learner.Kill();
+  const double killed_at = protocol::UnixTime();
+  StatusOr<nn::WeightsFile> ckpt = nn::ReadWeightsFile(dir.File("checkpoints/latest.rgmtw"));
+  ASSERT_TRUE(ckpt.ok()) << ckpt.status().message();
+  const int64_t resumed_from = ckpt->GetInt("learner.version").value_or(-1);
+  ASSERT_GE(resumed_from, 2);
+  ChildProcess learner_again;
+  ASSERT_TRUE(learner_again.Start(
+      Command("rgmt-learner", run, {"--run-dir", dir.path(), "--iterations", "3", "--resume", "--quiet"})));
+  // --iterations 3 from the checkpoint: the learner ends the run at resumed_from + 3.
+  ASSERT_EQ(learner_again.Wait(120), 0);
+  EXPECT_EQ(coordinator.Wait(30), 0);
+  EXPECT_EQ(actor0.Wait(30), 0);
+  EXPECT_EQ(actor1_again.Wait(30), 0);
+  auto db = store::RunDb::Open(db_path, store::Mode::kReadOnly).value();
+  const std::vector<store::IterationRow> its = db->ListIterations().value();
+  ASSERT_FALSE(its.empty());
+  EXPECT_EQ(its.back().iteration, resumed_from + 3);
+  for (const store::IterationRow& it : its) {
+    if (it.iteration <= resumed_from) {
+      EXPECT_LT(it.wall_time, killed_at) << "iteration " << it.iteration << " was redone: not resumed";
+    } else {
+      EXPECT_GT(it.wall_time, killed_at) << "iteration " << it.iteration;
+    }
+  }
+}
+
+// Bad start-up input exits 2 with a message and leaves nothing running.
+TEST_F(RuntimeTest, StageTwoWithoutABaseIsRefusedAtStartUp) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("refuse");
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--stage", "2", "--actors", "1", "--run-dir", dir.path()})));
+  EXPECT_EQ(train.Wait(120), 2);
+  StatusOr<std::string> log = ReadFile(dir.File("logs/learner.log"));
+  ASSERT_TRUE(log.ok());
+  EXPECT_NE(log->find("give --from CKPT"), std::string::npos) << *log;
+}
+
+}  // namespace
+}  // namespace rgmt::deploy
