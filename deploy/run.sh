@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The main job on embedded defaults: installs what is missing, builds, and runs a small local
-# Stage I training on the shipped motions (deploy/configs/small.textproto, in-process), then
+# Stage I training on the shipped motions (deploy/configs/small.textproto: a coordinator, a
+# learner and 2 actor processes over Fast DDS shared memory), then
 # evaluates the result with the paper's metrics. Extra arguments go to `rgmt train`.
 #   RGMT_DEMO_ITERATIONS  updates to run (default 30; the config allows 200)
 #   RGMT_RUN_DIR          run folder (default runs/demo; an existing run is resumed)

@@ -1,4 +1,6 @@
 // rgmt-learner: the run's learner process (learner/learner_service.h).
+#include <cstdio>
+
 #include "common/protocol/process.h"
 #include "common/util/log.h"
 #include "learner/learner_service.h"
@@ -7,6 +9,7 @@ int main(int argc, char** argv) {
   std::string run_dir, from;
   int64_t iterations = -1, inspect = -1;
   bool resume = false, quiet = false;
+  double ingest_seconds = 0;
   rgmt::FlagParser flags("rgmt-learner --config FILE --run-dir RUN [--from CKPT] [--resume] [--set path=value]...",
                          "The run's learner: PPO with PACE and STAR on the actors' trajectory chunks; publishes\n"
                          "weights, writes checkpoints, TensorBoard / CSV metrics and the iterations table.\n"
@@ -17,6 +20,8 @@ int main(int argc, char** argv) {
   flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw when it exists");
   flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
   flags.AddBool("quiet", &quiet, "no progress lines");
+  flags.AddDouble("ingest-seconds", &ingest_seconds,
+                  "benchmark: only receive chunks for S seconds (no updates), print the ingest rate, end the run");
   return rgmt::protocol::ProcessMain(
       "rgmt-learner", argc, argv, flags,
       [&](const rgmt::config::RunConfig& cfg, rgmt::bus::Bus* bus, const std::atomic<bool>* stop) -> rgmt::Status {
@@ -29,7 +34,15 @@ int main(int argc, char** argv) {
         o.inspect_update = inspect;
         o.stop = stop;
         if (!quiet) o.progress = [](const std::string& line) { RGMT_LOG(INFO) << line; };
+        o.ingest_only = ingest_seconds > 0;
+        o.ingest_seconds = ingest_seconds;
         RGMT_ASSIGN_OR_RETURN(auto l, rgmt::learner::LearnerService::Create(o, bus));
-        return l->Run();
+        RGMT_RETURN_IF_ERROR(l->Run());
+        if (o.ingest_only) {
+          const rgmt::learner::IngestStats s = l->ingest();
+          std::printf("ingest chunks %lld bytes %lld samples %lld seconds %.3f\n", static_cast<long long>(s.chunks),
+                      static_cast<long long>(s.bytes), static_cast<long long>(s.samples), s.seconds);
+        }
+        return rgmt::OkStatus();
       });
 }

@@ -10,3 +10,7 @@ rgmt_test(runtime_test SOURCES runtime_test.cc ${CMAKE_SOURCE_DIR}/tests/common/
           LIBS rgmt::deploy rgmt::bus SERIAL)
 target_compile_definitions(runtime_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(runtime_test rgmt rgmt-actor rgmt-coordinator rgmt-learner)
+# The Slurm node script on loopback (UDP + discovery server on 127.0.0.1).
+add_test(NAME ClusterScript.LoopbackTwoNodes
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ClusterScript.LoopbackTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# One node's share of rgmt.sbatch (run by srun, one task per node). Node 0: discovery
+# server, coordinator, learner (the learner ends the run; then this node stops the others).
+# Other nodes: RGMT_ACTORS_PER_NODE actors with ids (node - 1) * per_node + k; they exit when
+# the learner ends the run.
+set -euo pipefail
+config="$1"; run_dir="$2"; shift 2
+bin="$RGMT_BIN"
+node="${SLURM_NODEID:?run under srun}"
+host="$(hostname -s)"
+common=(--config "$config" --set "runtime.num_actors=$RGMT_NUM_ACTORS")
+if [[ "$node" == 0 ]]; then
+  port="${RGMT_DISCOVERY_SERVER##*:}"
+  fastdds discovery -i 0 -l "${RGMT_DISCOVERY_LISTEN:-0.0.0.0}" -p "$port" > "$run_dir/logs/discovery.log" 2>&1 &
+  discovery=$!
+  "$bin/rgmt-coordinator" "${common[@]}" --run-dir "$run_dir" > "$run_dir/logs/coordinator.log" 2>&1 &
+  coordinator=$!
+  trap 'kill -TERM $coordinator $discovery 2>/dev/null || true' EXIT
+  status=0
+  "$bin/rgmt-learner" "${common[@]}" --run-dir "$run_dir" "$@" 2>&1 | tee -a "$run_dir/logs/learner.log" || status=$?
+  wait "$coordinator" || true
+  exit "$status"
+fi
+pids=()
+for ((k = 0; k < RGMT_ACTORS_PER_NODE; ++k)); do
+  id=$(( (node - 1) * RGMT_ACTORS_PER_NODE + k ))
+  "$bin/rgmt-actor" "${common[@]}" --actor-id "$id" > "$run_dir/logs/actor_${id}_${host}.log" 2>&1 &
+  pids+=($!)
+done
+trap 'kill -TERM "${pids[@]}" 2>/dev/null || true' TERM INT
+failed=0
+for p in "${pids[@]}"; do wait "$p" || failed=$((failed + 1)); done
+echo "rgmt: node $node ($host): ${#pids[@]} actors done, $failed failed"

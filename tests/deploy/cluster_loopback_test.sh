@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# deploy/cluster/node.sh as Slurm would run it, on loopback: "node 0" (discovery server,
+# coordinator, learner) and "node 1" (2 actors) over UDP with the Fast DDS Discovery Server,
+# everything pinned to 127.0.0.1. Passes when the learner ends the run after 3 updates, both
+# nodes exit 0 and the run database holds the 3 iterations and both actors.
+#   cluster_loopback_test.sh SOURCE_DIR BIN_DIR
+set -euo pipefail
+src="$1"; bin="$2"
+tmp="$(mktemp -d)"
+trap 'jobs -p | xargs -r kill -KILL 2>/dev/null || true; rm -rf "$tmp"' EXIT
+port=$(python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+export RGMT_BIN="$bin"
+export RGMT_TRANSPORT=UDP
+export RGMT_DISCOVERY_SERVER="127.0.0.1:$port"
+export RGMT_DISCOVERY_LISTEN=127.0.0.1
+export RGMT_DDS_LOCALHOST_ONLY=1
+export RGMT_DDS_DOMAIN=$(( 150 + $$ % 50 ))
+export RGMT_RUN_ID="cluster-$$"
+export RGMT_ACTORS_PER_NODE=2
+export RGMT_NUM_ACTORS=2
+config="$tmp/config.textproto"
+"$bin/rgmt" config show --config "$src/deploy/configs/small.textproto" --set ppo.horizon=8 \
+  --set runtime.envs_per_actor=4 --set runtime.actor_timeout_s=3 --set runtime.heartbeat_period_s=0.25 \
+  --set runtime.threads=1 > "$config"
+run="$tmp/run"
+mkdir -p "$run/logs"
+SLURM_NODEID=0 timeout 240 "$src/deploy/cluster/node.sh" "$config" "$run" --iterations 3 --quiet > "$tmp/node0.out" 2>&1 &
+head=$!
+SLURM_NODEID=1 timeout 240 "$src/deploy/cluster/node.sh" "$config" "$run" > "$tmp/node1.out" 2>&1 &
+actors=$!
+status=0
+wait "$head" || status=$?
+wait "$actors" || status=$?
+if [[ $status != 0 ]]; then
+  echo "a node failed ($status)"; cat "$tmp"/node*.out; tail -n 20 "$run"/logs/*.log; exit 1
+fi
+its=$("$bin/rgmt" stats iterations --db "$run/run.db" --format csv | tail -n +2 | wc -l)
+actors_seen=$("$bin/rgmt" stats actors --db "$run/run.db" --format csv | tail -n +2 | wc -l)
+echo "iterations $its, actors $actors_seen"
+grep -q "actors done, 0 failed" "$tmp/node1.out" || { cat "$tmp/node1.out"; exit 1; }
+[[ $its == 3 && $actors_seen == 2 ]]
