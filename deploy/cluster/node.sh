@@ -11,7 +11,10 @@ host="$(hostname -s)"
 common=(--config "$config" --set "runtime.num_actors=$RGMT_NUM_ACTORS")
 if [[ "$node" == 0 ]]; then
   port="${RGMT_DISCOVERY_SERVER##*:}"
-  fastdds discovery -i 0 -l "${RGMT_DISCOVERY_LISTEN:-0.0.0.0}" -p "$port" > "$run_dir/logs/discovery.log" 2>&1 &
+  # The server binary itself (`fastdds discovery` is a wrapper that would outlive a kill).
+  server="$(command -v fast-discovery-server || true)"
+  if [[ -n "$server" ]]; then server=("$server"); else server=(fastdds discovery); fi
+  "${server[@]}" -i 0 -l "${RGMT_DISCOVERY_LISTEN:-0.0.0.0}" -p "$port" > "$run_dir/logs/discovery.log" 2>&1 &
   discovery=$!
   "$bin/rgmt-coordinator" "${common[@]}" --run-dir "$run_dir" > "$run_dir/logs/coordinator.log" 2>&1 &
   coordinator=$!
@@ -19,6 +22,8 @@ if [[ "$node" == 0 ]]; then
   status=0
   "$bin/rgmt-learner" "${common[@]}" --run-dir "$run_dir" "$@" 2>&1 | tee -a "$run_dir/logs/learner.log" || status=$?
   wait "$coordinator" || true
+  kill -TERM "$discovery" 2>/dev/null || true
+  wait "$discovery" 2>/dev/null || true
   exit "$status"
 fi
 pids=()

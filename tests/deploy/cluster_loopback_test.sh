@@ -7,8 +7,8 @@
 set -euo pipefail
 src="$1"; bin="$2"
 tmp="$(mktemp -d)"
-trap 'jobs -p | xargs -r kill -KILL 2>/dev/null || true; rm -rf "$tmp"' EXIT
 port=$(python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+trap 'jobs -p | xargs -r kill -KILL 2>/dev/null || true; pkill -KILL -f "fast-discovery-server.*-p $port" || true; rm -rf "$tmp"' EXIT
 export RGMT_BIN="$bin"
 export RGMT_TRANSPORT=UDP
 export RGMT_DISCOVERY_SERVER="127.0.0.1:$port"
@@ -38,4 +38,5 @@ its=$("$bin/rgmt" stats iterations --db "$run/run.db" --format csv | tail -n +2 
 actors_seen=$("$bin/rgmt" stats actors --db "$run/run.db" --format csv | tail -n +2 | wc -l)
 echo "iterations $its, actors $actors_seen"
 grep -q "actors done, 0 failed" "$tmp/node1.out" || { cat "$tmp/node1.out"; exit 1; }
+if pgrep -f "fast-discovery-server.*-p $port" > /dev/null; then echo "the discovery server outlived the run"; exit 1; fi
 [[ $its == 3 && $actors_seen == 2 ]]
