@@ -88,14 +88,16 @@ struct CoordinatorService::Impl {
 
   protocol::LivenessTracker liveness{10.0};
   struct ActorInfo {
+    std::string sender;                             // the incarnation these versions are of
+    int64_t joined_at = 0;                          // learner version when it (re)started
     int64_t first_version = -1, last_version = -1;  // of its episode reports
-    int64_t heartbeat_version = 0;                  // weights version its heartbeats carry
     store::ActorRow row;
     bool dirty = true;
   };
   std::map<int, ActorInfo> actors;
   std::map<int64_t, std::map<int, wire::EpisodeReport>> pending;  // sync: version -> actor -> report
   int64_t through = -1;
+  int64_t learner_version = 0;  // from the learner's RunControl
   int64_t acquisition_episodes = 0;
   mutable std::mutex mu;
   CoordinatorCounters counters;
@@ -131,7 +133,7 @@ struct CoordinatorService::Impl {
       // or an older one. An actor that joined at a later version is not waited for.
       for (const auto& [id, info] : actors) {
         if (!liveness.alive(id)) continue;
-        const int64_t joined = info.first_version >= 0 ? info.first_version : info.heartbeat_version;
+        const int64_t joined = info.first_version >= 0 ? info.first_version : info.joined_at;
         if (joined <= v && info.last_version < v) complete = false;
       }
       if (!complete) break;
@@ -193,6 +195,15 @@ struct CoordinatorService::Impl {
       info.dirty = false;
     }
     return rows.empty() ? OkStatus() : db->UpsertActors(rows);
+  }
+
+  // A restarted actor (another sender) starts its versions afresh, and is expected from the
+  // learner's current version on (it will receive those weights).
+  void NewIncarnation(ActorInfo* a, const std::string& sender) {
+    if (a->sender == sender) return;
+    a->sender = sender;
+    a->joined_at = learner_version;
+    a->first_version = a->last_version = -1;
   }
 
   ActorInfo& Actor(int id) {
@@ -294,7 +305,10 @@ Status CoordinatorService::Run() {
   while (!stop) {
     if (m.options.stop != nullptr && m.options.stop->load()) break;
     wire::RunControl c;
-    if (m.control_in->TakeLatest(&c) && c.command() == wire::RunControl::STOP) stop = true;
+    if (m.control_in->TakeLatest(&c)) {
+      m.learner_version = c.learner_version();
+      if (c.command() == wire::RunControl::STOP) stop = true;
+    }
     const double now = protocol::SteadySeconds();
     bool changed = false;
     wire::Heartbeat h;
@@ -311,7 +325,7 @@ Status CoordinatorService::Run() {
                            " consolidation:" + std::to_string(h.num_consolidation());
       a.row.last_heartbeat = h.header().wall_time();
       a.row.policy_version = h.policy_version();
-      a.heartbeat_version = h.policy_version();
+      m.NewIncarnation(&a, h.header().sender());
       a.row.state = h.state() == wire::Heartbeat::STOPPING ? store::ActorState::kStopped : store::ActorState::kAlive;
       a.dirty = true;
     }
@@ -319,6 +333,7 @@ Status CoordinatorService::Run() {
     while (m.reports_in->Take(Seconds(0), &r)) {
       m.liveness.Seen(r.actor_id(), now);
       Impl::ActorInfo& a = m.Actor(r.actor_id());
+      m.NewIncarnation(&a, r.header().sender());
       if (a.first_version < 0) a.first_version = r.policy_version();
       a.last_version = std::max(a.last_version, r.policy_version());
       if (!sync || r.policy_version() <= m.through) {

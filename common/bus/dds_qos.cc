@@ -5,6 +5,7 @@
 #include <fastrtps/attributes/LibrarySettingsAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstdlib>
@@ -120,6 +121,22 @@ dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& o) {
   return q;
 }
 
+int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
+  // RTPS well-known ports: PB 7400, DG 250, PG 2, d1 10 (metatraffic unicast), d3 11 (user
+  // unicast); SHM names its port files after them.
+  constexpr int kMaxIds = 120;  // (DG - d1) / PG: beyond, ports run into the next domain's
+  for (int id = 0; id < kMaxIds; ++id) {
+    const int meta = 7400 + 250 * domain_id + 10 + 2 * id;
+    bool used = false;
+    for (int port : {meta, meta + 1}) {
+      struct stat st;
+      used = used || ::stat((shm_dir + "/fastrtps_port" + std::to_string(port)).c_str(), &st) == 0;
+    }
+    if (!used) return id;
+  }
+  return -1;
+}
+
 Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq) {
   pq->name("rgmt/" + o.run_id + "/pid" + std::to_string(::getpid()));
   auto& discovery = pq->wire_protocol().builtin.discovery_config;
@@ -127,6 +144,9 @@ Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq)
   discovery.leaseDuration_announcementperiod = Duration_t(o.lease_duration_s / 3.0);
   pq->transport().use_builtin_transports = false;
   if (o.transport == DdsTransport::kShm) {
+    if (const int id = FreshShmParticipantId(o.domain_id, "/dev/shm"); id >= 0) {
+      pq->wire_protocol().participant_id = id;
+    }
     auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
     shm->segment_size(static_cast<uint32_t>(o.shm_segment_bytes));
     shm->max_message_size(ShmMaxMessageSize(o));

@@ -29,6 +29,15 @@ uint32_t ShmMaxMessageSize(const DdsBusOptions& options);
 Status ParseDiscoveryServer(const std::string& address,
                             eprosima::fastdds::rtps::RemoteServerList_t* servers);
 
+// The lowest participant id of `domain_id` whose SHM port files are not in `shm_dir`, or -1.
+// Fast DDS 2.9.1 lacks the 2.9.2 fix for stale SHM ports (eProsima/Fast-DDS#3642): a
+// participant that takes over the id (so the port numbers) of a SIGKILLed one is never
+// reached by the live participants that still map the dead one's port. Its files stay while
+// they are mapped (the cleanup keeps them), so an id without files is one nobody remembers.
+// A race with a participant starting at the same moment is harmless: Fast DDS moves an
+// explicit id's ports on when they are taken.
+int FreshShmParticipantId(int domain_id, const std::string& shm_dir);
+
 // The participant QoS of `options` (validated): exactly one transport, the lease, and the
 // discovery server client settings for UDP.
 Status MakeParticipantQos(const DdsBusOptions& options,
