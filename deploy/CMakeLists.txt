@@ -1,17 +1,21 @@
 add_library(rgmt_deploy
   commands.cc
   config_command.cc
+  deploy_command.cc
   launcher.cc
   motion_command.cc
   pipeline_commands.cc
+  policy_runner.cc
+  reference_stream.cc
   stats_command.cc
   stratify.cc
+  stream_source.cc
   train_command.cc
   trainer.cc
 )
 add_library(rgmt::deploy ALIAS rgmt_deploy)
 target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::bus rgmt::config rgmt::coordinator rgmt::env rgmt::eval rgmt::learner rgmt::metrics
-                      rgmt::metrics_log rgmt::motion rgmt::nn rgmt::sim rgmt::store rgmt::util)
+                      rgmt::metrics_log rgmt::motion rgmt::protocol rgmt::nn rgmt::sim rgmt::store rgmt::util)
 
 add_executable(rgmt rgmt_main.cc)
 target_link_libraries(rgmt PRIVATE rgmt::deploy)

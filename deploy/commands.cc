@@ -15,6 +15,8 @@ const Subcommand kSubcommands[] = {
     {"train", TrainMain, "train a tracking policy (Stage I, or Stage II with --stage 2 --from CKPT)"},
     {"stratify", StratifyMain, "split clips into mastered / challenging sets with pi_base"},
     {"eval", EvalMain, "evaluate a checkpoint: success, MPJPE, d_vel, d_acc over seeds"},
+    {"deploy", DeployMain, "run a policy at 50 Hz against a motion or a live mocap stream (MuJoCo as the robot)"},
+    {"stream", StreamMain, "publish a motion file as a live mocap stream, with capture imperfections"},
     {"stats", StatsMain, "query a run's database (bins, clips, actors, iterations), live-safe"},
     {"motion", MotionMain, "import, inspect and generate G1 reference motions"},
     {"config", ConfigMain, "show the effective run config or check a config file"},

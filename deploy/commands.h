@@ -32,6 +32,10 @@ int TrainMain(const std::vector<std::string>& args);
 int StratifyMain(const std::vector<std::string>& args);
 int EvalMain(const std::vector<std::string>& args);
 
+// `rgmt deploy ...` and `rgmt stream ...` (deploy/deploy_command.cc).
+int DeployMain(const std::vector<std::string>& args);
+int StreamMain(const std::vector<std::string>& args);
+
 // `rgmt stats bins|clips|actors|iterations ...` (deploy/stats_command.cc).
 int StatsMain(const std::vector<std::string>& args);
 

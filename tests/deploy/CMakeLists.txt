@@ -14,3 +14,10 @@ add_dependencies(runtime_test rgmt rgmt-actor rgmt-coordinator rgmt-learner)
 add_test(NAME ClusterScript.LoopbackTwoNodes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(ClusterScript.LoopbackTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+rgmt_test(reference_stream_test SOURCES reference_stream_test.cc LIBS rgmt::deploy)
+rgmt_test(policy_runner_test SOURCES policy_runner_test.cc LIBS rgmt::deploy)
+target_compile_definitions(policy_runner_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+rgmt_test(deploy_cli_test SOURCES deploy_cli_test.cc ${CMAKE_SOURCE_DIR}/tests/common/bus/bus_test_util.cc
+          LIBS rgmt::deploy rgmt::nn SERIAL)
+target_compile_definitions(deploy_cli_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(deploy_cli_test rgmt)

@@ -1,0 +1,262 @@
+// `rgmt deploy` (deploy/policy_runner.h) and `rgmt stream` (deploy/stream_source.h).
+#include <csignal>
+#include <filesystem>
+#include <iostream>
+
+#include "common/bus/make_bus.h"
+#include "common/config/config.h"
+#include "common/motion/csv_reader.h"
+#include "common/motion/import.h"
+#include "common/motion/library.h"
+#include "common/motion/motion_view.h"
+#include "common/nn/network_io.h"
+#include "common/protocol/process.h"
+#include "common/protocol/protocol.h"
+#include "common/util/flags.h"
+#include "common/util/log.h"
+#include "deploy/commands.h"
+#include "deploy/policy_runner.h"
+#include "deploy/stream_source.h"
+
+namespace rgmt::deploy {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int sig) {
+  g_stop.store(true);
+  std::signal(sig, SIG_DFL);
+}
+
+int ExitFor(const Status& s) {
+  return s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kNotFound ||
+                 s.code() == StatusCode::kFailedPrecondition || s.code() == StatusCode::kDataLoss
+             ? kExitBadInput
+             : kExitFailure;
+}
+
+bool EndsWith(const std::string& s, const std::string& suffix) {
+  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
+// A fixed reference: one motion of a library (all its frames, or one clip), or a CSV file.
+StatusOr<motion::Motion> LoadMotion(const std::string& path, double csv_fps, int64_t index, const config::RunConfig& cfg) {
+  if (EndsWith(path, ".csv")) {
+    RGMT_ASSIGN_OR_RETURN(std::unique_ptr<motion::Importer> importer, motion::Importer::Create());
+    motion::ImportOptions io = motion::ImportOptions::FromConfig(cfg.motions(), csv_fps, "deploy");
+    return importer->ImportCsvFile(path, io);
+  }
+  RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib, motion::ReadLibrary(path));
+  if (index < 0 || index >= lib.motions_size()) {
+    return InvalidArgumentError(path + ": --motion-index (" + std::to_string(index) + ") must be in [0, " +
+                                std::to_string(lib.motions_size()) + ")");
+  }
+  return lib.motions(static_cast<int>(index));
+}
+
+}  // namespace
+
+int DeployMain(const std::vector<std::string>& args) {
+  std::string checkpoint, motion_path, config_path, format = "table";
+  std::vector<std::string> sets;
+  bool stream = false, no_realtime = false;
+  double duration = 0, fps = 30, start_timeout = 30;
+  int64_t motion_index = 0;
+  double added_latency_ms = 0;
+  FlagParser flags("rgmt deploy --checkpoint CKPT (--motion FILE | --stream) [--config C] [--set path=value]...",
+                   "Runs a trained policy at 50 Hz (PD at 500 Hz in MuJoCo, standing in for the robot)\n"
+                   "against a fixed reference (--motion: a .motionlib, or a G1 CSV at --fps) or a live\n"
+                   "mocap stream (--stream: topic rgmt/<run_id>/mocap, e.g. from `rgmt stream`). Prints\n"
+                   "the latency of observation building + inference (p50/p99/max), tracking error\n"
+                   "(MPJPE, d_vel, d_acc), whether the robot fell, and the stream's imperfections.\n"
+                   "Exit 0 when it ran (fallen or not), 2 on bad input, 1 on a runtime failure.");
+  flags.AddString("checkpoint", &checkpoint, "policy checkpoint (.rgmtw)", true);
+  flags.AddString("motion", &motion_path, "fixed reference: a motion library or a CSV");
+  flags.AddInt("motion-index", &motion_index, "which motion of the library (default 0)");
+  flags.AddDouble("fps", &fps, "frame rate of a CSV --motion (default 30)");
+  flags.AddBool("stream", &stream, "follow a live mocap stream instead");
+  flags.AddDouble("duration", &duration, "stop after S seconds (default: the motion's end; --stream: until Ctrl-C)");
+  flags.AddDouble("start-timeout", &start_timeout, "--stream: give up if no stream within S seconds (default 30)");
+  flags.AddBool("no-realtime", &no_realtime, "run as fast as possible instead of at 50 Hz");
+  flags.AddString("config", &config_path, "run config the policy was trained with (observation, control, deploy)");
+  flags.AddRepeated("set", &sets, "override one config field, e.g. --set deploy.lookahead_frames=5");
+  flags.AddString("format", &format, "table or json");
+  flags.AddDouble("added-latency-ms", &added_latency_ms, "testing: busy time added to each inference (trips the watchdog)");
+  if (auto rc = ParseOrExit(flags, args, "deploy")) return *rc;
+  if (stream == !motion_path.empty()) {
+    std::cerr << "rgmt deploy: give exactly one of --motion FILE and --stream\n";
+    return kExitBadInput;
+  }
+  if (format != "table" && format != "json") {
+    std::cerr << "rgmt deploy: --format (" << format << ") must be table or json\n";
+    return kExitBadInput;
+  }
+  std::vector<std::string> all = protocol::EnvironmentOverrides();
+  all.insert(all.end(), sets.begin(), sets.end());
+  StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, all);
+  if (!cfg.ok()) {
+    std::cerr << "rgmt deploy: " << cfg.status().message() << "\n";
+    return kExitBadInput;
+  }
+  StatusOr<std::unique_ptr<nn::Policy>> policy = nn::LoadPolicy(checkpoint);
+  if (!policy.ok()) {
+    std::cerr << "rgmt deploy: " << policy.status().message() << "\n";
+    return kExitBadInput;
+  }
+  if (Status fits = CheckPolicyFits(**policy, *cfg, checkpoint); !fits.ok()) {
+    std::cerr << "rgmt deploy: " << fits.message() << "\n";
+    return kExitBadInput;
+  }
+  const config::ControlConfig& control = cfg->env().control();
+  ReferenceOptions ro;
+  ro.dt = control.physics_dt_s() * control.decimation();
+  ro.half_window = cfg->env().observation().ref_half_window();
+  ro.lookahead_frames = cfg->deploy().lookahead_frames();
+  ro.stall_hold_s = cfg->deploy().stall_hold_s();
+  ro.stall_fade_s = cfg->deploy().stall_fade_s();
+  ReferenceBuffer ref(ro, stream);
+  RunnerOptions o;
+  o.config = *cfg;
+  o.realtime = !no_realtime;
+  o.duration_s = duration;
+  o.start_timeout_s = start_timeout;
+  o.added_latency_s = added_latency_ms * 1e-3;
+  o.stop = &g_stop;
+  o.progress = [](const std::string& line) { RGMT_LOG(INFO) << "deploy: " << line; };
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+
+  std::unique_ptr<bus::Bus> bus;
+  std::unique_ptr<protocol::Inbox<wire::MocapFrame>> inbox;
+  PollFn poll = [](ReferenceBuffer*, double) {};
+  if (stream) {
+    StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id());
+    if (!b.ok()) {
+      std::cerr << "rgmt deploy: bus: " << b.status().message() << "\n";
+      return ExitFor(b.status());
+    }
+    bus = std::move(*b);
+    auto in = protocol::Inbox<wire::MocapFrame>::Create(*bus, kMocapTopic, bus::QosKind::kStream, 1024,
+                                                        [](const wire::MocapFrame& f) -> Status {
+                                                          if (f.root_pos_size() != 3 || f.root_quat_size() != 4 ||
+                                                              f.joint_pos_size() != sim::kNumJoints) {
+                                                            return InvalidArgumentError("a mocap frame needs 3 + 4 + 29 values");
+                                                          }
+                                                          return OkStatus();
+                                                        });
+    if (!in.ok()) {
+      std::cerr << "rgmt deploy: " << in.status().message() << "\n";
+      return kExitFailure;
+    }
+    inbox = std::move(*in);
+    poll = [&inbox](ReferenceBuffer* buffer, double now) {
+      wire::MocapFrame f;
+      while (inbox->Take(bus::Duration(0), &f)) {
+        RefFrame r;
+        r.t = f.timestamp_s();
+        for (int c = 0; c < 3; ++c) r.root_pos[c] = f.root_pos(c);
+        for (int c = 0; c < 4; ++c) r.root_quat[c] = f.root_quat(c);
+        for (int j = 0; j < sim::kNumJoints; ++j) r.joints[j] = f.joint_pos(j);
+        buffer->Add(r, f.frame(), f.header().sender(), now);
+      }
+    };
+    RGMT_LOG(INFO) << "deploy: waiting for the mocap stream on " << bus::FullTopicName(cfg->run_id(), kMocapTopic);
+  } else {
+    StatusOr<motion::Motion> m = LoadMotion(motion_path, fps, motion_index, *cfg);
+    if (!m.ok()) {
+      std::cerr << "rgmt deploy: " << m.status().message() << "\n";
+      return ExitFor(m.status());
+    }
+    const motion::MotionView view(*m);
+    if (std::abs(view.fps() * ro.dt - 1.0) > 1e-6) {
+      std::cerr << "rgmt deploy: " << motion_path << " is at " << view.fps() << " Hz; the policy runs at "
+                << 1.0 / ro.dt << " Hz (import it at that rate)\n";
+      return kExitBadInput;
+    }
+    double qpos[sim::kNq];
+    for (int i = 0; i < view.num_frames(); ++i) {
+      view.Qpos(i, qpos);
+      RefFrame r;
+      r.t = i * ro.dt;
+      for (int c = 0; c < 3; ++c) r.root_pos[c] = qpos[c];
+      for (int c = 0; c < 4; ++c) r.root_quat[c] = qpos[3 + c];
+      for (int j = 0; j < sim::kNumJoints; ++j) r.joints[j] = qpos[7 + j];
+      ref.Add(r, static_cast<uint64_t>(i), "file", 0);
+    }
+  }
+  StatusOr<RunnerReport> rep = RunPolicy(o, **policy, &ref, poll);
+  if (!rep.ok()) {
+    std::cerr << "rgmt deploy: " << rep.status().message() << "\n";
+    return ExitFor(rep.status());
+  }
+  if (inbox) {
+    RunnerReport& r = *rep;
+    r.stream.malformed += static_cast<int64_t>(inbox->refusals().total());
+  }
+  std::cout << (format == "json" ? rep->Json() + "\n" : rep->Table());
+  return kExitOk;
+}
+
+int StreamMain(const std::vector<std::string>& args) {
+  std::string motion_path, config_path;
+  std::vector<std::string> sets;
+  StreamOptions o;
+  int64_t seed = 1, stop_after = -1;
+  bool loop = false, no_realtime = false;
+  FlagParser flags("rgmt stream --motion CSV [--fps F] [--rate HZ] [--jitter-ms J] [--drop P] [--root-drift M_PER_S] "
+                   "[--pose-noise RAD]",
+                   "Publishes a G1 motion CSV as a live mocap stream on rgmt/<run_id>/mocap (Fast DDS, the\n"
+                   "run config's transport and domain), in real time, with the imperfections of inertial\n"
+                   "capture: timing jitter, dropped frames, root drift, pose noise. `rgmt deploy --stream`\n"
+                   "follows it.");
+  flags.AddString("motion", &motion_path, "G1 motion CSV (root xyz, quat xyzw, 29 joints per row)", true);
+  flags.AddDouble("fps", &o.source_fps, "frame rate of the CSV (default 30)");
+  flags.AddDouble("rate", &o.rate_hz, "published frame rate (default: the CSV's)");
+  flags.AddDouble("jitter-ms", &o.jitter_ms, "each frame leaves up to J ms late (default 0)");
+  flags.AddDouble("drop", &o.drop, "probability of dropping a frame (default 0)");
+  flags.AddDouble("root-drift", &o.root_drift_m_per_s, "horizontal root drift, m/s (default 0)");
+  flags.AddDouble("pose-noise", &o.pose_noise_rad, "joint-angle noise std, rad (default 0)");
+  flags.AddInt("seed", &seed, "noise seed (default 1)");
+  flags.AddBool("loop", &loop, "start over at the end, forever");
+  flags.AddBool("no-realtime", &no_realtime, "send as fast as possible");
+  flags.AddInt("stop-after", &stop_after, "testing: die (no goodbye) after N frames");
+  flags.AddString("config", &config_path, "run config (run_id, runtime transport / domain)");
+  flags.AddRepeated("set", &sets, "override one config field");
+  if (auto rc = ParseOrExit(flags, args, "stream")) return *rc;
+  o.seed = static_cast<uint64_t>(seed);
+  o.loop = loop;
+  o.realtime = !no_realtime;
+  o.stop_after_frames = stop_after;
+  o.stop = &g_stop;
+  if (Status v = ValidateStreamOptions(o); !v.ok()) {
+    std::cerr << "rgmt stream: " << v.message() << "\n";
+    return kExitBadInput;
+  }
+  std::vector<std::string> all = protocol::EnvironmentOverrides();
+  all.insert(all.end(), sets.begin(), sets.end());
+  StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, all);
+  if (!cfg.ok()) {
+    std::cerr << "rgmt stream: " << cfg.status().message() << "\n";
+    return kExitBadInput;
+  }
+  StatusOr<motion::CsvMotion> csv = motion::ReadMotionCsv(motion_path);
+  if (!csv.ok()) {
+    std::cerr << "rgmt stream: " << csv.status().message() << "\n";
+    return kExitBadInput;
+  }
+  StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id());
+  if (!b.ok()) {
+    std::cerr << "rgmt stream: bus: " << b.status().message() << "\n";
+    return ExitFor(b.status());
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  StatusOr<StreamStats> st = RunStream(o, *csv, b->get());
+  if (!st.ok()) {
+    std::cerr << "rgmt stream: " << st.status().message() << "\n";
+    return ExitFor(st.status());
+  }
+  std::cout << "stream: " << st->frames << " frames, " << st->sent << " sent, " << st->dropped << " dropped\n";
+  return kExitOk;
+}
+
+}  // namespace rgmt::deploy
