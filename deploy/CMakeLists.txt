@@ -7,9 +7,12 @@ add_library(rgmt_deploy
   pipeline_commands.cc
   policy_runner.cc
   reference_stream.cc
+  report.cc
+  report_command.cc
   stats_command.cc
   stratify.cc
   stream_source.cc
+  svg.cc
   train_command.cc
   trainer.cc
 )

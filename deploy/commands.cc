@@ -17,6 +17,7 @@ const Subcommand kSubcommands[] = {
     {"eval", EvalMain, "evaluate a checkpoint: success, MPJPE, d_vel, d_acc over seeds"},
     {"deploy", DeployMain, "run a policy at 50 Hz against a motion or a live mocap stream (MuJoCo as the robot)"},
     {"stream", StreamMain, "publish a motion file as a live mocap stream, with capture imperfections"},
+    {"report", ReportMain, "one HTML page of runs: curves, results table, trade-off, error heatmap"},
     {"stats", StatsMain, "query a run's database (bins, clips, actors, iterations), live-safe"},
     {"motion", MotionMain, "import, inspect and generate G1 reference motions"},
     {"config", ConfigMain, "show the effective run config or check a config file"},

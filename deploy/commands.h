@@ -36,6 +36,9 @@ int EvalMain(const std::vector<std::string>& args);
 int DeployMain(const std::vector<std::string>& args);
 int StreamMain(const std::vector<std::string>& args);
 
+// `rgmt report RUN... -o report.html` (deploy/report_command.cc).
+int ReportMain(const std::vector<std::string>& args);
+
 // `rgmt stats bins|clips|actors|iterations ...` (deploy/stats_command.cc).
 int StatsMain(const std::vector<std::string>& args);
 

@@ -1,0 +1,251 @@
+#include "deploy/report.h"
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <functional>
+#include <map>
+
+#include "common/eval/evaluate.h"
+#include "common/metrics/metrics.h"
+#include "common/motion/library.h"
+#include "common/motion/motion_view.h"
+#include "common/nn/network_io.h"
+#include "common/store/run_db.h"
+#include "common/util/files.h"
+#include "deploy/svg.h"
+
+namespace rgmt::deploy {
+namespace {
+
+const double kNan = std::nan("");
+
+std::string F(double v, const char* fmt = "%.2f") {
+  if (!std::isfinite(v)) return "-";
+  char b[48];
+  std::snprintf(b, sizeof(b), fmt, v);
+  return b;
+}
+
+struct SetMetrics {
+  int clips = 0;
+  metrics::MeanStd success, mpjpe, dvel, dacc;
+};
+
+StatusOr<SetMetrics> Evaluate(const nn::Policy& policy, std::shared_ptr<const motion::MotionLibrary> library,
+                              const std::vector<motion::ClipRef>& clips, const eval::EvalOptions& eo) {
+  SetMetrics out;
+  out.clips = static_cast<int>(clips.size());
+  if (clips.empty()) return out;
+  RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs, eval::EvaluateClips(policy, library, clips, eo));
+  std::map<uint64_t, std::vector<metrics::RolloutMetrics>> by_seed;
+  for (const eval::RolloutResult& r : rs) by_seed[r.seed].push_back(r.metrics);
+  std::vector<double> s, m, v, a;
+  for (const auto& [seed, ms] : by_seed) {
+    const metrics::Summary sum = metrics::Summarize(ms);
+    s.push_back(sum.success_rate);
+    m.push_back(sum.mpjpe_mm);
+    v.push_back(sum.dvel_mm);
+    a.push_back(sum.dacc_mm);
+  }
+  out.success = metrics::MeanAndStd(s);
+  out.mpjpe = metrics::MeanAndStd(m);
+  out.dvel = metrics::MeanAndStd(v);
+  out.dacc = metrics::MeanAndStd(a);
+  return out;
+}
+
+std::string Cells(const SetMetrics& m) {
+  if (m.clips == 0) return "<td>-</td><td>-</td><td>-</td><td>-</td>";
+  auto pm = [](const metrics::MeanStd& x) { return F(x.mean) + " &plusmn; " + F(x.std); };
+  return "<td>" + F(m.success.mean) + "</td><td>" + pm(m.mpjpe) + "</td><td>" + pm(m.dvel) + "</td><td>" + pm(m.dacc) +
+         "</td>";
+}
+
+}  // namespace
+
+Status WriteReport(const ReportOptions& o) {
+  if (o.runs.empty() && o.checkpoints.empty()) return InvalidArgumentError("give at least one run folder");
+  if (o.out.empty()) return InvalidArgumentError("-o (the HTML file) is required");
+  const config::RunConfig& cfg = o.config;
+  std::vector<std::string> charts;
+
+  // 1. Curves from each run's iterations.
+  struct Curve {
+    std::string name;
+    std::vector<store::IterationRow> rows;
+  };
+  std::vector<Curve> curves;
+  std::string sets_db = o.sets_db;
+  for (const std::string& run : o.runs) {
+    const std::string db_path = run + "/run.db";
+    RGMT_ASSIGN_OR_RETURN(std::unique_ptr<store::RunDb> db, store::RunDb::Open(db_path, store::Mode::kReadOnly));
+    RGMT_ASSIGN_OR_RETURN(std::vector<store::IterationRow> rows, db->ListIterations());
+    curves.push_back({std::filesystem::path(run).filename().string(), std::move(rows)});
+    if (sets_db.empty()) {
+      RGMT_ASSIGN_OR_RETURN(std::vector<store::ClipRow> clips, db->ListClips());
+      for (const store::ClipRow& c : clips) {
+        if (c.set != store::ClipSet::kUnassigned) {
+          sets_db = db_path;
+          break;
+        }
+      }
+    }
+  }
+  struct Metric {
+    const char* title;
+    const char* unit;
+    std::function<double(const store::IterationRow&)> get;
+  };
+  const std::vector<Metric> metrics_list = {
+      {"Episode return", "return", [](const store::IterationRow& r) { return r.mean_return.value_or(kNan); }},
+      {"Episode length", "steps", [](const store::IterationRow& r) { return r.mean_episode_length.value_or(kNan); }},
+      {"KL divergence", "KL(old || new)", [](const store::IterationRow& r) { return r.kl; }},
+      {"Learning rate", "lr", [](const store::IterationRow& r) { return r.lr; }},
+      {"rho_bar (PACE progress)", "rho_bar", [](const store::IterationRow& r) { return r.rho_bar.value_or(kNan); }},
+      {"lambda_con (consolidation weight)", "lambda_con",
+       [](const store::IterationRow& r) { return r.lambda_con.value_or(kNan); }},
+  };
+  std::string curves_html;
+  for (const Metric& mt : metrics_list) {
+    std::vector<svg::Series> series;
+    for (const Curve& c : curves) {
+      svg::Series s{c.name, {}, {}};
+      for (const store::IterationRow& r : c.rows) {
+        s.x.push_back(static_cast<double>(r.iteration));
+        s.y.push_back(mt.get(r));
+      }
+      series.push_back(std::move(s));
+    }
+    curves_html += svg::LineChart(mt.title, "update", mt.unit, series);
+  }
+  std::string dyn_html, no_dyn;
+  for (const Curve& c : curves) {
+    svg::Series g{"generalist success", {}, {}}, sp{"specialist success", {}, {}};
+    int n = 0;
+    for (const store::IterationRow& r : c.rows) {
+      if (!r.generalist_success && !r.specialist_success) continue;
+      g.x.push_back(static_cast<double>(r.iteration));
+      g.y.push_back(r.generalist_success.value_or(kNan));
+      sp.x.push_back(static_cast<double>(r.iteration));
+      sp.y.push_back(r.specialist_success.value_or(kNan));
+      ++n;
+    }
+    if (n == 0) {
+      no_dyn += "<li>" + svg::Escape(c.name) + ": no evaluations during training (eval.every_updates)</li>";
+      continue;
+    }
+    dyn_html += svg::LineChart(c.name + ": generalist vs specialist success", "update", "success rate", {g, sp});
+  }
+
+  // 2. Evaluation of the checkpoints on the generalist / specialist sets.
+  RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib_value, motion::LoadConfiguredLibrary(cfg.motions()));
+  auto library = std::make_shared<const motion::MotionLibrary>(std::move(lib_value));
+  const std::vector<motion::ClipRef> all = motion::AllClips(*library);
+  std::vector<motion::ClipRef> generalist, specialist;
+  std::string sets_note = "the whole library (no stratification found)";
+  if (!sets_db.empty()) {
+    RGMT_ASSIGN_OR_RETURN(std::unique_ptr<store::RunDb> db, store::RunDb::Open(sets_db, store::Mode::kReadOnly));
+    RGMT_ASSIGN_OR_RETURN(std::vector<store::ClipRow> rows, db->ListClips());
+    for (const store::ClipRow& r : rows) {
+      if (r.id < 0 || r.id >= static_cast<int64_t>(all.size()) || all[r.id].num_frames < 2) continue;
+      if (r.set == store::ClipSet::kMastered) generalist.push_back(all[r.id]);
+      if (r.set == store::ClipSet::kChallenging) specialist.push_back(all[r.id]);
+    }
+    sets_note = "D_m / D_c of " + sets_db;
+  }
+  if (generalist.empty() && specialist.empty()) {
+    for (const motion::ClipRef& c : all) {
+      if (c.num_frames >= 2) generalist.push_back(c);
+    }
+  }
+  std::vector<std::pair<std::string, std::string>> ckpts = o.checkpoints;
+  if (ckpts.empty()) {
+    for (const std::string& run : o.runs) {
+      ckpts.push_back({std::filesystem::path(run).filename().string(), run + "/checkpoints/latest.rgmtw"});
+    }
+  }
+  eval::EvalOptions eo;
+  eo.env = cfg.env();
+  eo.env.mutable_termination()->set_root_height_threshold_m(cfg.eval().failure_height_threshold_m());
+  eo.randomize = cfg.eval().randomization();
+  eo.threads = o.threads;
+  const int seeds = o.seeds > 0 ? o.seeds : cfg.eval().num_seeds();
+  for (int s = 0; s < seeds; ++s) eo.seeds.push_back(static_cast<uint64_t>(s + 1));
+  // The heatmap clip.
+  motion::ClipRef heat_clip = !specialist.empty() ? specialist.front() : generalist.front();
+  if (!o.heatmap_motion.empty()) {
+    bool found = false;
+    for (const motion::ClipRef& c : all) {
+      if (library->motions(c.motion).name() == o.heatmap_motion && c.num_frames >= 2) {
+        heat_clip = c;
+        found = true;
+        break;
+      }
+    }
+    if (!found) return InvalidArgumentError("--heatmap-motion: no motion '" + o.heatmap_motion + "' in the library");
+  }
+  const std::string heat_name = library->motions(heat_clip.motion).name() + " clip " + std::to_string(heat_clip.clip);
+
+  std::string table = "<table><thead><tr><th rowspan=\"2\">Method</th><th colspan=\"4\">Generalist (" +
+                      std::to_string(generalist.size()) + " clips)</th><th colspan=\"4\">Specialist (" +
+                      std::to_string(specialist.size()) +
+                      " clips)</th></tr><tr><th>Succ. (%) &uarr;</th><th>E<sub>MPJPE</sub> &darr;</th><th>d<sub>vel</sub> "
+                      "&darr;</th><th>d<sub>acc</sub> &darr;</th><th>Succ. (%) &uarr;</th><th>E<sub>MPJPE</sub> "
+                      "&darr;</th><th>d<sub>vel</sub> &darr;</th><th>d<sub>acc</sub> &darr;</th></tr></thead><tbody>";
+  std::vector<svg::BarGroup> tradeoff;
+  std::vector<std::string> heat_labels;
+  std::vector<std::vector<double>> heat_rows;
+  for (const auto& [label, path] : ckpts) {
+    RGMT_ASSIGN_OR_RETURN(std::unique_ptr<nn::Policy> policy, nn::LoadPolicy(path));
+    RGMT_ASSIGN_OR_RETURN(SetMetrics g, Evaluate(*policy, library, generalist, eo));
+    RGMT_ASSIGN_OR_RETURN(SetMetrics s, Evaluate(*policy, library, specialist, eo));
+    table += "<tr><td>" + svg::Escape(label) + "</td>" + Cells(g) + Cells(s) + "</tr>";
+    const double gs = g.clips ? g.success.mean : kNan, ss = s.clips ? s.success.mean : kNan;
+    const double avg = std::isfinite(gs) && std::isfinite(ss) ? 0.5 * (gs + ss) : (std::isfinite(gs) ? gs : ss);
+    tradeoff.push_back({label, {gs, ss, avg}});
+    eval::EvalOptions ho = eo;
+    ho.seeds = {1};
+    ho.per_frame_errors = true;
+    RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> hr, eval::EvaluateClips(*policy, library, {heat_clip}, ho));
+    std::vector<double> row(static_cast<size_t>(heat_clip.num_frames), kNan);
+    for (size_t f = 0; f < hr[0].frame_mpjpe_mm.size() && f < row.size(); ++f) row[f] = hr[0].frame_mpjpe_mm[f];
+    heat_labels.push_back(label);
+    heat_rows.push_back(std::move(row));
+  }
+  table += "</tbody></table>";
+  const std::string tradeoff_svg = svg::BarChart("Generalist / specialist trade-off", "success rate (%)",
+                                                 {"generalist", "specialist", "equally weighted"}, tradeoff);
+  const std::string heat_svg = svg::Heatmap("Per-frame tracking error: " + heat_name, "frame", "mm MPJPE",
+                                            heat_labels, heat_rows);
+
+  char when[64];
+  const std::time_t now = std::time(nullptr);
+  std::strftime(when, sizeof(when), "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  std::string runs_list;
+  for (const Curve& c : curves) runs_list += "<li>" + svg::Escape(c.name) + ": " + std::to_string(c.rows.size()) + " updates</li>";
+  std::string html =
+      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>rgmt report</title><style>"
+      "body{font-family:sans-serif;margin:24px;max-width:1400px}h1{font-size:22px}h2{font-size:18px;margin-top:28px}"
+      "table{border-collapse:collapse;font-size:13px}td,th{border:1px solid #bbb;padding:4px 8px;text-align:center}"
+      "th{background:#eef3fb}.charts{display:flex;flex-wrap:wrap;gap:8px}#rgmt-check{color:#888;font-size:11px}"
+      "</style></head><body><h1>rgmt report</h1><p>Generated " + std::string(when) + ". Runs:</p><ul>" + runs_list +
+      "</ul><h2>Learning curves</h2><div class=\"charts\">" + curves_html +
+      "</div><h2>Acquisition and retention during training</h2><div class=\"charts\">" + dyn_html + "</div>" +
+      (no_dyn.empty() ? "" : "<ul>" + no_dyn + "</ul>") +
+      "<h2>Generalist and specialist motion tracking</h2><p>Sets: " + svg::Escape(sets_note) + "; " +
+      std::to_string(seeds) +
+      " seed(s), mean &plusmn; std over seeds; E<sub>MPJPE</sub> in mm, d<sub>vel</sub> in mm/frame, d<sub>acc</sub> "
+      "in mm/frame<sup>2</sup>; each rollout from the clip's first frame to its end or to a root-height deviation "
+      "over " + F(cfg.eval().failure_height_threshold_m()) + " m.</p>" + table +
+      "<h2>Generalist / specialist trade-off</h2>" + tradeoff_svg + "<h2>Temporal tracking error</h2>" + heat_svg +
+      "<pre id=\"rgmt-check\">not checked</pre><script>(function(){var c=document.querySelectorAll('svg.rgmt-chart');"
+      "var empty=[];c.forEach(function(s){if(!(+s.getAttribute('data-points')>0)||s.querySelectorAll('path,rect,circle')"
+      ".length<2)empty.push(s.getAttribute('data-title'));});document.getElementById('rgmt-check').textContent='charts='+"
+      "c.length+' empty='+empty.length+(empty.length?' ('+empty.join('; ')+')':'')+' rows='+"
+      "document.querySelectorAll('tbody tr').length;})();</script></body></html>\n";
+  return WriteFileAtomic(o.out, html);
+}
+
+}  // namespace rgmt::deploy
