@@ -342,31 +342,100 @@ Status ApplyOverride(const std::string& assignment, RunConfig* config, FieldSour
   }
 }
 
-StatusOr<RunConfig> ParseRunConfig(const std::string& text, const std::string& filename,
-                                   const std::vector<std::string>& overrides) {
-  RunConfig config;
-  pb::TextFormat::Parser parser;
-  Collector collector(filename, text);
-  parser.RecordErrorsTo(&collector);
-  pb::TextFormat::ParseInfoTree tree;
-  parser.WriteLocationsTo(&tree);
-  if (!parser.ParseFromString(text, &config)) {
-    return JoinErrors(collector.errors().empty() ? std::vector<std::string>{filename + ": cannot parse"}
-                                                 : collector.errors());
+namespace {
+
+// Replaces in `base` what `layer` sets: a repeated field set in `layer` replaces base's
+// (instead of protobuf's append), sub-messages merge field by field, scalars overwrite.
+void Overlay(const pb::Message& layer, pb::Message* base) {
+  const pb::Descriptor* d = layer.GetDescriptor();
+  const pb::Reflection* r = layer.GetReflection();
+  const pb::Reflection* br = base->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    if (f->is_repeated()) {
+      const int n = r->FieldSize(layer, f);
+      if (n == 0) continue;
+      br->ClearField(base, f);
+      for (int k = 0; k < n; ++k) {
+        switch (f->cpp_type()) {
+          case pb::FieldDescriptor::CPPTYPE_INT32: br->AddInt32(base, f, r->GetRepeatedInt32(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_INT64: br->AddInt64(base, f, r->GetRepeatedInt64(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_UINT32: br->AddUInt32(base, f, r->GetRepeatedUInt32(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_UINT64: br->AddUInt64(base, f, r->GetRepeatedUInt64(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_FLOAT: br->AddFloat(base, f, r->GetRepeatedFloat(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_DOUBLE: br->AddDouble(base, f, r->GetRepeatedDouble(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_BOOL: br->AddBool(base, f, r->GetRepeatedBool(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_ENUM: br->AddEnum(base, f, r->GetRepeatedEnum(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_STRING: br->AddString(base, f, r->GetRepeatedString(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_MESSAGE: br->AddMessage(base, f)->CopyFrom(r->GetRepeatedMessage(layer, f, k)); break;
+        }
+      }
+      continue;
+    }
+    if (!r->HasField(layer, f)) continue;
+    switch (f->cpp_type()) {
+      case pb::FieldDescriptor::CPPTYPE_INT32: br->SetInt32(base, f, r->GetInt32(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_INT64: br->SetInt64(base, f, r->GetInt64(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_UINT32: br->SetUInt32(base, f, r->GetUInt32(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_UINT64: br->SetUInt64(base, f, r->GetUInt64(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_FLOAT: br->SetFloat(base, f, r->GetFloat(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE: br->SetDouble(base, f, r->GetDouble(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_BOOL: br->SetBool(base, f, r->GetBool(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_ENUM: br->SetEnum(base, f, r->GetEnum(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_STRING: br->SetString(base, f, r->GetString(layer, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_MESSAGE: Overlay(r->GetMessage(layer, f), br->MutableMessage(base, f)); break;
+    }
   }
+}
+
+}  // namespace
+
+StatusOr<RunConfig> ParseRunConfigLayers(const std::vector<std::pair<std::string, std::string>>& layers,
+                                         const std::vector<std::string>& overrides) {
+  RunConfig config;
   FieldSources sources;
-  RecordSources(config, &tree, "", filename, &sources);
+  std::string last = "defaults";
+  for (const auto& [text, filename] : layers) {
+    RunConfig layer;
+    pb::TextFormat::Parser parser;
+    Collector collector(filename, text);
+    parser.RecordErrorsTo(&collector);
+    pb::TextFormat::ParseInfoTree tree;
+    parser.WriteLocationsTo(&tree);
+    if (!parser.ParseFromString(text, &layer)) {
+      return JoinErrors(collector.errors().empty() ? std::vector<std::string>{filename + ": cannot parse"}
+                                                   : collector.errors());
+    }
+    RecordSources(layer, &tree, "", filename, &sources);
+    Overlay(layer, &config);
+    last = filename;
+  }
   for (const std::string& o : overrides) RGMT_RETURN_IF_ERROR(ApplyOverride(o, &config, &sources));
   ApplyDefaults(&config);
-  RGMT_RETURN_IF_ERROR(ValidateRunConfig(config, sources, filename));
+  RGMT_RETURN_IF_ERROR(ValidateRunConfig(config, sources, last));
   return config;
+}
+
+StatusOr<RunConfig> ParseRunConfig(const std::string& text, const std::string& filename,
+                                   const std::vector<std::string>& overrides) {
+  return ParseRunConfigLayers({{text, filename}}, overrides);
 }
 
 StatusOr<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& overrides) {
   if (path.empty()) return ParseRunConfig("", "defaults", overrides);
-  StatusOr<std::string> text = ReadFile(path);
-  if (!text.ok()) return text.status();
-  return ParseRunConfig(*text, path, overrides);
+  std::vector<std::pair<std::string, std::string>> layers;
+  size_t start = 0;
+  while (start <= path.size()) {
+    size_t comma = path.find(',', start);
+    if (comma == std::string::npos) comma = path.size();
+    const std::string file = path.substr(start, comma - start);
+    if (file.empty()) return InvalidArgumentError("--config (" + path + "): an empty file name in the list");
+    StatusOr<std::string> text = ReadFile(file);
+    if (!text.ok()) return text.status();
+    layers.push_back({std::move(*text), file});
+    start = comma + 1;
+  }
+  return ParseRunConfigLayers(layers, overrides);
 }
 
 Status ValidateRunConfig(const RunConfig& config, const FieldSources& sources, const std::string& default_where) {

@@ -6,6 +6,7 @@
 #define RGMT_COMMON_CONFIG_CONFIG_H_
 
 #include <map>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -24,7 +25,15 @@ using FieldSources = std::map<std::string, std::string>;
 StatusOr<RunConfig> ParseRunConfig(const std::string& text, const std::string& filename,
                                    const std::vector<std::string>& overrides = {});
 
+// Several (text, filename) layers, each over the previous one: a field a later layer sets
+// replaces the earlier value (a repeated field as a whole), so an experiment file can hold
+// only what it changes. Then the overrides; errors name the layer a value came from.
+StatusOr<RunConfig> ParseRunConfigLayers(const std::vector<std::pair<std::string, std::string>>& layers,
+                                         const std::vector<std::string>& overrides = {});
+
 // ParseRunConfig on the contents of `path`; an empty path means the embedded defaults.
+// `path` may list several files separated by commas, applied in order (ParseRunConfigLayers):
+//   LoadRunConfig("deploy/configs/small.textproto,deploy/configs/experiments/no_star.textproto")
 StatusOr<RunConfig> LoadRunConfig(const std::string& path,
                                   const std::vector<std::string>& overrides = {});
 

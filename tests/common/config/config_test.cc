@@ -151,6 +151,30 @@ TEST(ConfigTest, ShippedConfigsAreValid) {
   EXPECT_GE(count, 2);
 }
 
+TEST(ConfigTest, LayersReplaceWhatTheySetAndErrorsNameTheirFile) {
+  const std::string base = "ppo { gamma: 0.98 horizon: 32 }\npolicy { actor_hidden_dims: [64, 32] }\n";
+  const std::string overlay = "variant: NO_STAR\nppo { horizon: 16 }\npolicy { actor_hidden_dims: [8] }\n";
+  StatusOr<RunConfig> c = ParseRunConfigLayers({{base, "base.textproto"}, {overlay, "exp.textproto"}});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_DOUBLE_EQ(c->ppo().gamma(), 0.98);  // kept from the base
+  EXPECT_EQ(c->ppo().horizon(), 16);         // the later layer wins
+  ASSERT_EQ(c->policy().actor_hidden_dims_size(), 1) << "a repeated field is replaced, not appended";
+  EXPECT_EQ(c->policy().actor_hidden_dims(0), 8);
+  EXPECT_EQ(c->variant(), NO_STAR);
+  const StatusOr<RunConfig> bad = ParseRunConfigLayers({{base, "base.textproto"}, {"ppo {\n gamma: 2\n}\n", "exp.textproto"}});
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("exp.textproto:2: ppo.gamma (2)"), std::string::npos) << bad.status().message();
+  // From files: a comma-separated list.
+  testing::TempDir dir;
+  testing::WriteText(dir.File("a.textproto"), base);
+  testing::WriteText(dir.File("b.textproto"), overlay);
+  StatusOr<RunConfig> f = LoadRunConfig(dir.File("a.textproto") + "," + dir.File("b.textproto"), {"ppo.horizon=12"});
+  ASSERT_TRUE(f.ok()) << f.status().message();
+  EXPECT_EQ(f->ppo().horizon(), 12);
+  EXPECT_EQ(f->policy().actor_hidden_dims_size(), 1);
+  EXPECT_EQ(LoadRunConfig(dir.File("a.textproto") + ",").status().code(), StatusCode::kInvalidArgument);
+}
+
 TEST(ConfigTest, MissingFileIsNotFound) {
   StatusOr<RunConfig> c = LoadRunConfig("/nonexistent/x.textproto");
   ASSERT_FALSE(c.ok());

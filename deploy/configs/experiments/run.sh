@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# The paper's comparison (Stage I, Fine-Tuning, Full) and ablations (Mixed Training, w/o L_con,
+# fixed lambda_con, w/o STAR; Unified Enc. and w/o FSQ through both stages), with equal
+# Stage II budgets, then one report. The same files at both scales:
+#   deploy/configs/experiments/run.sh small OUT   # this machine: small network, few updates
+#   deploy/configs/experiments/run.sh paper OUT   # a cluster (wrap the rgmt train calls in
+#                                                 # deploy/cluster/rgmt.sbatch there)
+# Environment: RGMT_STAGE1_ITERS / RGMT_STAGE2_ITERS (updates; default small 60 / 30, paper:
+# the configs' ppo.max_iterations), RGMT_SEEDS (evaluation seeds; default the config's),
+# RGMT_EXPERIMENTS (Stage II files to run; default all), RGMT (the rgmt binary).
+set -euo pipefail
+scale="${1:?usage: run.sh small|paper OUT_DIR}"
+out="${2:?usage: run.sh small|paper OUT_DIR}"
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+configs="$(dirname "$here")"
+rgmt="${RGMT:-$(cd "$here/../../.." && pwd)/build/bin/rgmt}"
+case "$scale" in
+  small) base1="$configs/small.textproto"; base2="$configs/small.textproto"
+         it1=(--iterations "${RGMT_STAGE1_ITERS:-60}"); it2=(--iterations "${RGMT_STAGE2_ITERS:-30}") ;;
+  paper) base1="$configs/stage1_paper.textproto"; base2="$configs/stage2_paper.textproto"
+         it1=(); it2=()
+         [[ -n "${RGMT_STAGE1_ITERS:-}" ]] && it1=(--iterations "$RGMT_STAGE1_ITERS")
+         [[ -n "${RGMT_STAGE2_ITERS:-}" ]] && it2=(--iterations "$RGMT_STAGE2_ITERS") ;;
+  *) echo "run.sh: scale must be small or paper" >&2; exit 2 ;;
+esac
+seeds=()
+[[ -n "${RGMT_SEEDS:-}" ]] && seeds=(--seeds "$RGMT_SEEDS")
+stage2="${RGMT_EXPERIMENTS:-fine_tuning full mixed_training no_lcon fixed_lambda no_star}"
+mkdir -p "$out"
+
+# Stage I, then the stratification every Stage II run shares.
+stage_one() {  # NAME [overlay...]
+  local name="$1"; shift
+  local cfg="$base1,$here/stage1.textproto"
+  for o in "$@"; do cfg="$cfg,$here/$o.textproto"; done
+  echo "== Stage I: $name"
+  "$rgmt" train --config "$cfg" --set "run_id=$name" --run-dir "$out/$name" --resume "${it1[@]}"
+}
+stage_two() {  # NAME BASE_RUN overlay...
+  local name="$1" base="$2"; shift 2
+  local cfg="$base2"
+  for o in "$@"; do cfg="$cfg,$here/$o.textproto"; done
+  echo "== Stage II: $name (from $base)"
+  mkdir -p "$out/$name"
+  [[ -f "$out/$name/run.db" ]] || cp "$out/strata/run.db" "$out/$name/run.db"
+  "$rgmt" train --config "$cfg" --set "run_id=$name" --from "$out/$base/checkpoints/latest.rgmtw" \
+    --run-dir "$out/$name" --resume "${it2[@]}"
+}
+stage_one stage1
+echo "== stratification of $out/stage1"
+"$rgmt" stratify --checkpoint "$out/stage1/checkpoints/latest.rgmtw" --run-dir "$out/strata" \
+  --config "$base1,$here/stage1.textproto"
+for e in $stage2; do stage_two "$e" stage1 "$e"; done
+for arch in unified_encoder no_fsq; do
+  if [[ " ${RGMT_ARCH:-unified_encoder no_fsq} " == *" $arch "* ]]; then
+    stage_one "stage1_$arch" "$arch"
+    stage_two "full_$arch" "stage1_$arch" full "$arch"
+  fi
+done
+
+runs=("$out/stage1")
+for e in $stage2; do runs+=("$out/$e"); done
+for arch in ${RGMT_ARCH:-unified_encoder no_fsq}; do runs+=("$out/full_$arch"); done
+echo "== report -> $out/report.html"
+"$rgmt" report "${runs[@]}" --sets "$out/strata" "${seeds[@]}" -o "$out/report.html"
