@@ -1,9 +1,18 @@
 #include "deploy/commands.h"
 
+#include <csignal>
 #include <iostream>
+
+#include "common/protocol/process.h"
 
 namespace rgmt::deploy {
 namespace {
+
+std::atomic<bool> g_stop{false};
+void OnStopSignal(int sig) {
+  g_stop.store(true);
+  std::signal(sig, SIG_DFL);
+}
 
 struct Subcommand {
   const char* name;
@@ -48,6 +57,14 @@ std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>
     return kExitOk;
   }
   return std::nullopt;
+}
+
+int ExitCodeFor(const Status& status) { return protocol::ExitCodeFor(status); }
+
+const std::atomic<bool>* InstallStopSignals() {
+  std::signal(SIGINT, OnStopSignal);
+  std::signal(SIGTERM, OnStopSignal);
+  return &g_stop;
 }
 
 int RgmtMain(const std::vector<std::string>& args) {

@@ -3,11 +3,13 @@
 #ifndef RGMT_DEPLOY_COMMANDS_H_
 #define RGMT_DEPLOY_COMMANDS_H_
 
+#include <atomic>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "common/util/flags.h"
+#include "common/util/status.h"
 
 namespace rgmt::deploy {
 
@@ -18,6 +20,14 @@ inline constexpr int kExitBadInput = 2;
 // Parses `args` into `flags`. Returns the exit code to return at once (after printing the
 // help: 0; after printing "rgmt NAME: message": 2), or nullopt to go on.
 std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>& args, const char* name);
+
+// kExitBadInput for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss),
+// else kExitFailure (protocol::ExitCodeFor, the process mains' rule).
+int ExitCodeFor(const Status& status);
+
+// Makes SIGINT / SIGTERM set the returned flag (the first one: a clean stop; a second one
+// kills, the default action). Process-wide; idempotent.
+const std::atomic<bool>* InstallStopSignals();
 
 // `rgmt ARGS...`: dispatches on ARGS[0].
 int RgmtMain(const std::vector<std::string>& args);

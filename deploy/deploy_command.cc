@@ -1,5 +1,4 @@
 // `rgmt deploy` (deploy/policy_runner.h) and `rgmt stream` (deploy/stream_source.h).
-#include <csignal>
 #include <filesystem>
 #include <iostream>
 
@@ -20,19 +19,6 @@
 
 namespace rgmt::deploy {
 namespace {
-
-std::atomic<bool> g_stop{false};
-void OnSignal(int sig) {
-  g_stop.store(true);
-  std::signal(sig, SIG_DFL);
-}
-
-int ExitFor(const Status& s) {
-  return s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kNotFound ||
-                 s.code() == StatusCode::kFailedPrecondition || s.code() == StatusCode::kDataLoss
-             ? kExitBadInput
-             : kExitFailure;
-}
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
   return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
@@ -120,10 +106,8 @@ int DeployMain(const std::vector<std::string>& args) {
   o.duration_s = duration;
   o.start_timeout_s = start_timeout;
   o.added_latency_s = added_latency_ms * 1e-3;
-  o.stop = &g_stop;
+  o.stop = InstallStopSignals();
   o.progress = [](const std::string& line) { RGMT_LOG(INFO) << "deploy: " << line; };
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
 
   std::unique_ptr<bus::Bus> bus;
   std::unique_ptr<protocol::Inbox<wire::MocapFrame>> inbox;
@@ -132,7 +116,7 @@ int DeployMain(const std::vector<std::string>& args) {
     StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id());
     if (!b.ok()) {
       std::cerr << "rgmt deploy: bus: " << b.status().message() << "\n";
-      return ExitFor(b.status());
+      return ExitCodeFor(b.status());
     }
     bus = std::move(*b);
     auto in = protocol::Inbox<wire::MocapFrame>::Create(*bus, kMocapTopic, bus::QosKind::kStream, 1024,
@@ -164,7 +148,7 @@ int DeployMain(const std::vector<std::string>& args) {
     StatusOr<motion::Motion> m = LoadMotion(motion_path, fps, motion_index, *cfg);
     if (!m.ok()) {
       std::cerr << "rgmt deploy: " << m.status().message() << "\n";
-      return ExitFor(m.status());
+      return ExitCodeFor(m.status());
     }
     const motion::MotionView view(*m);
     if (std::abs(view.fps() * ro.dt - 1.0) > 1e-6) {
@@ -186,7 +170,7 @@ int DeployMain(const std::vector<std::string>& args) {
   StatusOr<RunnerReport> rep = RunPolicy(o, **policy, &ref, poll);
   if (!rep.ok()) {
     std::cerr << "rgmt deploy: " << rep.status().message() << "\n";
-    return ExitFor(rep.status());
+    return ExitCodeFor(rep.status());
   }
   if (inbox) {
     RunnerReport& r = *rep;
@@ -226,7 +210,6 @@ int StreamMain(const std::vector<std::string>& args) {
   o.loop = loop;
   o.realtime = !no_realtime;
   o.stop_after_frames = stop_after;
-  o.stop = &g_stop;
   if (Status v = ValidateStreamOptions(o); !v.ok()) {
     std::cerr << "rgmt stream: " << v.message() << "\n";
     return kExitBadInput;
@@ -246,14 +229,13 @@ int StreamMain(const std::vector<std::string>& args) {
   StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id());
   if (!b.ok()) {
     std::cerr << "rgmt stream: bus: " << b.status().message() << "\n";
-    return ExitFor(b.status());
+    return ExitCodeFor(b.status());
   }
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  o.stop = InstallStopSignals();
   StatusOr<StreamStats> st = RunStream(o, *csv, b->get());
   if (!st.ok()) {
     std::cerr << "rgmt stream: " << st.status().message() << "\n";
-    return ExitFor(st.status());
+    return ExitCodeFor(st.status());
   }
   std::cout << "stream: " << st->frames << " frames, " << st->sent << " sent, " << st->dropped << " dropped\n";
   return kExitOk;

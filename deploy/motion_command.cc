@@ -394,20 +394,6 @@ std::string FormatLibraryReport(const MotionLibrary& library, const std::string&
   return TableReport(library, filename, stats);
 }
 
-int ExitCodeFor(const Status& status) {
-  switch (status.code()) {
-    case StatusCode::kOk:
-      return kExitOk;
-    case StatusCode::kInvalidArgument:
-    case StatusCode::kNotFound:
-    case StatusCode::kDataLoss:
-    case StatusCode::kFailedPrecondition:
-      return kExitBadInput;
-    default:
-      return kExitFailure;
-  }
-}
-
 int MotionMain(const std::vector<std::string>& args) {
   if (args.empty()) {
     PrintHelp(std::cerr);

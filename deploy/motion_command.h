@@ -33,10 +33,6 @@ StatusOr<std::vector<std::string>> ExpandCsvInputs(const std::vector<std::string
 std::string FormatLibraryReport(const motion::MotionLibrary& library, const std::string& filename,
                                 const std::vector<motion::ClipStats>& stats, StatsFormat format);
 
-// The exit code for a failed Status: kExitBadInput for bad input (invalid argument, not
-// found, data loss, failed precondition), kExitFailure otherwise.
-int ExitCodeFor(const Status& status);
-
 }  // namespace rgmt::deploy
 
 #endif  // RGMT_DEPLOY_MOTION_COMMAND_H_

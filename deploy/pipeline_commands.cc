@@ -15,21 +15,6 @@
 #include "deploy/stratify.h"
 
 namespace rgmt::deploy {
-namespace {
-
-int ExitFor(const Status& s) {
-  switch (s.code()) {
-    case StatusCode::kInvalidArgument:
-    case StatusCode::kNotFound:
-    case StatusCode::kDataLoss:
-    case StatusCode::kFailedPrecondition:
-      return kExitBadInput;
-    default:
-      return kExitFailure;
-  }
-}
-
-}  // namespace
 
 int StratifyMain(const std::vector<std::string>& args) {
   std::string config_path, checkpoint, run_dir;
@@ -54,7 +39,7 @@ int StratifyMain(const std::vector<std::string>& args) {
   StatusOr<StratifyReport> report = Stratify({*cfg, checkpoint, run_dir, static_cast<int>(threads)});
   if (!report.ok()) {
     std::cerr << "rgmt stratify: " << report.status().message() << "\n";
-    return ExitFor(report.status());
+    return ExitCodeFor(report.status());
   }
   std::cout << report->Table();
   return kExitOk;
@@ -130,7 +115,7 @@ int EvalMain(const std::vector<std::string>& args) {
   StatusOr<std::vector<eval::RolloutResult>> results = eval::EvaluateClips(**policy, library, clips, eo);
   if (!results.ok()) {
     std::cerr << "rgmt eval: " << results.status().message() << "\n";
-    return ExitFor(results.status());
+    return ExitCodeFor(results.status());
   }
   // Groups: overall, per source, per set; each summarised per seed, then mean +- std.
   std::map<std::string, std::map<uint64_t, std::vector<metrics::RolloutMetrics>>> groups;

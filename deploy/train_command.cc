@@ -13,16 +13,6 @@
 #include "deploy/trainer.h"
 
 namespace rgmt::deploy {
-namespace {
-
-std::atomic<bool> g_stop{false};
-// The first Ctrl-C asks for a clean stop (checkpoint first); a second one kills.
-void OnSignal(int sig) {
-  g_stop.store(true);
-  std::signal(sig, SIG_DFL);
-}
-
-}  // namespace
 
 int TrainMain(const std::vector<std::string>& args) {
   std::string config_path, run_dir, from;
@@ -73,10 +63,9 @@ int TrainMain(const std::vector<std::string>& args) {
   o.from_checkpoint = from;
   o.resume = resume;
   o.inspect_update = inspect;
-  o.stop = &g_stop;
   if (!quiet) o.progress = [](const std::string& line) { RGMT_LOG(INFO) << line; };
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  const std::atomic<bool>* stop = InstallStopSignals();
+  o.stop = stop;
   if (!in_process) {
     LaunchOptions lo;
     lo.config = o.config;
@@ -87,7 +76,7 @@ int TrainMain(const std::vector<std::string>& args) {
     lo.resume = resume;
     lo.inspect_update = inspect;
     lo.bin_dir = bin_dir;
-    lo.stop = &g_stop;
+    lo.stop = stop;
     const bool tty = ::isatty(STDOUT_FILENO);
     if (!quiet) {
       lo.progress = [tty](const std::string& line, bool final) {
@@ -109,10 +98,7 @@ int TrainMain(const std::vector<std::string>& args) {
   const Status s = TrainInProcess(o);
   if (!s.ok()) {
     std::cerr << "rgmt train: " << s.message() << "\n";
-    return s.code() == StatusCode::kInvalidArgument || s.code() == StatusCode::kNotFound ||
-                   s.code() == StatusCode::kFailedPrecondition || s.code() == StatusCode::kDataLoss
-               ? kExitBadInput
-               : kExitFailure;
+    return ExitCodeFor(s);
   }
   std::cout << "run folder: " << o.run_dir << "\n";
   return kExitOk;

@@ -40,6 +40,7 @@
 #include "common/bus/dds_qos.h"
 #include "common/bus/shm_cleanup.h"
 #include "common/bus/typed.h"
+#include "tests/bench/bench_util.h"
 #include "tests/common/bus/bus_test_util.h"
 
 namespace {
@@ -55,22 +56,8 @@ constexpr size_t kChunkBytes = size_t{24} * 64 * (1728 + 1021 + 29 * 3 + 8) * 4;
 constexpr int kWarmup = 3;
 constexpr double kWait = 120;  // s
 
-std::map<std::string, std::string> ParseFlags(int argc, char** argv) {
-  std::map<std::string, std::string> flags;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("--", 0) != 0) continue;
-    const size_t eq = a.find('=');
-    flags[a.substr(2, eq == std::string::npos ? std::string::npos : eq - 2)] =
-        eq == std::string::npos ? "1" : a.substr(eq + 1);
-  }
-  return flags;
-}
-
-void Say(const std::string& line) {
-  std::printf("%s\n", line.c_str());
-  std::fflush(stdout);
-}
+using rgmt::bench::ParseFlags;
+using rgmt::bench::Say;
 
 double Seconds(Clock::time_point a, Clock::time_point b) { return Duration(b - a).count(); }
 

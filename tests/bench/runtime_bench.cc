@@ -30,6 +30,7 @@
 #include "common/motion/library.h"
 #include "common/protocol/protocol.h"
 #include "common/store/run_db.h"
+#include "tests/bench/bench_util.h"
 #include "tests/common/bus/bus_test_util.h"
 #include "tests/testing/testing.h"
 
@@ -39,27 +40,8 @@ using namespace rgmt;
 const std::string kSmall = std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto";
 const std::string kPaper = std::string(RGMT_SOURCE_DIR) + "/deploy/configs/stage1_paper.textproto";
 
-std::map<std::string, std::string> ParseFlags(int argc, char** argv) {
-  std::map<std::string, std::string> flags;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("--", 0) != 0) continue;
-    const size_t eq = a.find('=');
-    flags[a.substr(2, eq == std::string::npos ? std::string::npos : eq - 2)] =
-        eq == std::string::npos ? "1" : a.substr(eq + 1);
-  }
-  return flags;
-}
-std::vector<int> Ints(const std::string& s) {
-  std::vector<int> out;
-  std::stringstream ss(s);
-  for (std::string x; std::getline(ss, x, ',');) out.push_back(std::stoi(x));
-  return out;
-}
-void Say(const std::string& line) {
-  std::printf("%s\n", line.c_str());
-  std::fflush(stdout);
-}
+using rgmt::bench::ParseFlags;
+using rgmt::bench::Say;
 std::string F(const char* fmt, double v) {
   char b[64];
   std::snprintf(b, sizeof(b), fmt, v);
@@ -76,7 +58,8 @@ double RunSamplesPerSecond(const std::string& dir) {
   auto db = store::RunDb::Open(dir + "/run.db", store::Mode::kReadOnly);
   if (!db.ok()) return 0;
   std::vector<double> sps;
-  for (const store::IterationRow& r : (*db)->ListIterations().value()) {
+  const std::vector<store::IterationRow> rows = (*db)->ListIterations().value();
+  for (const store::IterationRow& r : rows) {
     if (r.iteration > 2) sps.push_back(r.samples_per_s);
   }
   return Median(sps);

@@ -81,7 +81,9 @@ TEST(PolicyRunnerTest, TargetsAreClampedToTheJointRanges) {
   EXPECT_GT(r->clamped_targets, 0);
   // Wild targets may blow the simulation up: that ends the run as a fall, not a crash.
   EXPECT_EQ(r->steps == 25, !r->diverged);
-  if (r->diverged) EXPECT_TRUE(r->fell);
+  if (r->diverged) {
+    EXPECT_TRUE(r->fell);
+  }
 }
 
 TEST(PolicyRunnerTest, TheWatchdogStopsNewTargetsAfterRepeatedOverruns) {

@@ -7,7 +7,9 @@
 #                                                 # deploy/cluster/rgmt.sbatch there)
 # Environment: RGMT_STAGE1_ITERS / RGMT_STAGE2_ITERS (updates; default small 60 / 30, paper:
 # the configs' ppo.max_iterations), RGMT_SEEDS (evaluation seeds; default the config's),
-# RGMT_EXPERIMENTS (Stage II files to run; default all), RGMT (the rgmt binary).
+# RGMT_EXPERIMENTS (Stage II files to run; default all), RGMT_ARCH (architecture ablations;
+# default "unified_encoder no_fsq"), RGMT_SET (space-separated path=value overrides for every
+# step, e.g. "motions.library=a.motionlib,b.motionlib"), RGMT (the rgmt binary).
 set -euo pipefail
 scale="${1:?usage: run.sh small|paper OUT_DIR}"
 out="${2:?usage: run.sh small|paper OUT_DIR}"
@@ -23,6 +25,8 @@ case "$scale" in
          [[ -n "${RGMT_STAGE2_ITERS:-}" ]] && it2=(--iterations "$RGMT_STAGE2_ITERS") ;;
   *) echo "run.sh: scale must be small or paper" >&2; exit 2 ;;
 esac
+sets=()
+for s in ${RGMT_SET:-}; do sets+=(--set "$s"); done
 seeds=()
 [[ -n "${RGMT_SEEDS:-}" ]] && seeds=(--seeds "$RGMT_SEEDS")
 stage2="${RGMT_EXPERIMENTS:-fine_tuning full mixed_training no_lcon fixed_lambda no_star}"
@@ -34,7 +38,7 @@ stage_one() {  # NAME [overlay...]
   local cfg="$base1,$here/stage1.textproto"
   for o in "$@"; do cfg="$cfg,$here/$o.textproto"; done
   echo "== Stage I: $name"
-  "$rgmt" train --config "$cfg" --set "run_id=$name" --run-dir "$out/$name" --resume "${it1[@]}"
+  "$rgmt" train --config "$cfg" "${sets[@]}" --set "run_id=$name" --run-dir "$out/$name" --resume "${it1[@]}"
 }
 stage_two() {  # NAME BASE_RUN overlay...
   local name="$1" base="$2"; shift 2
@@ -43,13 +47,13 @@ stage_two() {  # NAME BASE_RUN overlay...
   echo "== Stage II: $name (from $base)"
   mkdir -p "$out/$name"
   [[ -f "$out/$name/run.db" ]] || cp "$out/strata/run.db" "$out/$name/run.db"
-  "$rgmt" train --config "$cfg" --set "run_id=$name" --from "$out/$base/checkpoints/latest.rgmtw" \
+  "$rgmt" train --config "$cfg" "${sets[@]}" --set "run_id=$name" --from "$out/$base/checkpoints/latest.rgmtw" \
     --run-dir "$out/$name" --resume "${it2[@]}"
 }
 stage_one stage1
 echo "== stratification of $out/stage1"
 "$rgmt" stratify --checkpoint "$out/stage1/checkpoints/latest.rgmtw" --run-dir "$out/strata" \
-  --config "$base1,$here/stage1.textproto"
+  --config "$base1,$here/stage1.textproto" "${sets[@]}"
 for e in $stage2; do stage_two "$e" stage1 "$e"; done
 for arch in unified_encoder no_fsq; do
   if [[ " ${RGMT_ARCH:-unified_encoder no_fsq} " == *" $arch "* ]]; then
@@ -62,4 +66,4 @@ runs=("$out/stage1")
 for e in $stage2; do runs+=("$out/$e"); done
 for arch in ${RGMT_ARCH:-unified_encoder no_fsq}; do runs+=("$out/full_$arch"); done
 echo "== report -> $out/report.html"
-"$rgmt" report "${runs[@]}" --sets "$out/strata" "${seeds[@]}" -o "$out/report.html"
+"$rgmt" report "${runs[@]}" --sets "$out/strata" "${seeds[@]}" "${sets[@]}" -o "$out/report.html"

@@ -63,7 +63,9 @@ TEST(EvaluateTest, PolicyRolloutsAreDeterministicAndOrdered) {
     EXPECT_EQ((*a)[i].seed, (*b)[i].seed);
     EXPECT_EQ((*a)[i].metrics.frames, (*b)[i].metrics.frames);
     EXPECT_EQ((*a)[i].metrics.mpjpe_mm, (*b)[i].metrics.mpjpe_mm);
-    if (i > 0) EXPECT_LE((*a)[i - 1].clip, (*a)[i].clip);
+    if (i > 0) {
+      EXPECT_LE((*a)[i - 1].clip, (*a)[i].clip);
+    }
   }
   // An untrained policy falls: rollouts end by failure before the clip ends.
   int failures = 0;
