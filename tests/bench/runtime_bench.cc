@@ -42,6 +42,14 @@ const std::string kPaper = std::string(RGMT_SOURCE_DIR) + "/deploy/configs/stage
 
 using rgmt::bench::ParseFlags;
 using rgmt::bench::Say;
+
+std::vector<int> Ints(const std::string& s) {
+  std::vector<int> out;
+  std::stringstream ss(s);
+  for (std::string x; std::getline(ss, x, ',');) out.push_back(std::stoi(x));
+  return out;
+}
+
 std::string F(const char* fmt, double v) {
   char b[64];
   std::snprintf(b, sizeof(b), fmt, v);
