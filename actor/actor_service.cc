@@ -120,7 +120,9 @@ struct ActorService::Impl {
       h.set_chunks(chunks.load());
       h.set_refused(Refused());
       const Status s = heartbeat_out->Publish(h, Seconds(0));
-      if (!s.ok()) RGMT_LOG(WARNING) << "actor " << options.actor_id << ": heartbeat: " << s.message();
+      if (!s.ok()) {
+        RGMT_LOG(WARNING) << "actor " << options.actor_id << ": heartbeat: " << s.message();
+      }
       lock.lock();
       cv.wait_for(lock, std::chrono::duration<double>(period), [&] { return heartbeat_done; });
     }
@@ -268,11 +270,15 @@ Status ActorService::Run() {
     std::lock_guard<std::mutex> lock(m.mu);
     ++m.counters.weights_installed;
   };
+  int64_t ignored_tables = 0;
   // Returns false (and keeps the old one) for a table that does not fit this actor.
   auto install_table = [&](const wire::SamplingTable& t) {
     const Status s = m.MatchesBuilt(t, built, num_bins);
     if (!s.ok()) {
-      RGMT_LOG(WARNING) << me << ": ignoring a sampling table: " << s.message();
+      // Tables come several times a second: log the 1st, 10th, 100th, ...
+      if (++ignored_tables == 1 || ignored_tables == 10 || ignored_tables % 100 == 0) {
+        RGMT_LOG(WARNING) << me << ": ignoring a sampling table (" << ignored_tables << " so far): " << s.message();
+      }
       return false;
     }
     if (num_bins > 0) {

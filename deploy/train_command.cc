@@ -79,12 +79,13 @@ int TrainMain(const std::vector<std::string>& args) {
     lo.stop = stop;
     const bool tty = ::isatty(STDOUT_FILENO);
     if (!quiet) {
-      lo.progress = [tty](const std::string& line, bool final) {
+      lo.progress = [tty, last = std::string()](const std::string& line, bool final) mutable {
         if (tty) {
           std::cout << "\r\033[K" << line << (final ? "\n" : "") << std::flush;
-        } else {
+        } else if (line != last) {
           std::cout << line << "\n" << std::flush;
         }
+        last = line;
       };
     }
     const LaunchResult r = LaunchLocal(lo);

@@ -65,7 +65,9 @@ Status TrainInProcess(const TrainOptions& options) {
   for (int a = 0; a < num_actors; ++a) {
     threads.emplace_back([&, a] {
       results[a + 1] = actors[a]->Run();
-      if (!results[a + 1].ok()) RGMT_LOG(ERROR) << "actor " << a << ": " << results[a + 1].message();
+      if (!results[a + 1].ok()) {
+        RGMT_LOG(ERROR) << "actor " << a << ": " << results[a + 1].message();
+      }
     });
   }
   const Status learned = learner->Run();

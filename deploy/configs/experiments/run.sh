@@ -56,7 +56,7 @@ echo "== stratification of $out/stage1"
   --config "$base1,$here/stage1.textproto" "${sets[@]}"
 for e in $stage2; do stage_two "$e" stage1 "$e"; done
 for arch in unified_encoder no_fsq; do
-  if [[ " ${RGMT_ARCH:-unified_encoder no_fsq} " == *" $arch "* ]]; then
+  if [[ " ${RGMT_ARCH-unified_encoder no_fsq} " == *" $arch "* ]]; then
     stage_one "stage1_$arch" "$arch"
     stage_two "full_$arch" "stage1_$arch" full "$arch"
   fi
@@ -64,6 +64,6 @@ done
 
 runs=("$out/stage1")
 for e in $stage2; do runs+=("$out/$e"); done
-for arch in ${RGMT_ARCH:-unified_encoder no_fsq}; do runs+=("$out/full_$arch"); done
+for arch in ${RGMT_ARCH-unified_encoder no_fsq}; do runs+=("$out/full_$arch"); done
 echo "== report -> $out/report.html"
 "$rgmt" report "${runs[@]}" --sets "$out/strata" "${seeds[@]}" "${sets[@]}" -o "$out/report.html"
