@@ -139,11 +139,9 @@ TEST_F(RuntimeTest, LauncherRunsCoordinatorLearnerAndTwoActorsToKUpdates) {
 TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId) {
   const std::string run = bus::testing::UniqueRunId("determinism");
   testing::TempDir dds_dir, local_dir;
-  ChildProcess train;
-  ASSERT_TRUE(
-      train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", "3", "--run-dir", dds_dir.path()})));
-
-  // The stranger: same topics, another run id in its headers.
+  constexpr int kUpdates = 6;
+  // The stranger: same topics, another run id in its headers; up before the run, so that its
+  // messages reach the actor and the learner while they work.
   std::vector<std::string> sets = Sets(run);
   config::RunConfig cfg = config::LoadRunConfig(kConfig, sets).value();
   auto bus = bus::MakeBus(cfg.runtime(), run).value();
@@ -154,8 +152,16 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   auto heartbeats = bus::TypedSubscriber<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
                                                                   bus::QosKind::kBestEffort, 64).value();
   protocol::HeaderStamper stranger("another-run", "stranger");
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", std::to_string(kUpdates),
+                                                "--run-dir", dds_dir.path()})));
+  const double deadline = Now() + 60;
+  while ((weights->NumMatched() < 1 || chunks->NumMatched() < 1) && Now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_GE(weights->NumMatched(), 1) << "no actor came up";
+  ASSERT_GE(chunks->NumMatched(), 1) << "no learner came up";
   wire::Heartbeat h;
-  ASSERT_TRUE(heartbeats->Take(bus::Duration(60), &h)) << "no actor came up";
   int64_t actor_refused = 0;
   for (int i = 0; i < 3; ++i) {
     wire::PolicyWeights w;
@@ -167,7 +173,7 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
     stranger.Stamp(protocol::kTrajectoryTopic, c.mutable_header());
     c.set_num_envs(1);
     ASSERT_TRUE(chunks->Publish(c, bus::Duration(1)).ok());
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
   }
   while (heartbeats->Take(bus::Duration(1.0), &h)) actor_refused = std::max<int64_t>(actor_refused, h.refused());
   ASSERT_EQ(train.Wait(240), 0);
@@ -200,15 +206,15 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   TrainOptions o;
   o.config = cfg;
   o.run_dir = local_dir.path();
-  o.iterations = 3;
+  o.iterations = kUpdates;
   ASSERT_TRUE(TrainInProcess(o).ok());
   const Eigen::VectorXf a = ActorParams(dds_dir.File("checkpoints/latest.rgmtw"));
   const Eigen::VectorXf b = ActorParams(local_dir.File("checkpoints/latest.rgmtw"));
   ASSERT_GT(a.size(), 0);
   ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "the weights differ after 3 updates";
-  const Eigen::VectorXf init = ActorParams(dds_dir.File("checkpoints/ckpt_000002.rgmtw"));
-  EXPECT_GT((a - init).cwiseAbs().maxCoeff(), 0.0f) << "update 3 changed nothing";
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "the weights differ after " << kUpdates << " updates";
+  const Eigen::VectorXf before = ActorParams(dds_dir.File("checkpoints/ckpt_000004.rgmtw"));
+  EXPECT_GT((a - before).cwiseAbs().maxCoeff(), 0.0f) << "the last updates changed nothing";
 }
 
 // Coordinator, learner and 2 actors as separate processes: a SIGKILLed actor is marked lost
@@ -284,9 +290,13 @@ TEST_F(RuntimeTest, StageTwoWithoutABaseIsRefusedAtStartUp) {
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, {"--stage", "2", "--actors", "1", "--run-dir", dir.path()})));
   EXPECT_EQ(train.Wait(120), 2);
-  StatusOr<std::string> log = ReadFile(dir.File("logs/learner.log"));
-  ASSERT_TRUE(log.ok());
-  EXPECT_NE(log->find("give --from CKPT"), std::string::npos) << *log;
+  // Both the learner (no --from) and the coordinator (no stratification) refuse; whichever
+  // the launcher sees first stops the other, so one of the two logs holds its reason.
+  const std::string learner = ReadFile(dir.File("logs/learner.log")).ok() ? *ReadFile(dir.File("logs/learner.log")) : "";
+  const std::string coord =
+      ReadFile(dir.File("logs/coordinator.log")).ok() ? *ReadFile(dir.File("logs/coordinator.log")) : "";
+  EXPECT_TRUE(learner.find("give --from CKPT") != std::string::npos || coord.find("rgmt stratify") != std::string::npos)
+      << learner << "\n" << coord;
 }
 
 }  // namespace

@@ -283,6 +283,11 @@ TEST_F(DdsMultiProcessTest, CleanupRemovesAKilledProcessFilesOnly) {
   ASSERT_TRUE(alive.ok());
   EXPECT_TRUE(alive->removed.empty());
   peer->Kill();
+  // Clean up once our reader has noticed the death (lease expiry unmatches the writer):
+  // removing a data-sharing pool a live reader is still releasing is a race inside Fast DDS
+  // (a rare segfault seen in CI), and the launcher, too, cleans only after its children died.
+  for (int i = 0; i < 500 && sub->NumMatched() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_EQ(sub->NumMatched(), 0) << "the killed writer was never unmatched";
   const std::set<std::string> own = MappedShmFiles("self");
   ASSERT_FALSE(own.empty());
   StatusOr<ShmCleanupReport> dead = RemoveLeftoverShmFiles(o);
