@@ -49,7 +49,7 @@ int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flag
   flags.AddRepeated("set", &sets, "override one config field, e.g. --set runtime.envs_per_actor=32");
   const Status parsed = flags.Parse(std::vector<std::string>(argv + 1, argv + argc));
   if (!parsed.ok()) {
-    std::cerr << name << ": " << parsed.message() << "\n(see " << name << " --help)\n";
+    std::cerr << name << ": " << parsed.message() << "\n";
     return 2;
   }
   if (flags.help_requested()) {
