@@ -104,47 +104,33 @@ int EvalMain(const std::vector<std::string>& args) {
       for (const auto& r : *rows) set_of[{names[r.motion_id], r.clip_index}] = store::ClipSetName(r.set);
     }
   }
-  eval::EvalOptions eo;
-  eo.env = cfg->env();
-  eo.env.mutable_termination()->set_root_height_threshold_m(cfg->eval().failure_height_threshold_m());
-  eo.randomize = randomize || cfg->eval().randomization();
+  eval::EvalOptions eo = eval::EvalOptions::FromConfig(*cfg, static_cast<int>(seeds));
+  eo.randomize = randomize || eo.randomize;
   eo.threads = static_cast<int>(threads);
   eo.kinematic_replay = replay;
-  const int64_t n_seeds = seeds > 0 ? seeds : cfg->eval().num_seeds();
-  for (int64_t s = 0; s < n_seeds; ++s) eo.seeds.push_back(static_cast<uint64_t>(s + 1));
   StatusOr<std::vector<eval::RolloutResult>> results = eval::EvaluateClips(**policy, library, clips, eo);
   if (!results.ok()) {
     std::cerr << "rgmt eval: " << results.status().message() << "\n";
     return ExitCodeFor(results.status());
   }
   // Groups: overall, per source, per set; each summarised per seed, then mean +- std.
-  std::map<std::string, std::map<uint64_t, std::vector<metrics::RolloutMetrics>>> groups;
+  std::map<std::string, std::vector<eval::RolloutResult>> groups;
   for (const eval::RolloutResult& r : *results) {
     const motion::ClipRef& c = clips[r.clip];
     const motion::Motion& m = library->motions(c.motion);
-    groups["all"][r.seed].push_back(r.metrics);
-    groups["source:" + m.source()][r.seed].push_back(r.metrics);
-    if (auto it = set_of.find({m.name(), c.clip}); it != set_of.end()) groups["set:" + it->second][r.seed].push_back(r.metrics);
+    groups["all"].push_back(r);
+    groups["source:" + m.source()].push_back(r);
+    if (auto it = set_of.find({m.name(), c.clip}); it != set_of.end()) groups["set:" + it->second].push_back(r);
   }
   store::Table t;
   t.columns = {"group", "rollouts", "success_pct", "success_std", "mpjpe_mm", "mpjpe_std", "dvel_mm", "dvel_std",
                "dacc_mm", "dacc_std"};
   t.kinds.assign(t.columns.size(), store::ColumnKind::kNumber);
   t.kinds[0] = store::ColumnKind::kText;
-  for (const auto& [name, by_seed] : groups) {
-    std::vector<double> succ, mpjpe, dvel, dacc;
-    int rollouts = 0;
-    for (const auto& [seed, rs] : by_seed) {
-      const metrics::Summary s = metrics::Summarize(rs);
-      succ.push_back(s.success_rate);
-      mpjpe.push_back(s.mpjpe_mm);
-      dvel.push_back(s.dvel_mm);
-      dacc.push_back(s.dacc_mm);
-      rollouts += s.rollouts;
-    }
-    const auto a = metrics::MeanAndStd(succ), b = metrics::MeanAndStd(mpjpe), c = metrics::MeanAndStd(dvel),
-               d = metrics::MeanAndStd(dacc);
-    t.rows.push_back({name, store::NumberCell(rollouts), store::NumberCell(a.mean, 4), store::NumberCell(a.std, 4),
+  for (const auto& [name, rs] : groups) {
+    const eval::SeedSpread g = eval::SummarizeOverSeeds(rs);
+    const metrics::MeanStd &a = g.success, &b = g.mpjpe, &c = g.dvel, &d = g.dacc;
+    t.rows.push_back({name, store::NumberCell(g.rollouts), store::NumberCell(a.mean, 4), store::NumberCell(a.std, 4),
                       store::NumberCell(b.mean, 4), store::NumberCell(b.std, 4), store::NumberCell(c.mean, 4),
                       store::NumberCell(c.std, 4), store::NumberCell(d.mean, 4), store::NumberCell(d.std, 4)});
   }

@@ -30,7 +30,7 @@ std::string F(double v, const char* fmt = "%.2f") {
 
 struct SetMetrics {
   int clips = 0;
-  metrics::MeanStd success, mpjpe, dvel, dacc;
+  eval::SeedSpread spread;
 };
 
 StatusOr<SetMetrics> Evaluate(const nn::Policy& policy, std::shared_ptr<const motion::MotionLibrary> library,
@@ -39,27 +39,15 @@ StatusOr<SetMetrics> Evaluate(const nn::Policy& policy, std::shared_ptr<const mo
   out.clips = static_cast<int>(clips.size());
   if (clips.empty()) return out;
   RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs, eval::EvaluateClips(policy, library, clips, eo));
-  std::map<uint64_t, std::vector<metrics::RolloutMetrics>> by_seed;
-  for (const eval::RolloutResult& r : rs) by_seed[r.seed].push_back(r.metrics);
-  std::vector<double> s, m, v, a;
-  for (const auto& [seed, ms] : by_seed) {
-    const metrics::Summary sum = metrics::Summarize(ms);
-    s.push_back(sum.success_rate);
-    m.push_back(sum.mpjpe_mm);
-    v.push_back(sum.dvel_mm);
-    a.push_back(sum.dacc_mm);
-  }
-  out.success = metrics::MeanAndStd(s);
-  out.mpjpe = metrics::MeanAndStd(m);
-  out.dvel = metrics::MeanAndStd(v);
-  out.dacc = metrics::MeanAndStd(a);
+  out.spread = eval::SummarizeOverSeeds(rs);
   return out;
 }
 
 std::string Cells(const SetMetrics& m) {
   if (m.clips == 0) return "<td>-</td><td>-</td><td>-</td><td>-</td>";
   auto pm = [](const metrics::MeanStd& x) { return F(x.mean) + " &plusmn; " + F(x.std); };
-  return "<td>" + F(m.success.mean) + "</td><td>" + pm(m.mpjpe) + "</td><td>" + pm(m.dvel) + "</td><td>" + pm(m.dacc) +
+  const eval::SeedSpread& g = m.spread;
+  return "<td>" + F(g.success.mean) + "</td><td>" + pm(g.mpjpe) + "</td><td>" + pm(g.dvel) + "</td><td>" + pm(g.dacc) +
          "</td>";
 }
 
@@ -166,13 +154,9 @@ Status WriteReport(const ReportOptions& o) {
       ckpts.push_back({std::filesystem::path(run).filename().string(), run + "/checkpoints/latest.rgmtw"});
     }
   }
-  eval::EvalOptions eo;
-  eo.env = cfg.env();
-  eo.env.mutable_termination()->set_root_height_threshold_m(cfg.eval().failure_height_threshold_m());
-  eo.randomize = cfg.eval().randomization();
+  eval::EvalOptions eo = eval::EvalOptions::FromConfig(cfg, o.seeds);
   eo.threads = o.threads;
-  const int seeds = o.seeds > 0 ? o.seeds : cfg.eval().num_seeds();
-  for (int s = 0; s < seeds; ++s) eo.seeds.push_back(static_cast<uint64_t>(s + 1));
+  const int seeds = static_cast<int>(eo.seeds.size());
   // The heatmap clip.
   motion::ClipRef heat_clip = !specialist.empty() ? specialist.front() : generalist.front();
   if (!o.heatmap_motion.empty()) {
@@ -202,7 +186,7 @@ Status WriteReport(const ReportOptions& o) {
     RGMT_ASSIGN_OR_RETURN(SetMetrics g, Evaluate(*policy, library, generalist, eo));
     RGMT_ASSIGN_OR_RETURN(SetMetrics s, Evaluate(*policy, library, specialist, eo));
     table += "<tr><td>" + svg::Escape(label) + "</td>" + Cells(g) + Cells(s) + "</tr>";
-    const double gs = g.clips ? g.success.mean : kNan, ss = s.clips ? s.success.mean : kNan;
+    const double gs = g.clips ? g.spread.success.mean : kNan, ss = s.clips ? s.spread.success.mean : kNan;
     const double avg = std::isfinite(gs) && std::isfinite(ss) ? 0.5 * (gs + ss) : (std::isfinite(gs) ? gs : ss);
     tradeoff.push_back({label, {gs, ss, avg}});
     eval::EvalOptions ho = eo;

@@ -10,11 +10,6 @@
 
 namespace rgmt::deploy {
 
-std::string CheckpointPath(const std::string& run_dir, int64_t update) {
-  return learner::CheckpointPath(run_dir, update);
-}
-std::string LatestCheckpointPath(const std::string& run_dir) { return learner::LatestCheckpointPath(run_dir); }
-
 int ResolveNumActors(const config::RuntimeConfig& runtime) {
   return runtime.num_actors() > 0 ? runtime.num_actors()
                                   : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

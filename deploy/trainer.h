@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "common/util/status.h"
+#include "learner/learner_service.h"
 #include "proto/config.pb.h"
 
 namespace rgmt::deploy {
@@ -40,9 +41,9 @@ Status TrainInProcess(const TrainOptions& options);
 // runtime.num_actors, or one per core when it is 0.
 int ResolveNumActors(const config::RuntimeConfig& runtime);
 
-// The checkpoint file an update writes (run_dir/checkpoints/ckpt_<update>.rgmtw).
-std::string CheckpointPath(const std::string& run_dir, int64_t update);
-std::string LatestCheckpointPath(const std::string& run_dir);
+// The checkpoint files a run writes (run_dir/checkpoints/ckpt_<update>.rgmtw, latest.rgmtw).
+using learner::CheckpointPath;
+using learner::LatestCheckpointPath;
 
 }  // namespace rgmt::deploy
 

@@ -27,8 +27,6 @@ namespace {
 
 using protocol::Inbox;
 using Seconds = bus::Duration;
-constexpr int kNumRewardTerms = env::kNumRewardTerms;
-
 std::string Fmt(const char* fmt, double v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), fmt, v);
@@ -327,10 +325,7 @@ Status LearnerService::Run() {
   auto evaluate = [&](const std::vector<motion::ClipRef>& clips) -> StatusOr<EvalPoint> {
     EvalPoint p;
     if (clips.empty()) return p;
-    eval::EvalOptions eo;
-    eo.env = cfg.env();
-    eo.env.mutable_termination()->set_root_height_threshold_m(cfg.eval().failure_height_threshold_m());
-    eo.randomize = cfg.eval().randomization();
+    eval::EvalOptions eo = eval::EvalOptions::FromConfig(cfg);
     eo.seeds = {cfg.seed()};
     RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs, eval::EvaluateClips(learner.policy(), m.library, clips, eo));
     std::vector<metrics::RolloutMetrics> mm;
@@ -378,7 +373,7 @@ Status LearnerService::Run() {
     Eigen::MatrixXf last_critic(m.critic_dim, E);
     double ep_len = 0, ep_ret = 0, succ = 0, ended = 0, acq_reward = 0;
     int64_t acq_steps = 0, term_count = 0;
-    std::array<double, kNumRewardTerms> terms{};
+    std::array<double, env::kNumRewardTerms> terms{};
     int offset = 0;
     for (const wire::TrajectoryChunk& c : batch) {
       const int n = c.num_envs(), T = c.horizon();
@@ -425,7 +420,7 @@ Status LearnerService::Run() {
         succ += e.timed_out() ? 1 : 0;
         ended += 1;
       }
-      for (int k = 0; k < std::min(kNumRewardTerms, c.term_sum_size()); ++k) terms[k] += c.term_sum(k);
+      for (int k = 0; k < std::min<int>(env::kNumRewardTerms, c.term_sum_size()); ++k) terms[k] += c.term_sum(k);
       term_count += c.term_count();
       offset += n;
     }
@@ -455,7 +450,7 @@ Status LearnerService::Run() {
     log.Log("episode/success_rate", success);
     log.Log("episode/count", ended);
     log.Log("train/reward_per_step", acq_steps ? acq_reward / acq_steps : nan);
-    for (int k = 0; k < kNumRewardTerms; ++k) {
+    for (int k = 0; k < env::kNumRewardTerms; ++k) {
       log.Log(std::string("reward/") + env::RewardTermName(k), term_count ? terms[k] / term_count : nan);
     }
     log.Log("loss/policy", st.policy_loss);

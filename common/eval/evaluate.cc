@@ -1,6 +1,7 @@
 #include "common/eval/evaluate.h"
 
 #include <algorithm>
+#include <map>
 #include <mutex>
 #include <thread>
 
@@ -90,6 +91,36 @@ Status RunJobs(const nn::Policy& prototype, std::shared_ptr<const motion::Motion
 }
 
 }  // namespace
+
+EvalOptions EvalOptions::FromConfig(const config::RunConfig& config, int num_seeds) {
+  EvalOptions o;
+  o.env = config.env();
+  o.env.mutable_termination()->set_root_height_threshold_m(config.eval().failure_height_threshold_m());
+  o.randomize = config.eval().randomization();
+  const int n = num_seeds > 0 ? num_seeds : config.eval().num_seeds();
+  for (int s = 0; s < n; ++s) o.seeds.push_back(static_cast<uint64_t>(s + 1));
+  return o;
+}
+
+SeedSpread SummarizeOverSeeds(const std::vector<RolloutResult>& results) {
+  std::map<uint64_t, std::vector<metrics::RolloutMetrics>> by_seed;
+  for (const RolloutResult& r : results) by_seed[r.seed].push_back(r.metrics);
+  std::vector<double> succ, mpjpe, dvel, dacc;
+  SeedSpread out;
+  for (const auto& [seed, rs] : by_seed) {
+    const metrics::Summary s = metrics::Summarize(rs);
+    succ.push_back(s.success_rate);
+    mpjpe.push_back(s.mpjpe_mm);
+    dvel.push_back(s.dvel_mm);
+    dacc.push_back(s.dacc_mm);
+    out.rollouts += s.rollouts;
+  }
+  out.success = metrics::MeanAndStd(succ);
+  out.mpjpe = metrics::MeanAndStd(mpjpe);
+  out.dvel = metrics::MeanAndStd(dvel);
+  out.dacc = metrics::MeanAndStd(dacc);
+  return out;
+}
 
 StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
                                                    std::shared_ptr<const motion::MotionLibrary> library,

@@ -28,7 +28,13 @@ struct EvalOptions {
   // (no physics). A check of the evaluation pipeline and of a motion library: 100 % success
   // and zero errors up to float storage.
   bool kinematic_replay = false;
+
+  // The run config's evaluation protocol (Sec. "Evaluation Metrics"): its env with the
+  // termination threshold eval.failure_height_threshold_m, eval.randomization, and seeds
+  // 1 .. `num_seeds` (eval.num_seeds when <= 0).
+  static EvalOptions FromConfig(const config::RunConfig& config, int num_seeds = 0);
 };
+
 
 // One rollout of one clip.
 struct RolloutResult {
@@ -37,6 +43,14 @@ struct RolloutResult {
   metrics::RolloutMetrics metrics;
   std::vector<float> frame_mpjpe_mm;  // per frame, when asked
 };
+
+// The paper's mean +- std over seeds: each seed's rollouts summarised (metrics::Summarize),
+// then mean and std of those summaries.
+struct SeedSpread {
+  int rollouts = 0;  // over all seeds
+  metrics::MeanStd success, mpjpe, dvel, dacc;
+};
+SeedSpread SummarizeOverSeeds(const std::vector<RolloutResult>& results);
 
 // Rolls out `policy` on every (clip, seed); results ordered clip-major, then by seed.
 // Errors: clips shorter than 2 frames, env creation.
