@@ -277,20 +277,17 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
                             << c->log_path;
           if (first_failure.empty()) first_failure = "rgmt-" + c->name + " " + Describe(c->status) + "; see " + c->log_path;
         }
-      } else {
-        // The coordinator exits on its own only after the learner's STOP.
-        bool learner_running = false;
-        for (const Child& o : children) learner_running |= o.name == "learner" && o.running;
-        if (!Clean(c->status) || learner_running) {
-          failed = true;
-          if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2 && result.last_iteration == 0) result.exit_code = 2;
-          if (first_failure.empty()) {
-            first_failure = "rgmt-coordinator " + Describe(c->status) + "; " + c->log_path + ":\n" + Tail(c->log_path, 6);
-          }
-          signal_all(SIGTERM, false);
-          wait_all(60, SIGKILL);
-          wait_all(5, SIGKILL);
+      } else if (!Clean(c->status)) {
+        // The coordinator exits cleanly after the learner's STOP (possibly a moment before the
+        // learner itself is gone); any other end stops the run.
+        failed = true;
+        if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2 && result.last_iteration == 0) result.exit_code = 2;
+        if (first_failure.empty()) {
+          first_failure = "rgmt-coordinator " + Describe(c->status) + "; " + c->log_path + ":\n" + Tail(c->log_path, 6);
         }
+        signal_all(SIGTERM, false);
+        wait_all(60, SIGKILL);
+        wait_all(5, SIGKILL);
       }
     }
     refresh(false);
