@@ -237,6 +237,9 @@ void BatchedEnv::ResetSlot(int i, const sim::StartFrame& start) {
   const motion::MotionView& view = View(s);
   view.Qpos(MotionFrame(s, s.frame), d->qpos);
   view.Qvel(MotionFrame(s, s.frame), d->qvel);
+  if (randomize && randomizer_.reset_state_perturbation()) {
+    randomizer_.PerturbStartState(s.rng, soft_lower_.data(), soft_upper_.data(), d->qpos, d->qvel);
+  }
   mj_forward(s.m.get(), d);
   s.badqacc = InstabilityWarnings(d);
   s.prev_action.fill(0);
@@ -276,7 +279,9 @@ void BatchedEnv::RobotBodies(int env, BodyState* out) const {
   for (int b = 0; b < sim::kNumTracked; ++b) {
     const int id = body_ids_[b];
     double vel[6];
-    mj_objectVelocity(m, d, mjOBJ_BODY, id, vel, 0);  // [angular, linear], world frame
+    // At the body origin (xpos), as the reference's finite differences of body origins;
+    // mjOBJ_BODY would give the velocity at the body's centre of mass.
+    mj_objectVelocity(m, d, mjOBJ_XBODY, id, vel, 0);  // [angular, linear], world frame
     for (int k = 0; k < 3; ++k) {
       out->pos[b][k] = d->xpos[3 * id + k];
       out->ang_vel[b][k] = vel[k];
@@ -372,10 +377,11 @@ void BatchedEnv::StepSlot(int i, const float* action_f) {
     kd[j] = gains_.kd[j] * s.dyn.kd_scale[j];
     limit[j] = gains_.effort[j] * s.dyn.motor_strength[j];
   }
+  const auto& strength = s.dyn.motor_strength;
   for (int k = 0; k < control.decimation(); ++k) {
     for (int j = 0; j < sim::kNumJoints; ++j) {
       const double q_meas = d->qpos[7 + j] + s.dyn.zero_offset[j];
-      const double tau = kp[j] * (q_tar[j] - q_meas) - kd[j] * d->qvel[6 + j];
+      const double tau = strength[j] * (kp[j] * (q_tar[j] - q_meas) - kd[j] * d->qvel[6 + j]);
       d->ctrl[j] = std::clamp(tau, -limit[j], limit[j]);
     }
     mj_step(m, d);
@@ -479,7 +485,7 @@ void BatchedEnv::WriteObservations(int i, const BodyState& robot) {
     ComputeRefToken(quat, v, w, jp, clean);
     float* token = actor + layout_.ref_offset() + (k + L) * kTokenDim;
     std::memcpy(token, clean, kTokenDim * sizeof(float));
-    if (randomize && randomizer_.command_perturbation()) randomizer_.PerturbToken(s.rng, token);
+    if (randomize && randomizer_.per_step_token_perturbation()) randomizer_.PerturbToken(s.rng, token);
   }
 
   // Critic: noise-free o_t and a_{t-1}, then the privileged state.

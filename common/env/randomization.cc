@@ -1,5 +1,7 @@
 #include "common/env/randomization.h"
 
+#include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "common/env/layout.h"
@@ -47,6 +49,10 @@ void Randomizer::SampleEpisode(std::mt19937_64& rng, bool enabled, mjModel* m, E
   for (int k = 0; k < 3; ++k) m->body_ipos[3 * pelvis_ + k] = nominal_->body_ipos[3 * pelvis_ + k] + e.com_offset[k];
   for (int j = 0; j < sim::kNumJoints; ++j) {
     m->dof_armature[6 + j] = nominal_->dof_armature[6 + j] * e.armature_scale[j];
+    // Actuator j drives joint j (sim::ValidateG1Layout); a stronger motor needs the wider
+    // range, or MuJoCo clamps the torque back at the nominal effort.
+    for (int k = 0; k < 2; ++k) m->actuator_ctrlrange[2 * j + k] = nominal_->actuator_ctrlrange[2 * j + k] * e.motor_strength[j];
+    for (int k = 0; k < 2; ++k) m->actuator_forcerange[2 * j + k] = nominal_->actuator_forcerange[2 * j + k] * e.motor_strength[j];
   }
   *out = e;
 }
@@ -87,6 +93,30 @@ void Randomizer::PerturbToken(std::mt19937_64& rng, float* token) const {
   }
   for (int j = 0; j < sim::kNumJoints; ++j) {
     token[kTokenJointPos + j] += static_cast<float>(Symmetric(rng, c.command_joint_pose_rad()));
+  }
+}
+
+void Randomizer::PerturbStartState(std::mt19937_64& rng, const double* lower, const double* upper, double* qpos,
+                                   double* qvel) const {
+  const config::RandomizationConfig& c = config_;
+  for (int k = 0; k < 2; ++k) qvel[k] += Symmetric(rng, c.command_linear_velocity_mps());
+  qvel[2] += Symmetric(rng, c.command_linear_velocity_z_mps());
+  for (int k = 3; k < 6; ++k) qvel[k] += Symmetric(rng, c.command_angular_velocity_radps());
+  if (c.command_gravity() > 0) {
+    // A tilt of angle a about a horizontal world axis moves the projected gravity by
+    // 2 sin(a / 2) ~ a.
+    const double heading = Uniform(rng, 0.0, 2.0 * M_PI);
+    const double axis[3] = {std::cos(heading), std::sin(heading), 0.0};
+    double tilt[4], out[4];
+    mju_axisAngle2Quat(tilt, axis, Uniform(rng, 0.0, c.command_gravity()));
+    mju_mulQuat(out, tilt, qpos + 3);
+    mju_normalize4(out);
+    for (int k = 0; k < 4; ++k) qpos[3 + k] = out[k];
+  }
+  for (int j = 0; j < sim::kNumJoints; ++j) {
+    const double q = qpos[7 + j];
+    const double moved = q + Symmetric(rng, c.command_joint_pose_rad());
+    qpos[7 + j] = std::clamp(moved, std::min(q, lower[j]), std::max(q, upper[j]));
   }
 }
 

@@ -1,7 +1,9 @@
 // Domain randomization (Table "Domain-Randomization Ranges"), all 16 rows, each switchable:
 // dynamics are resampled per episode into the environment's own mjModel copy; pushes happen
-// at intervals drawn from the push range; observation noise and command (reference)
-// perturbation are drawn uniformly every policy step (actor observation only).
+// at intervals drawn from the push range; observation noise is drawn uniformly every policy
+// step (actor observation only); the command perturbation moves each episode's start state
+// off the reference (RESET_STATE, the default) or, as a switch, corrupts the actor's
+// reference tokens every step (PER_STEP_TOKENS).
 #ifndef RGMT_COMMON_ENV_RANDOMIZATION_H_
 #define RGMT_COMMON_ENV_RANDOMIZATION_H_
 
@@ -21,7 +23,8 @@ struct EpisodeDynamics {
   double friction = 1.0;                 // sliding friction of every geom
   double added_base_mass_kg = 0;         // added to the pelvis
   std::array<double, 3> com_offset{};    // pelvis CoM shift (m)
-  std::array<double, sim::kNumJoints> motor_strength;  // torque limit and output scale
+  // Scales the PD torque and its limit (the actuator's ctrlrange in the model copy follows).
+  std::array<double, sim::kNumJoints> motor_strength;
   std::array<double, sim::kNumJoints> kp_scale;
   std::array<double, sim::kNumJoints> kd_scale;
   std::array<double, sim::kNumJoints> zero_offset;     // encoder offset (rad)
@@ -51,11 +54,25 @@ class Randomizer {
 
   // Adds uniform noise to an o_prop (64) in place.
   void AddObservationNoise(std::mt19937_64& rng, float* prop) const;
-  // Adds the command perturbation to one reference token (38) in place.
+  // PER_STEP_TOKENS: adds the command perturbation to one reference token (38) in place.
   void PerturbToken(std::mt19937_64& rng, float* token) const;
+  // RESET_STATE: moves an episode's start state (qpos 7 + 29, qvel 6 + 29 of the G1) off the
+  // reference by the command-perturbation ranges: root linear velocity (world; x, y +-
+  // command_linear_velocity_mps, z +- command_linear_velocity_z_mps) and angular velocity
+  // (body) +- command_angular_velocity_radps, a root tilt about a random horizontal axis
+  // of up to command_gravity rad (|delta g_proj| <= command_gravity), joint angles +-
+  // command_joint_pose_rad kept inside [lower, upper] (a joint already outside stays put).
+  void PerturbStartState(std::mt19937_64& rng, const double* lower, const double* upper, double* qpos,
+                         double* qvel) const;
 
   bool observation_noise() const { return config_.enabled() && config_.observation_noise(); }
   bool command_perturbation() const { return config_.enabled() && config_.command_perturbation(); }
+  bool per_step_token_perturbation() const {
+    return command_perturbation() && config_.command_perturbation_mode() == config::PER_STEP_TOKENS;
+  }
+  bool reset_state_perturbation() const {
+    return command_perturbation() && config_.command_perturbation_mode() == config::RESET_STATE;
+  }
   const config::RandomizationConfig& config() const { return config_; }
 
  private:

@@ -259,5 +259,75 @@ TEST(BatchedEnvTest, ZeroActionsRunEpisodesToTheirEnd) {
   EXPECT_GT(finished, 0);
 }
 
+TEST(BatchedEnvTest, RobotBodyVelocitiesAreThoseOfTheBodyOrigins) {
+  // The reference's body velocities are finite differences of body origins (xpos), so the
+  // robot's must be the velocity at xpos too, not at the body's centre of mass. With a fast
+  // spin the two differ by omega x (xipos - xpos), tenths of a m/s.
+  auto env = MakeEnv(DefaultOptions(1, false));
+  env->ResetEnvTo(0, ClipOf("walk_in_place"), 20);
+  const mjModel* m = env->model(0);
+  mjData* d = env->data(0);
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n(0.0, 3.0);
+  for (int k = 0; k < m->nv; ++k) d->qvel[k] = n(rng);
+  mj_forward(m, d);
+  BodyState before, after;
+  env->RobotBodies(0, &before);
+  const double h = 1e-6;
+  std::vector<double> qpos(d->qpos, d->qpos + m->nq);
+  mj_integratePos(m, d->qpos, d->qvel, h);
+  mj_kinematics(m, d);
+  env->RobotBodies(0, &after);
+  double max_err = 0;
+  for (int b = 0; b < sim::kNumTracked; ++b) {
+    for (int k = 0; k < 3; ++k) {
+      max_err = std::max(max_err, std::fabs((after.pos[b][k] - before.pos[b][k]) / h - before.lin_vel[b][k]));
+    }
+  }
+  EXPECT_LT(max_err, 1e-3);
+  std::copy(qpos.begin(), qpos.end(), d->qpos);
+}
+
+TEST(BatchedEnvTest, RewardComparesTheNewStateWithTheReferenceOfItsOwnTime) {
+  // The action at frame t targets q_ref(t) + s a and is held for one policy step; the state
+  // it produces belongs to time t + 1 and is rewarded (and checked for failure) against
+  // ref(t + 1), the frame the reference is at by then.
+  auto env = MakeEnv(DefaultOptions(1, false));
+  const int c = ClipOf("squat");
+  env->ResetEnvTo(0, c, 40);
+  env->Step(Eigen::MatrixXf::Zero(kActionDim, 1));
+  ASSERT_EQ(env->frame(0), 41);
+  BodyState robot, ref_next, ref_now;
+  env->RobotBodies(0, &robot);
+  env->ReferenceBodies(0, 41, &ref_next);
+  env->ReferenceBodies(0, 40, &ref_now);
+  auto terms_against = [&](const BodyState& ref) {
+    RewardInputs in;
+    const std::array<double, kActionDim> zero{};
+    std::array<double, kActionDim> q, lo, hi;
+    for (int j = 0; j < kActionDim; ++j) {
+      q[j] = env->data(0)->qpos[7 + j];
+      lo[j] = -1e9;
+      hi[j] = 1e9;
+    }
+    in.robot = &robot;
+    in.ref = &ref;
+    in.action = zero.data();
+    in.prev_action = zero.data();
+    in.joint_pos = q.data();
+    in.soft_lower = lo.data();
+    in.soft_upper = hi.data();
+    std::array<double, kNumRewardTerms> t{};
+    ComputeRewardTerms(in, DefaultOptions(1, false).env.reward(), t.data());
+    return t;
+  };
+  const auto next = terms_against(ref_next), now = terms_against(ref_now);
+  bool differs = false;
+  for (int k = 0; k < kNumRewardTerms; ++k) differs |= std::fabs(next[k] - now[k]) > 1e-9;
+  ASSERT_TRUE(differs) << "the squat moves between frames 40 and 41";
+  // The tracking terms (the first five) are those against ref(t + 1).
+  for (int k = 0; k < 5; ++k) EXPECT_NEAR(env->result().terms(k, 0), next[k], 1e-9) << RewardTermName(k);
+}
+
 }  // namespace
 }  // namespace rgmt::env

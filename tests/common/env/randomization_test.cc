@@ -100,8 +100,10 @@ TEST(RandomizationTest, ZeroOffsetShiftsTheJointReading) {
   }
 }
 
-TEST(RandomizationTest, ObservationNoiseAndCommandPerturbationStayInRange) {
-  auto env = testing::MakeEnv(testing::DefaultOptions(2, true));
+TEST(RandomizationTest, ObservationNoiseAndPerStepTokenPerturbationStayInRange) {
+  EnvOptions o = testing::DefaultOptions(2, true);
+  o.env.mutable_randomization()->set_command_perturbation_mode(config::PER_STEP_TOKENS);
+  auto env = testing::MakeEnv(o);
   const ObsLayout& l = env->layout();
   const config::RandomizationConfig c;
   double max_g = 0, max_w = 0, max_qd = 0, max_tv = 0, max_tw = 0, max_tg = 0, max_tq = 0;
@@ -147,6 +149,110 @@ TEST(RandomizationTest, ObservationNoiseAndCommandPerturbationStayInRange) {
   EXPECT_GT(max_tg, 0.5 * c.command_gravity());
   EXPECT_LE(max_tq, c.command_joint_pose_rad() + eps);
   EXPECT_GT(max_tq, 0.5 * c.command_joint_pose_rad());
+}
+
+TEST(RandomizationTest, ResetStatePerturbationStartsOffTheReferenceAndKeepsTokensClean) {
+  // The default reading of the paper's command-perturbation rows: the episode starts off the
+  // reference (BeyondMimic's reset perturbation) and the actor sees the true command.
+  EnvOptions o = testing::DefaultOptions(1, true);
+  config::RandomizationConfig& r = *o.env.mutable_randomization();
+  EXPECT_EQ(r.command_perturbation_mode(), config::RESET_STATE);
+  r.set_observation_noise(false);
+  r.set_push(false);
+  auto env = testing::MakeEnv(o);
+  const auto lib = testing::ShippedLibrary();
+  const auto clips = motion::AllClips(*lib);
+  const int c = testing::ClipOf("squat");
+  const motion::MotionView view(lib->motions(clips[c].motion));
+  double qpos[sim::kNq], qvel[sim::kNv];
+  view.Qpos(clips[c].start_frame + 20, qpos);
+  view.Qvel(clips[c].start_frame + 20, qvel);
+  double max_v = 0, max_w = 0, max_q = 0, max_tilt = 0;
+  for (int k = 0; k < 200; ++k) {
+    env->ResetEnvTo(0, c, 20);
+    const mjData* d = env->data(0);
+    EXPECT_LE(std::fabs(d->qvel[2] - qvel[2]), r.command_linear_velocity_z_mps() + 1e-9);
+    for (int i = 0; i < 3; ++i) {
+      if (i < 2) max_v = std::max(max_v, std::fabs(d->qvel[i] - qvel[i]));
+      max_w = std::max(max_w, std::fabs(d->qvel[3 + i] - qvel[3 + i]));
+      EXPECT_DOUBLE_EQ(d->qpos[i], qpos[i]);  // the root position stays on the reference
+    }
+    for (int j = 0; j < sim::kNumJoints; ++j) max_q = std::max(max_q, std::fabs(d->qpos[7 + j] - qpos[7 + j]));
+    // Tilt: the angle between the robot's and the reference's up axes.
+    double up_robot[3], up_ref[3];
+    const double z[3] = {0, 0, 1};
+    mju_rotVecQuat(up_robot, z, d->qpos + 3);
+    mju_rotVecQuat(up_ref, z, qpos + 3);
+    max_tilt = std::max(max_tilt, std::acos(std::clamp(mju_dot3(up_robot, up_ref), -1.0, 1.0)));
+    // Actor tokens equal the critic's clean ones.
+    const ObsLayout& l = env->layout();
+    const Eigen::VectorXf actor_ref = env->actor_obs().col(0).segment(l.ref_offset(), l.tokens() * kTokenDim);
+    const Eigen::VectorXf critic_ref = env->critic_obs().col(0).segment(l.critic_ref(), l.tokens() * kTokenDim);
+    ASSERT_EQ(actor_ref, critic_ref);
+  }
+  const double eps = 1e-9;
+  EXPECT_LE(max_v, r.command_linear_velocity_mps() + eps);
+  EXPECT_GT(max_v, 0.8 * r.command_linear_velocity_mps());
+  EXPECT_LE(max_w, r.command_angular_velocity_radps() + eps);
+  EXPECT_GT(max_w, 0.8 * r.command_angular_velocity_radps());
+  EXPECT_LE(max_q, r.command_joint_pose_rad() + eps);
+  EXPECT_GT(max_q, 0.8 * r.command_joint_pose_rad());
+  EXPECT_LE(max_tilt, r.command_gravity() + 1e-6);
+  EXPECT_GT(max_tilt, 0.5 * r.command_gravity());
+  // A step later the tokens are still clean.
+  env->Step(Eigen::MatrixXf::Zero(kActionDim, 1));
+  const ObsLayout& l = env->layout();
+  EXPECT_EQ(Eigen::VectorXf(env->actor_obs().col(0).segment(l.ref_offset(), l.tokens() * kTokenDim)),
+            Eigen::VectorXf(env->critic_obs().col(0).segment(l.critic_ref(), l.tokens() * kTokenDim)));
+}
+
+TEST(RandomizationTest, ResetStatePerturbationKeepsJointsInsideTheSoftLimits) {
+  config::RandomizationConfig c;
+  c.set_command_joint_pose_rad(0.5);
+  sim::ModelPtr m = sim::LoadG1Model().value();
+  Randomizer r(c, m.get());
+  std::array<double, sim::kNumJoints> lo, hi;
+  lo.fill(-0.2);
+  hi.fill(0.2);
+  std::mt19937_64 rng(3);
+  for (int k = 0; k < 100; ++k) {
+    double qpos[sim::kNq] = {0, 0, 0.8, 1, 0, 0, 0};
+    double qvel[sim::kNv] = {};
+    for (int j = 0; j < sim::kNumJoints; ++j) qpos[7 + j] = j == 0 ? 0.3 : 0.1;  // joint 0 already outside
+    r.PerturbStartState(rng, lo.data(), hi.data(), qpos, qvel);
+    EXPECT_NEAR(mju_norm(qpos + 3, 4), 1.0, 1e-12);
+    EXPECT_LE(qpos[7], 0.3);   // never pushed further out
+    EXPECT_GE(qpos[7], -0.2);
+    for (int j = 1; j < sim::kNumJoints; ++j) {
+      EXPECT_GE(qpos[7 + j], -0.2);
+      EXPECT_LE(qpos[7 + j], 0.2);
+    }
+  }
+}
+
+TEST(RandomizationTest, MotorStrengthAboveOneRaisesTheTorqueLimit) {
+  // A saturating residual gets strength x effort: the model copy's ctrlrange follows the
+  // strength (MuJoCo clamped it at the nominal effort before).
+  EnvOptions o = testing::DefaultOptions(1, true);
+  config::RandomizationConfig& r = *o.env.mutable_randomization();
+  for (auto set : {&config::RandomizationConfig::set_friction, &config::RandomizationConfig::set_added_base_mass,
+                   &config::RandomizationConfig::set_base_com_offset, &config::RandomizationConfig::set_pd_gain_scale,
+                   &config::RandomizationConfig::set_motor_zero_offset, &config::RandomizationConfig::set_armature_scale,
+                   &config::RandomizationConfig::set_push, &config::RandomizationConfig::set_observation_noise,
+                   &config::RandomizationConfig::set_command_perturbation}) {
+    (r.*set)(false);
+  }
+  r.set_motor_strength_min(1.2);
+  r.set_motor_strength_max(1.2);
+  o.env.mutable_control()->set_decimation(1);  // one 20 ms substep: the torque of the reset state
+  o.env.mutable_control()->set_physics_dt_s(0.02);
+  auto env = testing::MakeEnv(o);
+  ASSERT_NE(env, nullptr);
+  env->ResetEnvTo(0, testing::ClipOf("stand"), 10);
+  Eigen::MatrixXf a = Eigen::MatrixXf::Zero(kActionDim, 1);
+  a(3, 0) = 100.f;  // left knee, far past saturation
+  env->Step(a);
+  EXPECT_NEAR(env->data(0)->actuator_force[3], 1.2 * sim::kEffortLimit[3], 1e-6);
 }
 
 TEST(RandomizationTest, PushesChangeTheBaseVelocityInRange) {
