@@ -459,6 +459,7 @@ Status LearnerService::Run() {
     log.Log("loss/l_con", st.l_con);
     log.Log("ppo/kl", st.kl);
     log.Log("ppo/learning_rate", st.learning_rate);
+    log.Log("ppo/mean_learning_rate", st.mean_learning_rate);
     log.Log("ppo/clip_fraction", st.clip_fraction);
     log.Log("ppo/explained_variance", st.explained_variance);
     log.Log("ppo/grad_norm", st.grad_norm);
@@ -498,7 +499,7 @@ Status LearnerService::Run() {
     row.value_loss = st.value_loss;
     row.entropy = st.entropy;
     row.kl = st.kl;
-    row.lr = st.learning_rate;
+    row.lr = st.mean_learning_rate;
     row.clip_fraction = st.clip_fraction;
     row.explained_variance = st.explained_variance;
     if (ended) {
@@ -525,9 +526,10 @@ Status LearnerService::Run() {
     if (m.options.progress) {
       m.options.progress("update " + std::to_string(st.update) + "/" + std::to_string(m.target) + " | " +
                          Fmt("%.0f", sps) + " samples/s | ep_len " + Fmt("%.1f", mean_len) + " | return " +
-                         Fmt("%.3f", mean_ret) + " | success " + Fmt("%.2f", success) + " | rho_bar " +
+                         Fmt("%.3f", mean_ret) + " | clip_end " + Fmt("%.2f", success) + " | rho_bar " +
                          Fmt("%.3f", st.rho_bar) + " | lambda " + Fmt("%.2f", st.lambda_con) + " | kl " +
-                         Fmt("%.4f", st.kl) + " | lr " + Fmt("%.1e", st.learning_rate) + " | actors " +
+                         Fmt("%.4f", st.kl) + " | lr " + Fmt("%.1e", st.mean_learning_rate) + " | std " +
+                         Fmt("%.3f", st.action_std) + " | actors " +
                          std::to_string(batch.size()));
     }
     if (st.update % cfg.runtime().checkpoint_every() == 0) RGMT_RETURN_IF_ERROR(write_checkpoint());

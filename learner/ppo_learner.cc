@@ -76,7 +76,43 @@ StatusOr<std::unique_ptr<PpoLearner>> PpoLearner::Create(const LearnerOptions& o
   adam.threads = options.config.runtime().threads();
   l->actor_adam_ = std::make_unique<nn::Adam>(l->policy_->num_params(), adam);
   l->critic_adam_ = std::make_unique<nn::Adam>(l->critic_->num_params(), adam);
+  l->actor_moments_ = nn::RunningMoments(l->policy_->input_norm().dim());
+  l->critic_moments_ = nn::RunningMoments(l->critic_->input_norm().dim());
   return l;
+}
+
+void PpoLearner::UpdateInputNormalization() {
+  const RolloutStorage& s = storage_;
+  const nn::InputNorm<float>& an = policy_->input_norm();
+  if (an.dim() > 0) {
+    const nn::PolicyIo& io = options_.io;
+    Eigen::MatrixXf x(io.prop_dim + io.action_dim, s.size());
+    x.topRows(io.prop_dim) = s.actor_obs().middleRows(io.o_t_offset(), io.prop_dim);
+    x.bottomRows(io.action_dim) = s.actor_obs().middleRows(io.a_prev_offset(), io.action_dim);
+    actor_moments_.Add(x);
+    an.Set(actor_moments_.mean(), actor_moments_.variance(), policy_->params());
+  }
+  const nn::InputNorm<float>& cn = critic_->input_norm();
+  if (cn.dim() > 0) {
+    critic_moments_.Add(s.critic_obs());
+    cn.Set(critic_moments_.mean(), critic_moments_.variance(), critic_->params());
+  }
+}
+
+void PpoLearner::MomentsFromNetworks(double count) {
+  auto from = [count](const nn::InputNorm<float>& norm, const Eigen::VectorXf& params, nn::RunningMoments* m) {
+    if (norm.dim() == 0) return;
+    const Eigen::VectorXd mean = norm.mean(params).cast<double>();
+    Eigen::VectorXf state(2 * norm.dim());
+    for (Eigen::Index i = 0; i < norm.dim(); ++i) {
+      const double sd = std::max(0.0, 1.0 / static_cast<double>(norm.inv_std(params)[i]) - nn::kNormStdEps);
+      state[i] = static_cast<float>(mean[i]);
+      state[norm.dim() + i] = static_cast<float>(sd * sd * count);
+    }
+    RGMT_CHECK(m->Restore(count, state).ok());
+  };
+  from(policy_->input_norm(), policy_->params(), &actor_moments_);
+  from(critic_->input_norm(), critic_->params(), &critic_moments_);
 }
 
 void PpoLearner::SetNumEnvs(int num_envs) {
@@ -91,6 +127,9 @@ Status PpoLearner::InitFromBase(const nn::WeightsFile& base, const std::string& 
   RGMT_RETURN_IF_ERROR(nn::LoadNetworks(base, source, policy_.get(), has_critic ? critic_.get() : nullptr));
   reference_ = std::make_unique<nn::Policy>(policy_->config(), policy_->io(), 0);
   reference_->params() = policy_->params();
+  // The base's statistics go on from the samples they came from (a plain policy file has
+  // no count: they then move as if from one large batch).
+  MomentsFromNetworks(base.GetDouble("learner.norm_count").value_or(1e6));
   return OkStatus();
 }
 
@@ -173,6 +212,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   const double clip = ppo.clip_param();
   const double value_clip = ppo.clipped_value_loss() ? ppo.value_clip() : 0.0;
   double sum_kl = 0, sum_surr = 0, sum_value = 0, sum_entropy = 0, sum_clipped = 0, sum_lcon = 0, sum_norm = 0;
+  double sum_lr = 0;
   int64_t clip_den = 0;
   int steps = 0;
   std::vector<MiniBatch> acq_batches, con_batches, all_acq_batches;
@@ -275,6 +315,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
         critic_adam_->set_learning_rate(lr);
       }
       sum_kl += kl;
+      sum_lr += actor_adam_->learning_rate();
       actor_adam_->Step(policy_->params(), actor_grads);
       critic_adam_->Step(critic_->params(), critic_grads);
       ++steps;
@@ -291,6 +332,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   st.grad_norm = sum_norm / n_steps;
   st.clip_fraction = clip_den ? sum_clipped / static_cast<double>(clip_den) : 0.0;
   st.learning_rate = actor_adam_->learning_rate();
+  st.mean_learning_rate = steps > 0 ? sum_lr / steps : st.learning_rate;
   st.action_std = policy_->log_std().array().exp().mean();
 
   // Explained variance and means over the acquisition transitions.
@@ -313,6 +355,8 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
     st.mean_value = sv / n;
     st.mean_advantage = sa / n;
   }
+
+  UpdateInputNormalization();
 
   if (options_.inspect_update == version_ && !options_.inspect_path.empty()) {
     std::string json = "{\"update\": " + std::to_string(version_) + ", \"rho\": " + std::to_string(st.rho) +
@@ -341,6 +385,17 @@ nn::WeightsFile PpoLearner::Checkpoint() const {
   file.SetDouble("learner.rho", weight_.rho());
   file.SetDouble("learner.rho_bar", weight_.rho_bar());
   file.SetInt("learner.pace_updates", weight_.updates());
+  for (const auto& [name, moments] : {std::pair<const char*, const nn::RunningMoments*>("actor", &actor_moments_),
+                                     {"critic", &critic_moments_}}) {
+    if (moments->dim() == 0) continue;
+    nn::WeightsBlock block;
+    block.name = std::string("learner.") + name + "_input_moments";
+    block.data = moments->State();
+    file.blocks.push_back(std::move(block));
+    file.SetDouble(std::string("learner.") + name + "_input_count", moments->count());
+  }
+  // What a Stage II run started from this checkpoint continues from.
+  file.SetDouble("learner.norm_count", actor_moments_.dim() > 0 ? actor_moments_.count() : critic_moments_.count());
   return file;
 }
 
@@ -366,6 +421,17 @@ Status PpoLearner::Restore(const nn::WeightsFile& file, const std::string& sourc
   nn::Adam actor_adam(*actor_adam_), critic_adam(*critic_adam_);
   RGMT_RETURN_IF_ERROR(nn::LoadAdamState(file, source, "actor", &actor_adam));
   RGMT_RETURN_IF_ERROR(nn::LoadAdamState(file, source, "critic", &critic_adam));
+  nn::RunningMoments actor_moments = actor_moments_, critic_moments = critic_moments_;
+  for (const auto& [name, moments] : {std::pair<const char*, nn::RunningMoments*>("actor", &actor_moments),
+                                     {"critic", &critic_moments}}) {
+    if (moments->dim() == 0) continue;
+    const nn::WeightsBlock* block = file.FindBlock(std::string("learner.") + name + "_input_moments");
+    const std::optional<double> count = file.GetDouble(std::string("learner.") + name + "_input_count");
+    if (block == nullptr || !count) {
+      return InvalidArgumentError(source + ": no " + name + " input statistics (empirical_normalization is on)");
+    }
+    RGMT_RETURN_IF_ERROR(moments->Restore(*count, block->data).WithPrefix(source + ": " + name));
+  }
   policy_->params() = actor.params();
   critic_->params() = critic.params();
   *actor_adam_ = actor_adam;
@@ -374,6 +440,8 @@ Status PpoLearner::Restore(const nn::WeightsFile& file, const std::string& sourc
     reference_ = std::make_unique<nn::Policy>(policy_->config(), policy_->io(), 0);
     reference_->params() = ref->data;
   }
+  actor_moments_ = std::move(actor_moments);
+  critic_moments_ = std::move(critic_moments);
   version_ = *version;
   schedule_.set_lr(*lr);
   weight_.Restore(*rho, *rho_bar, *pace_updates);

@@ -70,6 +70,7 @@ struct UpdateStats {
   double mean_advantage = 0, mean_return = 0, mean_value = 0;
   int64_t star_pool = 0;        // |P| (0 without STAR)
   double action_std = 0;        // mean exp(log_std)
+  double mean_learning_rate = 0;  // the adaptive schedule's rate averaged over the update's mini-batch steps
 };
 
 class PpoLearner {
@@ -107,7 +108,17 @@ class PpoLearner {
   // Restores Checkpoint(); nothing changes on error.
   Status Restore(const nn::WeightsFile& file, const std::string& source);
 
+  // Folds the rollout in storage() into the running input statistics and writes them into
+  // the actor's and critic's normalisation (no-op with empirical_normalization off). Update
+  // calls it after its gradient steps, so the rollout's stored log-probabilities stay those
+  // of the policy being updated and the next rollout runs with the new statistics.
+  void UpdateInputNormalization();
+
  private:
+  // Stage II: running statistics that go on from the base's normalisation, as if it came
+  // from `count` samples.
+  void MomentsFromNetworks(double count);
+
   explicit PpoLearner(const LearnerOptions& options, VariantSettings settings);
 
   LearnerOptions options_;
@@ -123,6 +134,7 @@ class PpoLearner {
   // Kept across updates: their buffers are sized once, not reallocated every mini-batch.
   nn::Policy::Workspace policy_ws_, consolidation_ws_, reference_ws_;
   nn::Critic::Workspace critic_ws_;
+  nn::RunningMoments actor_moments_, critic_moments_;
   int64_t version_ = 0;
 };
 

@@ -8,6 +8,7 @@ set(RGMT_NN_SOURCES
   fsq.cc
   gaussian.cc
   gemm.cc
+  input_norm.cc
   layer_norm.cc
   linear.cc
   losses.cc

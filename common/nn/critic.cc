@@ -22,9 +22,11 @@ std::vector<int> CriticDims(const config::PolicyConfig& config, Index input_dim)
 template <typename S>
 CriticT<S>::CriticT(const config::PolicyConfig& config, Index input_dim, uint64_t seed)
     : mlp_(CriticDims(config, input_dim), config.activation(), &layout_, "critic") {
+  if (config.empirical_normalization()) norm_ = InputNorm<S>(input_dim, &layout_, "critic_input_norm");
   params_ = VecX<S>::Zero(layout_.size());
   InitRng rng(seed);
   mlp_.Init(params_, &rng);
+  if (norm_.dim() > 0) norm_.Init(params_);
 }
 
 template <typename S>
@@ -35,6 +37,7 @@ void CriticT<S>::Forward(const MatIn<S>& obs, Cache* cache, MatOut<S> value) con
   cache->batch = obs.cols();
   auto x = cache->obs.Get(obs.rows(), obs.cols());
   x = obs;
+  if (norm_.dim() > 0) norm_.Apply(params_, x);
   mlp_.Forward(params_, x, value, &cache->mlp);
 }
 

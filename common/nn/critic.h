@@ -1,6 +1,8 @@
 // The asymmetric critic: an MLP [input_dim, critic_hidden_dims..., 1] (ELU by default) over
 // the privileged observation the environment defines (input_dim x B) -> value (1 x B).
 // Tensors "critic.<i>.weight" / "critic.<i>.bias"; PyTorch's default Linear initialisation.
+// With empirical_normalization the input first passes the running normalisation
+// "critic_input_norm" (input_norm.h), held in the same parameter vector.
 #ifndef RGMT_COMMON_NN_CRITIC_H_
 #define RGMT_COMMON_NN_CRITIC_H_
 
@@ -9,6 +11,7 @@
 #include <memory>
 #include <vector>
 
+#include "common/nn/input_norm.h"
 #include "common/nn/mlp.h"
 #include "common/nn/parallel.h"
 #include "common/nn/params.h"
@@ -41,6 +44,7 @@ class CriticT {
   CriticT(const config::PolicyConfig& config, Index input_dim, uint64_t seed);
 
   Index input_dim() const { return mlp_.in(); }
+  const InputNorm<S>& input_norm() const { return norm_; }
   Index num_params() const { return layout_.size(); }
   const ParamLayout& layout() const { return layout_; }
   VecX<S>& params() { return params_; }
@@ -67,6 +71,7 @@ class CriticT {
  private:
   ParamLayout layout_;
   Mlp<S> mlp_;
+  InputNorm<S> norm_;
   VecX<S> params_;
 };
 

@@ -57,6 +57,7 @@ PolicyT<S>::PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint
   actor.push_back(io.action_dim);
   actor_ = Mlp<S>(actor, act, &layout_, "actor");
   log_std_offset_ = layout_.Add("log_std", io.action_dim, 1);
+  if (config.empirical_normalization()) norm_ = InputNorm<S>(io.prop_dim + io.action_dim, &layout_, "actor_input_norm");
   Init(seed);
 }
 
@@ -84,6 +85,10 @@ void PolicyT<S>::Init(uint64_t seed) {
   pos_g_.Init(params_, &rng);
   cross_.Init(params_, &rng);
   actor_.Init(params_, &rng);
+  const Linear<S>& last = actor_.layers().back();
+  params_.segment(last.weight_offset(), last.in() * last.out()) *= static_cast<S>(config_.actor_output_init_scale());
+  params_.segment(last.bias_offset(), last.out()) *= static_cast<S>(config_.actor_output_init_scale());
+  if (norm_.dim() > 0) norm_.Init(params_);
   params_.segment(log_std_offset_, io_.action_dim)
       .setConstant(static_cast<S>(std::log(config_.init_noise_std())));
 }
@@ -158,6 +163,7 @@ void PolicyT<S>::Forward(const MatIn<S>& obs, Cache* c, MatOut<S> mean) const {
     actor_in.col(b).head(p) = obs.col(b).segment(io_.o_t_offset(), p);
     actor_in.col(b).segment(p, a) = obs.col(b).segment(io_.a_prev_offset(), a);
   }
+  if (norm_.dim() > 0) norm_.Apply(params_, actor_in);
   if (use_fsq_) {
     fsq_.Forward(u, actor_in.bottomRows(dim_), &c->fsq);
   } else {

@@ -6,7 +6,8 @@
 //   e_tau = LN_g(f_g(g_tau)) + p_tau                                  the 2L+1 command tokens
 //   u_t = CrossAttn(Q = W_q h_t, K = V = [e])                         one query
 //   u_hat = FSQ(u_t)               2 tokens x 32 dims, L levels, straight-through gradient
-//   mean = MLP_actor([o_t, a_{t-1}, u_hat]) (29), log_std a learned vector
+//   mean = MLP_actor([N(o_t, a_{t-1}), u_hat]) (29), log_std a learned vector; N is the
+//          running input normalisation (input_norm.h; identity when switched off)
 //
 // Choices the paper leaves open (documented defaults, all in the config): the history encoder
 // is history_layers (2) pre-LN blocks with history_heads (4) heads and a history_ff_dim (128)
@@ -18,7 +19,8 @@
 //
 // Initialisation (seeded, deterministic on every platform): every Linear as PyTorch's
 // default (U(-1/sqrt(in), 1/sqrt(in)) for weight and bias), LayerNorm 1 / 0, positional
-// embeddings N(0, 0.02^2), log_std = log(init_noise_std).
+// embeddings N(0, 0.02^2), the actor's last layer scaled by actor_output_init_scale,
+// log_std = log(init_noise_std), the input normalisation at identity.
 //
 // Input: obs, PolicyIo::obs_dim() x B, one flat sample per column (layout in PolicyIo).
 //
@@ -38,6 +40,7 @@
 
 #include "common/nn/attention.h"
 #include "common/nn/fsq.h"
+#include "common/nn/input_norm.h"
 #include "common/nn/layer_norm.h"
 #include "common/nn/mlp.h"
 #include "common/nn/parallel.h"
@@ -99,6 +102,9 @@ class PolicyT {
   VecX<S>& params() { return params_; }
   const VecX<S>& params() const { return params_; }
   Eigen::Map<const VecX<S>> log_std() const;
+  // The running normalisation of the actor MLP's [o_t, a_{t-1}] (dim 0 when
+  // empirical_normalization is off).
+  const InputNorm<S>& input_norm() const { return norm_; }
   // For gradient checks only: FSQ without rounding (see Fsq).
   void set_fsq_rounding(bool round) { fsq_.set_round(round); }
 
@@ -154,6 +160,7 @@ class PolicyT {
   PositionalEmbedding<S> pos_g_;
   MultiHeadAttention<S> cross_;
   Fsq<S> fsq_;
+  InputNorm<S> norm_;
   Index log_std_offset_ = 0;
   VecX<S> params_;
   Cache inference_;

@@ -174,6 +174,37 @@ TEST(PpoLearnerTest, UpdatesChangeTheWeightsAndCountVersions) {
   EXPECT_EQ(st.lambda_con, 0.0);  // Stage I: no consolidation
 }
 
+TEST(PpoLearnerTest, InputNormalisationFollowsTheRolloutsAfterEachUpdate) {
+  auto l = MakeLearner(config::STAGE1);
+  const nn::PolicyIo io = TinyIo();
+  const nn::InputNorm<float>& an = l->policy().input_norm();
+  const nn::InputNorm<float>& cn = l->critic().input_norm();
+  ASSERT_EQ(an.dim(), io.prop_dim + io.action_dim);
+  ASSERT_EQ(cn.dim(), kCritic);
+  EXPECT_EQ(an.mean(l->policy().params()).norm(), 0.0f);  // identity before any data
+  Eigen::MatrixXf last, obs_all(l->policy().obs_dim(), 0), crit_all(kCritic, 0);
+  for (uint64_t k = 0; k < 2; ++k) {
+    FillRollout(l.get(), 20 + k, &last);
+    Eigen::MatrixXf o(obs_all.rows(), obs_all.cols() + l->storage().size());
+    o << obs_all, l->storage().actor_obs();
+    obs_all = o;
+    Eigen::MatrixXf c(kCritic, crit_all.cols() + l->storage().size());
+    c << crit_all, l->storage().critic_obs();
+    crit_all = c;
+    l->Update(last, kProbs);
+  }
+  // After two updates: the statistics of both rollouts, o_t and a_{t-1} rows only.
+  for (int r = 0; r < io.prop_dim; ++r) {
+    EXPECT_NEAR(an.mean(l->policy().params())[r], obs_all.row(io.o_t_offset() + r).mean(), 1e-5) << r;
+  }
+  for (int r = 0; r < io.action_dim; ++r) {
+    const Eigen::ArrayXf x = obs_all.row(io.a_prev_offset() + r).array();
+    const double sd = std::sqrt((x - x.mean()).square().mean());
+    EXPECT_NEAR(an.inv_std(l->policy().params())[io.prop_dim + r], 1.0 / (sd + nn::kNormStdEps), 1e-4) << r;
+  }
+  for (int r = 0; r < kCritic; ++r) EXPECT_NEAR(cn.mean(l->critic().params())[r], crit_all.row(r).mean(), 1e-5);
+}
+
 TEST(PpoLearnerTest, ResumedLearnerMakesTheSameNextUpdate) {
   auto a = MakeLearner(config::FULL);
   auto base = MakeLearner(config::STAGE1);

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+#include <random>
 #include <set>
 
 #include "common/nn/critic.h"
@@ -26,14 +28,68 @@ using Eigen::VectorXf;
 
 constexpr Index kBatches[] = {1, 5};
 
+// Indices of the trained parameters: everything but the input normalisation, whose
+// statistics the learner sets (their gradient must be exactly zero).
+std::vector<Index> TrainedIndices(const ParamLayout& layout, std::vector<Index>* frozen) {
+  std::vector<Index> trained;
+  for (const TensorSpec& t : layout.tensors()) {
+    const bool norm = t.name.find("input_norm.") != std::string::npos;
+    for (Index k = 0; k < t.size(); ++k) (norm ? *frozen : trained).push_back(t.offset + k);
+  }
+  return trained;
+}
+
+// Non-trivial normalisation statistics: mean in [-0.5, 0.5], inv_std in [0.5, 2].
+template <typename Net>
+void RandomizeNorm(Net* net, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (const TensorSpec& t : net->layout().tensors()) {
+    if (t.name.find("input_norm.mean") != std::string::npos) {
+      for (Index k = 0; k < t.size(); ++k) net->params()[t.offset + k] = u(rng) - 0.5;
+    } else if (t.name.find("input_norm.inv_std") != std::string::npos) {
+      for (Index k = 0; k < t.size(); ++k) net->params()[t.offset + k] = 0.5 + 1.5 * u(rng);
+    }
+  }
+}
+
+// CheckJacobian over the trained parameters of a network whose full vector is p0; the
+// frozen ones must get exactly zero gradient.
+::testing::AssertionResult CheckTrained(const ParamLayout& layout, const VectorXd& p0,
+                                        const std::function<VectorXd(const VectorXd&)>& f,
+                                        const std::function<VectorXd(const VectorXd&)>& vjp) {
+  std::vector<Index> frozen;
+  const std::vector<Index> trained = TrainedIndices(layout, &frozen);
+  auto scatter = [&](const VectorXd& sub) {
+    VectorXd p = p0;
+    for (size_t k = 0; k < trained.size(); ++k) p[trained[k]] = sub[static_cast<Index>(k)];
+    return p;
+  };
+  VectorXd x0(static_cast<Index>(trained.size()));
+  for (size_t k = 0; k < trained.size(); ++k) x0[static_cast<Index>(k)] = p0[trained[k]];
+  bool frozen_zero = true;
+  auto sub_vjp = [&](const VectorXd& dy) {
+    const VectorXd g = vjp(dy);
+    for (Index k : frozen) frozen_zero &= g[k] == 0.0;
+    VectorXd out(static_cast<Index>(trained.size()));
+    for (size_t k = 0; k < trained.size(); ++k) out[static_cast<Index>(k)] = g[trained[k]];
+    return out;
+  };
+  ::testing::AssertionResult r = CheckJacobian([&](const VectorXd& x) { return f(scatter(x)); }, sub_vjp, x0);
+  if (!r) return r;
+  if (!frozen_zero) return ::testing::AssertionFailure() << "the input normalisation got a gradient";
+  return ::testing::AssertionSuccess();
+}
+
 // Checks d[mean; log_std]/d params of the whole actor.
 void CheckActor(const config::PolicyConfig& config) {
   const PolicyIo io = SmallIo();
   for (Index batch : kBatches) {
     PolicyT<double> policy(config, io, /*seed=*/3);
     policy.set_fsq_rounding(false);
-    // Non-trivial LayerNorm gains and biases.
+    // Non-trivial LayerNorm gains and biases, and normalisation statistics.
     policy.params() += RandomMatrix(policy.num_params(), 1, 60, -0.1, 0.1).col(0);
+    RandomizeNorm(&policy, 64);
     const VectorXd p0 = policy.params();
     const MatrixXd obs = RandomObs(io, batch, 61);
     const Index a = io.action_dim;
@@ -54,7 +110,7 @@ void CheckActor(const config::PolicyConfig& config) {
       policy.Backward(dy.head(a * batch).reshaped(a, batch), dy.tail(a), &cache, grads);
       return grads;
     };
-    EXPECT_TRUE(CheckJacobian(f, vjp, p0)) << "batch " << batch;
+    EXPECT_TRUE(CheckTrained(policy.layout(), p0, f, vjp)) << "batch " << batch;
   }
 }
 
@@ -82,6 +138,7 @@ TEST(PolicyGradcheckTest, OneHistoryBlockTanh) {
 TEST(CriticGradcheckTest, Params) {
   for (Index batch : kBatches) {
     CriticT<double> critic(SmallConfig(), /*input_dim=*/6, /*seed=*/4);
+    RandomizeNorm(&critic, 65);
     const VectorXd p0 = critic.params();
     const MatrixXd obs = RandomMatrix(6, batch, 62, -2, 2);
     CriticT<double>::Cache cache;
@@ -99,7 +156,7 @@ TEST(CriticGradcheckTest, Params) {
       critic.Backward(dy.transpose(), &cache, grads);
       return grads;
     };
-    EXPECT_TRUE(CheckJacobian(f, vjp, p0)) << "batch " << batch;
+    EXPECT_TRUE(CheckTrained(critic.layout(), p0, f, vjp)) << "batch " << batch;
   }
 }
 
@@ -129,7 +186,47 @@ TEST(PolicyTest, PaperSizeShapesAndTensors) {
   EXPECT_TRUE(mean.allFinite());
   Critic critic(PaperConfig(), 300, 2);
   EXPECT_EQ(critic.num_params(),
-            (300 + 1) * 1024 + 1025 * 1024 + 1025 * 512 + 513 * 512 + 513 * 1);
+            (300 + 1) * 1024 + 1025 * 1024 + 1025 * 512 + 513 * 512 + 513 * 1 + 2 * 300);  // + input norm
+  EXPECT_EQ(p.layout().Find("actor_input_norm.mean")->rows, 64 + 29);
+}
+
+TEST(InputNormTest, NormalisesClampsAndLeavesTheRestAlone) {
+  ParamLayout layout;
+  InputNorm<float> norm(2, &layout, "n");
+  VectorXf params(layout.size());
+  norm.Init(params);
+  MatrixXf x(3, 2);
+  x << 1, 2, 3, 4, 5, 6;
+  MatrixXf y = x;
+  norm.Apply(params, y);
+  EXPECT_EQ(y, x);  // identity at init
+  norm.Set(Eigen::Vector2d(1, -1), Eigen::Vector2d(4, 0), params);
+  norm.Apply(params, y);
+  EXPECT_NEAR(y(0, 0), (1 - 1) / (2 + kNormStdEps), 1e-6);
+  EXPECT_NEAR(y(0, 1), (2 - 1) / (2 + kNormStdEps), 1e-6);
+  EXPECT_FLOAT_EQ(y(1, 0), static_cast<float>(kNormClip));  // (3 + 1) / 0.01 = 400 -> clamped
+  EXPECT_EQ(y.row(2), x.row(2));                            // beyond dim(): untouched
+}
+
+TEST(InputNormTest, RunningMomentsMergeBatchesExactly) {
+  const MatrixXf a = RandomMatrix(3, 7, 70, -2, 3).cast<float>(), b = RandomMatrix(3, 11, 71, 0, 5).cast<float>();
+  RunningMoments m(3);
+  m.Add(a);
+  m.Add(b);
+  MatrixXf all(3, 18);
+  all << a, b;
+  const Eigen::MatrixXd d = all.cast<double>();
+  const Eigen::VectorXd mean = d.rowwise().mean();
+  const Eigen::VectorXd var = (d.colwise() - mean).rowwise().squaredNorm() / 18.0;
+  EXPECT_EQ(m.count(), 18);
+  EXPECT_LT((m.mean() - mean).cwiseAbs().maxCoeff(), 1e-5);
+  EXPECT_LT((m.variance() - var).cwiseAbs().maxCoeff(), 1e-4);
+  RunningMoments r(3);
+  ASSERT_TRUE(r.Restore(m.count(), m.State()).ok());
+  r.Add(a);
+  m.Add(a);
+  EXPECT_EQ(r.State(), m.State());  // a restored state goes on bit for bit
+  EXPECT_FALSE(r.Restore(1, VectorXf::Zero(5)).ok());
 }
 
 TEST(PolicyTest, InitIsSeeded) {
