@@ -214,6 +214,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   std::unique_ptr<store::RunDb> db;
   int64_t shown_iteration = -1;
   std::string line;
+  std::string last_eval;  // the latest from-frame-0 evaluation seen (eval.every_updates)
   auto refresh = [&](bool final) {
     if (!db && std::filesystem::exists(dir + "/run.db")) {
       if (auto d = store::RunDb::Open(dir + "/run.db", store::Mode::kReadOnly); d.ok()) db = std::move(*d);
@@ -229,9 +230,15 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
       const store::IterationRow& it = **last;
       result.last_iteration = it.iteration;
       auto opt = [](const std::optional<double>& v, const char* fmt) { return v ? Fmt(fmt, *v) : std::string("-"); };
+      // clip_end: the share of training episodes that reached their clip's end from a sampled
+      // start bin; eval: success from frame 0 (the paper's metric) at the last evaluation.
+      if (it.generalist_success) {
+        last_eval = " | eval " + Fmt("%.0f", 100.0 * *it.generalist_success) + " % @" + std::to_string(it.iteration);
+      }
       l = "update " + std::to_string(it.iteration) + "/" + std::to_string(target) + " | " +
-          opt(it.samples_per_s, "%.0f") + " samples/s | success " + opt(it.success_rate, "%.2f") + " | rho_bar " +
-          opt(it.rho_bar, "%.3f") + " | lambda_con " + opt(it.lambda_con, "%.2f");
+          opt(it.samples_per_s, "%.0f") + " samples/s | ep_len " + opt(it.mean_episode_length, "%.0f") +
+          " | clip_end " + opt(it.success_rate, "%.2f") + last_eval + " | rho_bar " + opt(it.rho_bar, "%.3f") +
+          " | lambda_con " + opt(it.lambda_con, "%.2f");
     } else {
       l = "starting";
     }

@@ -54,7 +54,8 @@ int EvalMain(const std::vector<std::string>& args) {
                    "Evaluates a policy with the paper's metrics: every clip is rolled out from its first\n"
                    "frame to its end or to failure (root height deviation > 0.2 m) once per seed; prints\n"
                    "success rate (%), MPJPE (mm), d_vel (mm/frame) and d_acc (mm/frame^2) as mean +- std\n"
-                   "over seeds, overall, per source and (with --run-dir) per stratification set.");
+                   "over seeds, overall, per source, per clip and (with --run-dir) per stratification set,\n"
+                   "and survived_pct: the mean share of each clip's frames reached before failure.");
   flags.AddString("checkpoint", &checkpoint, "policy checkpoint or weights file", true);
   flags.AddRepeated("motions", &libraries, "motion library file (default: the config's, or the shipped motions)");
   flags.AddString("config", &config_path, "run config (env, eval); default the embedded one");
@@ -113,18 +114,29 @@ int EvalMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt eval: " << results.status().message() << "\n";
     return ExitCodeFor(results.status());
   }
-  // Groups: overall, per source, per set; each summarised per seed, then mean +- std.
+  // Groups: overall, per source, per set, per clip; each summarised per seed, then mean +- std.
+  std::map<std::string, int> clips_of_motion;
+  for (const motion::ClipRef& c : clips) ++clips_of_motion[library->motions(c.motion).name()];
   std::map<std::string, std::vector<eval::RolloutResult>> groups;
+  std::map<std::string, double> survived;  // summed share of the clip's frames reached
   for (const eval::RolloutResult& r : *results) {
     const motion::ClipRef& c = clips[r.clip];
     const motion::Motion& m = library->motions(c.motion);
-    groups["all"].push_back(r);
-    groups["source:" + m.source()].push_back(r);
-    if (auto it = set_of.find({m.name(), c.clip}); it != set_of.end()) groups["set:" + it->second].push_back(r);
+    const std::string clip_name =
+        "clip:" + m.name() + (clips_of_motion[m.name()] > 1 ? "#" + std::to_string(c.clip) : std::string());
+    const double share = static_cast<double>(r.metrics.frames) / std::max(1, c.num_frames);
+    for (const std::string& g : {std::string("all"), "source:" + m.source(), clip_name}) {
+      groups[g].push_back(r);
+      survived[g] += share;
+    }
+    if (auto it = set_of.find({m.name(), c.clip}); it != set_of.end()) {
+      groups["set:" + it->second].push_back(r);
+      survived["set:" + it->second] += share;
+    }
   }
   store::Table t;
   t.columns = {"group", "rollouts", "success_pct", "success_std", "mpjpe_mm", "mpjpe_std", "dvel_mm", "dvel_std",
-               "dacc_mm", "dacc_std"};
+               "dacc_mm", "dacc_std", "survived_pct"};
   t.kinds.assign(t.columns.size(), store::ColumnKind::kNumber);
   t.kinds[0] = store::ColumnKind::kText;
   for (const auto& [name, rs] : groups) {
@@ -132,7 +144,8 @@ int EvalMain(const std::vector<std::string>& args) {
     const metrics::MeanStd &a = g.success, &b = g.mpjpe, &c = g.dvel, &d = g.dacc;
     t.rows.push_back({name, store::NumberCell(g.rollouts), store::NumberCell(a.mean, 4), store::NumberCell(a.std, 4),
                       store::NumberCell(b.mean, 4), store::NumberCell(b.std, 4), store::NumberCell(c.mean, 4),
-                      store::NumberCell(c.std, 4), store::NumberCell(d.mean, 4), store::NumberCell(d.std, 4)});
+                      store::NumberCell(c.std, 4), store::NumberCell(d.mean, 4), store::NumberCell(d.std, 4),
+                      store::NumberCell(100.0 * survived[name] / std::max<size_t>(1, rs.size()), 4)});
   }
   std::cout << store::FormatTable(t, *fmt);
   return kExitOk;

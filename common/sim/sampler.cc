@@ -32,7 +32,7 @@ int BinLayout::BinOf(int clip, int frame) const {
 }
 
 SamplingOptions SamplingOptions::FromConfig(const config::SamplingConfig& c) {
-  return {c.ema_alpha(), c.c_max(), c.uniform_ratio()};
+  return {c.ema_alpha(), c.c_max(), c.uniform_ratio(), c.failure_attribution() == config::START_BIN};
 }
 
 BinSampler::BinSampler(BinLayout layout, SamplingOptions options)
@@ -47,6 +47,11 @@ void BinSampler::RecordEpisode(int start_bin, int end_bin, bool failed) {
   RGMT_CHECK(layout_.bin_clip(start_bin) == layout_.bin_clip(end_bin))
       << "bins " << start_bin << ", " << end_bin << " of different clips";
   const double a = options_.ema_alpha;
+  if (options_.charge_start_bin) {
+    ema_[start_bin] = (1 - a) * ema_[start_bin] + a * (failed ? 1.0 : 0.0);
+    Recompute();
+    return;
+  }
   for (int b = start_bin; b < end_bin; ++b) ema_[b] = (1 - a) * ema_[b];
   ema_[end_bin] = (1 - a) * ema_[end_bin] + a * (failed ? 1.0 : 0.0);
   Recompute();

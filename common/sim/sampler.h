@@ -2,10 +2,11 @@
 // bin_duration_s; a BinSampler keeps a failure EMA per bin,
 //   c_i <- (1 - alpha) c_i + alpha f_i,   s = Normalize(clip(c, 0, c_max)),
 //   p_i = (s_i + eps_u / N) / sum_j (s_j + eps_u / N),
-// and draws a (bin, frame) start from p. The failure statistic is per episode: an episode
-// that covered bins [start, end] gives f = 0 to every covered bin before `end` and f = failed
-// to `end` (so c_i estimates the chance an episode that reaches bin i fails there; time-outs
-// are not failures, as in BeyondMimic). The UniformSampler draws start frames uniformly
+// and draws a (bin, frame) start from p. The failure statistic is per episode. By default
+// (FAILURE_BIN) an episode that covered bins [start, end] gives f = 0 to every covered bin
+// before `end` and f = failed to `end` (so c_i estimates the chance an episode that reaches
+// bin i fails there; time-outs are not failures, as in BeyondMimic). With START_BIN it gives
+// f = failed to `start` only (c_i: the chance a start in bin i fails before the clip ends). The UniformSampler draws start frames uniformly
 // (consolidation environments on D_m). Plain library types: the coordinator owns the
 // BinSampler; actors read its probability table (ProbabilityTable / SetProbabilities).
 #ifndef RGMT_COMMON_SIM_SAMPLER_H_
@@ -57,6 +58,7 @@ struct SamplingOptions {
   double ema_alpha = 0.001;     // alpha, in (0, 1]
   double c_max = 1.0;           // clip bound of the EMA, > 0
   double uniform_ratio = 0.1;   // epsilon_u, >= 0
+  bool charge_start_bin = false;  // failure_attribution START_BIN
   static SamplingOptions FromConfig(const config::SamplingConfig& c);
 };
 
@@ -67,7 +69,7 @@ class BinSampler {
   BinSampler(BinLayout layout, SamplingOptions options);
 
   // One episode's statistic: it covered global bins [start_bin, end_bin] of one clip and
-  // failed in end_bin or not (time-out). CHECKs that both bins are of one clip, in order.
+  // failed in end_bin or not (time-out); attributed as the options say. CHECKs that both bins are of one clip, in order.
   void RecordEpisode(int start_bin, int end_bin, bool failed);
   // Generic update with a per-bin statistic f (size num_bins) applied to every bin.
   void Update(std::span<const double> f);

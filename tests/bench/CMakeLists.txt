@@ -8,3 +8,4 @@ rgmt_bench(runtime_bench SOURCES runtime_bench.cc ../common/bus/bus_test_util.cc
            LIBS rgmt::actor rgmt::bus rgmt::config rgmt::protocol rgmt::store rgmt::testing)
 target_compile_definitions(runtime_bench PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(runtime_bench rgmt rgmt-actor rgmt-coordinator rgmt-learner)
+rgmt_bench(survival_bench SOURCES survival_bench.cc LIBS rgmt::env rgmt::config rgmt::motion)

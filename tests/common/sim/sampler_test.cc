@@ -47,6 +47,26 @@ TEST(BinSamplerTest, StartsUniformAndFollowsThePapersEquations) {
   EXPECT_NEAR(s.probabilities()[3], 0.525 / 1.1, 1e-12);
 }
 
+TEST(BinSamplerTest, StartBinAttributionChargesWhereTheEpisodeBegan) {
+  // failure_attribution START_BIN: a start in bin 0 that fails in bin 2 raises bin 0, and a
+  // time-out lowers only its own start bin.
+  config::SamplingConfig c;
+  c.set_ema_alpha(0.5);
+  c.set_failure_attribution(config::START_BIN);
+  const SamplingOptions o = SamplingOptions::FromConfig(c);
+  EXPECT_TRUE(o.charge_start_bin);
+  BinSampler s(BinLayout({200}, 50, 1.0), o);  // 4 bins
+  s.RecordEpisode(0, 2, true);
+  EXPECT_DOUBLE_EQ(s.ema()[0], 0.5);
+  EXPECT_DOUBLE_EQ(s.ema()[2], 0.0);
+  s.RecordEpisode(1, 3, false);
+  EXPECT_DOUBLE_EQ(s.ema()[0], 0.5);
+  EXPECT_DOUBLE_EQ(s.ema()[1], 0.0);
+  EXPECT_GT(s.probabilities()[0], 0.9);
+  // The default stays BeyondMimic's.
+  EXPECT_FALSE(SamplingOptions::FromConfig(config::SamplingConfig()).charge_start_bin);
+}
+
 TEST(BinSamplerTest, SamplesFollowTheTable) {
   BinSampler s(BinLayout({200, 100}, 50, 1.0), SamplingOptions{});
   std::vector<double> p = {0.1, 0.0, 0.6, 0.1, 0.1, 0.1};
