@@ -31,6 +31,24 @@ struct ChunkStats {
   double surrogate = 0, entropy = 0, kl = 0, clipped = 0, value = 0, l_con = 0;
 };
 
+// The running input statistics Checkpoint() writes; nothing changes on error.
+Status ReadMoments(const nn::WeightsFile& file, const std::string& source, nn::RunningMoments* actor,
+                   nn::RunningMoments* critic) {
+  nn::RunningMoments a = *actor, c = *critic;
+  for (const auto& [name, moments] : {std::pair<const char*, nn::RunningMoments*>("actor", &a), {"critic", &c}}) {
+    if (moments->dim() == 0) continue;
+    const nn::WeightsBlock* block = file.FindBlock(std::string("learner.") + name + "_input_moments");
+    const std::optional<double> count = file.GetDouble(std::string("learner.") + name + "_input_count");
+    if (block == nullptr || !count) {
+      return InvalidArgumentError(source + ": no " + name + " input statistics (empirical_normalization is on)");
+    }
+    RGMT_RETURN_IF_ERROR(moments->Restore(*count, block->data).WithPrefix(source + ": " + name));
+  }
+  *actor = std::move(a);
+  *critic = std::move(c);
+  return OkStatus();
+}
+
 }  // namespace
 
 std::vector<uint8_t> ValidTransitions(const RolloutStorage& s) {
@@ -127,9 +145,9 @@ Status PpoLearner::InitFromBase(const nn::WeightsFile& base, const std::string& 
   RGMT_RETURN_IF_ERROR(nn::LoadNetworks(base, source, policy_.get(), has_critic ? critic_.get() : nullptr));
   reference_ = std::make_unique<nn::Policy>(policy_->config(), policy_->io(), 0);
   reference_->params() = policy_->params();
-  // The base's statistics go on from the samples they came from (a plain policy file has
-  // no count: they then move as if from one large batch).
-  MomentsFromNetworks(base.GetDouble("learner.norm_count").value_or(1e6));
+  // The base's running statistics go on from where Stage I left them; a plain policy file
+  // has only the normalisation itself: it then moves as if it came from one large batch.
+  if (!ReadMoments(base, source, &actor_moments_, &critic_moments_).ok()) MomentsFromNetworks(1e6);
   return OkStatus();
 }
 
@@ -394,8 +412,6 @@ nn::WeightsFile PpoLearner::Checkpoint() const {
     file.blocks.push_back(std::move(block));
     file.SetDouble(std::string("learner.") + name + "_input_count", moments->count());
   }
-  // What a Stage II run started from this checkpoint continues from.
-  file.SetDouble("learner.norm_count", actor_moments_.dim() > 0 ? actor_moments_.count() : critic_moments_.count());
   return file;
 }
 
@@ -422,16 +438,7 @@ Status PpoLearner::Restore(const nn::WeightsFile& file, const std::string& sourc
   RGMT_RETURN_IF_ERROR(nn::LoadAdamState(file, source, "actor", &actor_adam));
   RGMT_RETURN_IF_ERROR(nn::LoadAdamState(file, source, "critic", &critic_adam));
   nn::RunningMoments actor_moments = actor_moments_, critic_moments = critic_moments_;
-  for (const auto& [name, moments] : {std::pair<const char*, nn::RunningMoments*>("actor", &actor_moments),
-                                     {"critic", &critic_moments}}) {
-    if (moments->dim() == 0) continue;
-    const nn::WeightsBlock* block = file.FindBlock(std::string("learner.") + name + "_input_moments");
-    const std::optional<double> count = file.GetDouble(std::string("learner.") + name + "_input_count");
-    if (block == nullptr || !count) {
-      return InvalidArgumentError(source + ": no " + name + " input statistics (empirical_normalization is on)");
-    }
-    RGMT_RETURN_IF_ERROR(moments->Restore(*count, block->data).WithPrefix(source + ": " + name));
-  }
+  RGMT_RETURN_IF_ERROR(ReadMoments(file, source, &actor_moments, &critic_moments));
   policy_->params() = actor.params();
   critic_->params() = critic.params();
   *actor_adam_ = actor_adam;

@@ -1,7 +1,7 @@
 // Policy steps per second per core of the batched environment (zero actions, the full
 // observation / reward / termination / reset pipeline) against bare mj_step calls on the
-// same model with the same 10 substeps and the same PD, in one run; prints the ratio.
-//   build/bench/env_bench [--envs 16] [--steps 2000]
+// same model with the same substeps and the same PD, in one run; prints the ratio.
+//   build/bench/env_bench [--envs 16] [--steps 2000] [--set env.control.physics_dt_s=0.005 ...]
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -12,6 +12,7 @@
 #include "common/env/env.h"
 #include "common/motion/library.h"
 #include "common/util/flags.h"
+#include "tests/bench/env_setup.h"
 
 namespace {
 
@@ -29,17 +30,16 @@ int main(int argc, char** argv) {
   flags.AddInt("envs", &envs, "environments in the batch");
   flags.AddInt("steps", &steps, "policy steps to time");
   flags.AddBool("randomize", &randomize, "domain randomization on");
+  std::vector<std::string> sets;
+  flags.AddRepeated("set", &sets, "override one config field (e.g. env.control.physics_dt_s=0.005)");
   if (Status s = flags.Parse({argv + 1, argv + argc}); !s.ok() || flags.help_requested()) {
     std::cerr << (s.ok() ? flags.Help() : s.message() + "\n");
     return s.ok() ? 0 : 2;
   }
-  StatusOr<config::RunConfig> cfg = config::LoadRunConfig("");
-  StatusOr<motion::MotionLibrary> lib = motion::LoadConfiguredLibrary(cfg->motions());
-  if (!lib.ok()) {
-    std::cerr << lib.status().message() << "\n";
-    return 1;
-  }
-  auto library = std::make_shared<const motion::MotionLibrary>(std::move(lib).value());
+  const bench::EnvSetup setup = bench::LoadEnvSetup(sets);
+  if (setup.exit_code != 0) return setup.exit_code;
+  const config::RunConfig* cfg = &setup.config;
+  const auto& library = setup.library;
   env::EnvOptions o;
   o.env = cfg->env();
   o.env.mutable_randomization()->set_enabled(randomize);

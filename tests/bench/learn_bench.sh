@@ -41,7 +41,7 @@ done
 mkdir -p "$out"
 if [ -z "$motions" ]; then
   motions="$out/shipped.motionlib"
-  "$bin/rgmt" motion import "$root"/common/assets/motions/*.csv -o "$motions" >/dev/null
+  "$bin/rgmt" motion import "$root"/common/assets/motions/*.csv --source synthetic -o "$motions" >/dev/null
 fi
 run="$out/run"
 [ -z "$resume" ] && rm -rf "$run"

@@ -16,6 +16,7 @@
 #include "common/motion/library.h"
 #include "common/motion/motion_view.h"
 #include "common/util/flags.h"
+#include "tests/bench/env_setup.h"
 
 int main(int argc, char** argv) {
   using namespace rgmt;
@@ -35,17 +36,10 @@ int main(int argc, char** argv) {
     std::cerr << (s.ok() ? flags.Help() : s.message() + "\n");
     return s.ok() ? 0 : 2;
   }
-  StatusOr<config::RunConfig> cfg = config::LoadRunConfig("", sets);
-  if (!cfg.ok()) {
-    std::cerr << cfg.status().message() << "\n";
-    return 2;
-  }
-  StatusOr<motion::MotionLibrary> lib = motion::LoadConfiguredLibrary(cfg->motions());
-  if (!lib.ok()) {
-    std::cerr << lib.status().message() << "\n";
-    return 1;
-  }
-  auto library = std::make_shared<const motion::MotionLibrary>(std::move(lib).value());
+  const bench::EnvSetup setup = bench::LoadEnvSetup(sets);
+  if (setup.exit_code != 0) return setup.exit_code;
+  const config::RunConfig* cfg = &setup.config;
+  const auto& library = setup.library;
   const auto clips = motion::AllClips(*library);
   env::EnvOptions o;
   o.env = cfg->env();

@@ -2,6 +2,9 @@ rgmt_test(motion_cli_test SOURCES motion_cli_test.cc LIBS rgmt::deploy rgmt::mot
 add_dependencies(motion_cli_test rgmt)
 rgmt_test(trainer_test SOURCES trainer_test.cc LIBS rgmt::deploy)
 target_compile_definitions(trainer_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+# Minutes of real training: deterministic (one sync actor), so load changes its time only.
+rgmt_test(g1_learns_test SOURCES g1_learns_test.cc LIBS rgmt::deploy rgmt::eval LABELS learning)
+target_compile_definitions(g1_learns_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 rgmt_test(stats_cli_test SOURCES stats_cli_test.cc LIBS rgmt::deploy)
 target_compile_definitions(stats_cli_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(stats_cli_test rgmt)
