@@ -8,10 +8,12 @@
 //
 // Not flaky under load: one sync actor makes the run deterministic (the same bits for any
 // thread count and machine load, tested by RuntimeTest), so load only changes how long it
-// takes: about 3 minutes on an idle 2-core box (1 actor x 16 envs, 500 updates of 384
+// takes: about 5 minutes on an idle 2-core box (1 actor x 16 envs, 1000 updates of 384
 // samples). With seed 1 the policy stands through the whole 4 s clip (199 of 200 frames,
-// MPJPE 33 mm); the zero residual falls at frame 67. After 150 updates it did not yet
-// (64 frames): what moves the policy here is the number of KL-bounded updates.
+// MPJPE 41.5 mm; after 500 updates already 199 frames, 33.1 mm); the zero residual falls at
+// frame 67. Seed 2 needs longer: 63 frames after 500 updates, 145 after 1000 (a resumed
+// run), hence 1000. What moves the policy here is the number of KL-bounded updates.
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -29,7 +31,7 @@
 namespace rgmt::deploy {
 namespace {
 
-constexpr int64_t kUpdates = 500;
+constexpr int64_t kUpdates = 1000;
 
 // The shipped motion `name` alone, written to `path`.
 std::shared_ptr<const motion::MotionLibrary> OneMotion(const std::string& name, const std::string& path) {
