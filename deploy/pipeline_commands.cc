@@ -118,21 +118,13 @@ int EvalMain(const std::vector<std::string>& args) {
   std::map<std::string, int> clips_of_motion;
   for (const motion::ClipRef& c : clips) ++clips_of_motion[library->motions(c.motion).name()];
   std::map<std::string, std::vector<eval::RolloutResult>> groups;
-  std::map<std::string, double> survived;  // summed share of the clip's frames reached
   for (const eval::RolloutResult& r : *results) {
     const motion::ClipRef& c = clips[r.clip];
     const motion::Motion& m = library->motions(c.motion);
     const std::string clip_name =
         "clip:" + m.name() + (clips_of_motion[m.name()] > 1 ? "#" + std::to_string(c.clip) : std::string());
-    const double share = static_cast<double>(r.metrics.frames) / std::max(1, c.num_frames);
-    for (const std::string& g : {std::string("all"), "source:" + m.source(), clip_name}) {
-      groups[g].push_back(r);
-      survived[g] += share;
-    }
-    if (auto it = set_of.find({m.name(), c.clip}); it != set_of.end()) {
-      groups["set:" + it->second].push_back(r);
-      survived["set:" + it->second] += share;
-    }
+    for (const std::string& g : {std::string("all"), "source:" + m.source(), clip_name}) groups[g].push_back(r);
+    if (auto it = set_of.find({m.name(), c.clip}); it != set_of.end()) groups["set:" + it->second].push_back(r);
   }
   store::Table t;
   t.columns = {"group", "rollouts", "success_pct", "success_std", "mpjpe_mm", "mpjpe_std", "dvel_mm", "dvel_std",
@@ -141,11 +133,15 @@ int EvalMain(const std::vector<std::string>& args) {
   t.kinds[0] = store::ColumnKind::kText;
   for (const auto& [name, rs] : groups) {
     const eval::SeedSpread g = eval::SummarizeOverSeeds(rs);
+    double survived = 0;  // mean share of the clip's frames reached
+    for (const eval::RolloutResult& r : rs) {
+      survived += static_cast<double>(r.metrics.frames) / std::max(1, clips[r.clip].num_frames) / rs.size();
+    }
     const metrics::MeanStd &a = g.success, &b = g.mpjpe, &c = g.dvel, &d = g.dacc;
     t.rows.push_back({name, store::NumberCell(g.rollouts), store::NumberCell(a.mean, 4), store::NumberCell(a.std, 4),
                       store::NumberCell(b.mean, 4), store::NumberCell(b.std, 4), store::NumberCell(c.mean, 4),
                       store::NumberCell(c.std, 4), store::NumberCell(d.mean, 4), store::NumberCell(d.std, 4),
-                      store::NumberCell(100.0 * survived[name] / std::max<size_t>(1, rs.size()), 4)});
+                      store::NumberCell(100.0 * survived, 4)});
   }
   std::cout << store::FormatTable(t, *fmt);
   return kExitOk;
