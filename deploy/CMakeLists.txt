@@ -2,6 +2,7 @@ add_library(rgmt_deploy
   commands.cc
   config_command.cc
   deploy_command.cc
+  export_command.cc
   launcher.cc
   motion_command.cc
   pipeline_commands.cc
@@ -17,7 +18,7 @@ add_library(rgmt_deploy
   trainer.cc
 )
 add_library(rgmt::deploy ALIAS rgmt_deploy)
-target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::bus rgmt::config rgmt::coordinator rgmt::env rgmt::eval rgmt::learner rgmt::metrics
+target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::bus rgmt::config rgmt::coordinator rgmt::env rgmt::eval rgmt::export rgmt::learner rgmt::metrics
                       rgmt::metrics_log rgmt::motion rgmt::protocol rgmt::nn rgmt::sim rgmt::store rgmt::util)
 
 add_executable(rgmt rgmt_main.cc)

@@ -24,6 +24,7 @@ const Subcommand kSubcommands[] = {
     {"train", TrainMain, "train a tracking policy (Stage I, or Stage II with --stage 2 --from CKPT)"},
     {"stratify", StratifyMain, "split clips into mastered / challenging sets with pi_base"},
     {"eval", EvalMain, "evaluate a checkpoint: success, MPJPE, d_vel, d_acc over seeds"},
+    {"export", ExportMain, "write a checkpoint's actor as an ONNX model with its deploy metadata"},
     {"deploy", DeployMain, "run a policy at 50 Hz against a motion or a live mocap stream (MuJoCo as the robot)"},
     {"stream", StreamMain, "publish a motion file as a live mocap stream, with capture imperfections"},
     {"report", ReportMain, "one HTML page of runs: curves, results table, trade-off, error heatmap"},

@@ -46,6 +46,9 @@ int EvalMain(const std::vector<std::string>& args);
 int DeployMain(const std::vector<std::string>& args);
 int StreamMain(const std::vector<std::string>& args);
 
+// `rgmt export --checkpoint CKPT --onnx OUT` (deploy/export_command.cc).
+int ExportMain(const std::vector<std::string>& args);
+
 // `rgmt report RUN... -o report.html` (deploy/report_command.cc).
 int ReportMain(const std::vector<std::string>& args);
 

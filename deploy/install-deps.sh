@@ -12,7 +12,12 @@ packages=(
   libsqlite3-dev sqlite3
   libgtest-dev googletest
   chromium
+  libonnx-dev python3-onnx
 )
+# Node.js and npm run the test tools from npm (onnxruntime-node; deploy/test.sh installs
+# them); Debian's packages only where no node is installed already.
+command -v node >/dev/null 2>&1 || packages+=(nodejs)
+command -v npm >/dev/null 2>&1 || packages+=(npm)
 
 missing=()
 for p in "${packages[@]}"; do

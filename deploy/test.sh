@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds rgmt (Release, -j2) and runs the whole test suite with ctest. Installs the Debian
-# packages it needs first (deploy/install-deps.sh). Extra arguments go to ctest (-R regex...).
+# packages it needs first (deploy/install-deps.sh) and the npm test tools (tests/export).
+# Extra arguments go to ctest (-R regex...).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -8,5 +9,14 @@ bash deploy/install-deps.sh
 build="${RGMT_BUILD_DIR:-build}"
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j"${RGMT_JOBS:-2}"
+# Test tools from npm (ONNX Runtime for the export tests), pinned by tests/export's lock file;
+# --ignore-scripts: the package's postinstall fetches optional GPU parts from elsewhere, and
+# its CPU library ships inside the package.
+npm_dir="$build/npm"
+if [ ! -d "$npm_dir/node_modules/onnxruntime-node" ] || ! cmp -s tests/export/package-lock.json "$npm_dir/package-lock.json"; then
+  mkdir -p "$npm_dir"
+  cp tests/export/package.json tests/export/package-lock.json "$npm_dir/"
+  (cd "$npm_dir" && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error >/dev/null)
+fi
 cd "$build"
 ctest --output-on-failure -j"${RGMT_JOBS:-2}" --timeout 900 "$@"

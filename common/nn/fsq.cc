@@ -27,7 +27,7 @@ void Fsq<S>::Forward(const MatIn<S>& z, MatOut<S> y, Cache* cache) const {
     auto t = slope.col(c).array();
     t = (z.col(c).array() + shift_).tanh();
     if (round_) {
-      y.col(c).array() = (t * half_l_ - offset_).round() * inv_half_width_;
+      y.col(c).array() = (t * half_l_ - offset_).rint() * inv_half_width_;
     } else {
       y.col(c).array() = (t * half_l_ - offset_) * inv_half_width_;
     }

@@ -2,7 +2,8 @@
 // bounded to the L-level range, rounded, and rescaled to [-1, 1]:
 //   half_l = (L - 1)(1 + 1e-3) / 2, offset = 0.5 if L is even else 0, shift = atanh(offset / half_l)
 //   bound(z) = tanh(z + shift) * half_l - offset
-//   y = round(bound(z)) / floor(L / 2)
+//   y = round(bound(z)) / floor(L / 2)   (round half to even: torch.round / jnp.round of the
+//                                         reference code, and ONNX's Round)
 // with the straight-through gradient dy/dz = bound'(z) / floor(L / 2). The paper splits the
 // 64-d u_t into 2 tokens of 32 dims; with one level count for every dimension the split does
 // not change the computation (a token's code is its 32 levels), so the layer is elementwise.

@@ -11,6 +11,8 @@
 
 namespace rgmt::nn {
 
+inline constexpr double kLayerNormEps = 1e-5;
+
 template <typename S>
 class LayerNorm {
  public:
@@ -22,7 +24,7 @@ class LayerNorm {
   };
 
   LayerNorm() = default;
-  LayerNorm(Index dim, ParamLayout* layout, const std::string& name, double eps = 1e-5);
+  LayerNorm(Index dim, ParamLayout* layout, const std::string& name, double eps = kLayerNormEps);
 
   Index dim() const { return dim_; }
   void Init(VecOut<S> params) const;
@@ -34,7 +36,7 @@ class LayerNorm {
 
  private:
   Index dim_ = 0;
-  S eps_ = S(1e-5);
+  S eps_ = S(kLayerNormEps);
   Index gamma_offset_ = 0;
   Index beta_offset_ = 0;
 };
