@@ -10,6 +10,7 @@ rgmt_test(nn_test
     policy_test.cc
     weights_io_test.cc
   LIBS rgmt::nn rgmt::util)
+target_compile_definitions(nn_test PRIVATE RGMT_DOCS_DIR="${CMAKE_SOURCE_DIR}/docs")
 find_program(RGMT_PYTHON3 python3)
 if(RGMT_PYTHON3)
   target_compile_definitions(nn_test PRIVATE

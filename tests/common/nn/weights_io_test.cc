@@ -6,7 +6,9 @@
 
 #include <cstdio>
 #include <cstring>
+#include <regex>
 #include <sstream>
+#include <vector>
 
 #include "common/nn/network_io.h"
 #include "common/util/files.h"
@@ -153,6 +155,60 @@ TEST(WeightsIoTest, TruncatedCorruptedAndForeignFilesAreRefused) {
 TEST(WeightsIoTest, Crc32IsZlibs) {
   EXPECT_EQ(Crc32("123456789"), 0xCBF43926u);
   EXPECT_EQ(Crc32(""), 0u);
+}
+
+// docs/weights_format.md's "Tensors of the actor" table lists the paper actor's tensors in
+// file order: `<l>` rows repeat per history block, `a.0` ... `a.4` expands to a range.
+TEST(WeightsIoTest, TheDocumentsTensorTableIsTheFileOrder) {
+  StatusOr<std::string> doc = ReadFile(std::string(RGMT_DOCS_DIR) + "/weights_format.md");
+  ASSERT_TRUE(doc.ok()) << doc.status().ToString();
+  const size_t begin = doc->find("## Tensors of the actor");
+  ASSERT_NE(begin, std::string::npos);
+  const size_t end = doc->find("\n## ", begin + 1);
+  std::istringstream lines(doc->substr(begin, end - begin));
+  config::PolicyConfig cfg;  // the paper's network
+  ApplyPolicyDefaults(&cfg);
+  const Policy actor(cfg, PolicyIo(), 1);
+  // Rows -> names; a run of `<l>` rows is one group repeated for every block.
+  std::vector<std::string> documented;
+  std::vector<std::string> group;
+  auto flush = [&] {
+    for (int l = 0; l < cfg.history_layers(); ++l) {
+      for (const std::string& g : group) documented.push_back(std::regex_replace(g, std::regex("<l>"), std::to_string(l)));
+    }
+    group.clear();
+  };
+  std::string line;
+  while (std::getline(lines, line)) {
+    if (line.rfind("| `", 0) != 0) continue;
+    const std::string first = line.substr(2, line.find(" |", 2) - 2);
+    std::vector<std::string> names;
+    const std::regex tick("`([^`]+)`");
+    for (auto it = std::sregex_iterator(first.begin(), first.end(), tick); it != std::sregex_iterator(); ++it) {
+      names.push_back((*it)[1]);
+    }
+    std::smatch range;
+    if (names.size() == 2 && first.find("...") != std::string::npos &&
+        std::regex_match(names[0], range, std::regex("(.*)\\.(\\d+)"))) {
+      const std::string stem = range[1];
+      const int lo = std::stoi(range[2]);
+      const int hi = std::stoi(names[1].substr(stem.size() + 1));
+      names.clear();
+      for (int i = lo; i <= hi; ++i) names.push_back(stem + "." + std::to_string(i));
+    }
+    const bool per_block = first.find("<l>") != std::string::npos;
+    if (!per_block) flush();
+    for (const std::string& n : names) (per_block ? group : documented).push_back(n);
+  }
+  flush();
+  // The file's order: tensor names without their .weight / .bias / .mean / .inv_std.
+  const WeightsFile file = MakeWeightsFile(actor, nullptr);
+  std::vector<std::string> actual;
+  for (const TensorSpec& t : file.FindBlock("actor")->tensors) {
+    const std::string stem = std::regex_replace(t.name, std::regex("\\.(weight|bias|mean|inv_std)$"), "");
+    if (actual.empty() || actual.back() != stem) actual.push_back(stem);
+  }
+  EXPECT_EQ(documented, actual);
 }
 
 #ifdef RGMT_PYTHON3
