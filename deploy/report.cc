@@ -85,12 +85,13 @@ Status WriteReport(const ReportOptions& o) {
     const char* title;
     const char* unit;
     std::function<double(const store::IterationRow&)> get;
+    bool log_y = false;
   };
   const std::vector<Metric> metrics_list = {
       {"Episode return", "return", [](const store::IterationRow& r) { return r.mean_return.value_or(kNan); }},
       {"Episode length", "steps", [](const store::IterationRow& r) { return r.mean_episode_length.value_or(kNan); }},
       {"KL divergence", "KL(old || new)", [](const store::IterationRow& r) { return r.kl; }},
-      {"Learning rate", "lr", [](const store::IterationRow& r) { return r.lr; }},
+      {"Learning rate", "lr", [](const store::IterationRow& r) { return r.lr; }, true},
       {"rho_bar (PACE progress)", "rho_bar", [](const store::IterationRow& r) { return r.rho_bar.value_or(kNan); }},
       {"lambda_con (consolidation weight)", "lambda_con",
        [](const store::IterationRow& r) { return r.lambda_con.value_or(kNan); }},
@@ -106,7 +107,7 @@ Status WriteReport(const ReportOptions& o) {
       }
       series.push_back(std::move(s));
     }
-    curves_html += svg::LineChart(mt.title, "update", mt.unit, series);
+    curves_html += svg::LineChart(mt.title, "update", mt.unit, series, {.log_y = mt.log_y});
   }
   std::string dyn_html, no_dyn;
   for (const Curve& c : curves) {

@@ -18,14 +18,6 @@ std::string F(double v, const char* fmt = "%.1f") {
   return b;
 }
 
-// A "nice" tick label.
-std::string Tick(double v) {
-  const double a = std::abs(v);
-  if (a != 0 && (a < 1e-2 || a >= 1e5)) return F(v, "%.1e");
-  if (a < 1) return F(v, "%.3g");
-  return F(v, "%.4g");
-}
-
 std::string Open(const std::string& title, int points, int width = kW, int height = kH) {
   return "<svg class=\"rgmt-chart\" xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(width) +
          "\" height=\"" + std::to_string(height) + "\" viewBox=\"0 0 " + std::to_string(width) + " " +
@@ -34,26 +26,40 @@ std::string Open(const std::string& title, int points, int width = kW, int heigh
          "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\" font-weight=\"bold\">" + Escape(title) + "</text>";
 }
 
-std::string Axes(double x0, double x1, double y0, double y1, const std::string& xl, const std::string& yl,
-                 bool x_ticks = true) {
+// Where a value sits along an axis, 0 at lo and 1 at hi.
+double Frac(const Ticks& t, double v) {
+  if (t.log) return (std::log10(v) - std::log10(t.lo)) / (std::log10(t.hi) - std::log10(t.lo));
+  return (v - t.lo) / (t.hi - t.lo);
+}
+
+// A log axis that reaches below 1e-3 labels every tick in m e k form (5e-4, 1e-3).
+std::string Label(const Ticks& t, double v) {
+  return t.log ? TickLabel(v, v, t.lo < 1e-3 && v < 1e5) : TickLabel(v, t.step);
+}
+
+// Frame, grid lines and labels at the ticks; `x` null draws no x ticks.
+std::string Axes(const Ticks* x, const Ticks& y, const std::string& xl, const std::string& yl) {
   const int pw = kW - kLeft - kRight, ph = kH - kTop - kBottom;
   std::string s = "<rect x=\"" + std::to_string(kLeft) + "\" y=\"" + std::to_string(kTop) + "\" width=\"" +
                   std::to_string(pw) + "\" height=\"" + std::to_string(ph) + "\" fill=\"none\" stroke=\"#999\"/>";
-  for (int i = 0; i <= 4; ++i) {
-    const double fy = kTop + ph - ph * i / 4.0, fx = kLeft + pw * i / 4.0;
+  for (double v : y.values) {
+    const double fy = kTop + ph - ph * Frac(y, v);
     s += "<line x1=\"" + F(kLeft) + "\" x2=\"" + F(kLeft + pw) + "\" y1=\"" + F(fy) + "\" y2=\"" + F(fy) +
          "\" stroke=\"#eee\"/>";
-    s += "<text x=\"" + F(kLeft - 4) + "\" y=\"" + F(fy + 4) + "\" text-anchor=\"end\" font-size=\"10\">" +
-         Tick(y0 + (y1 - y0) * i / 4.0) + "</text>";
-    if (x_ticks) {
-      s += "<text x=\"" + F(fx) + "\" y=\"" + F(kTop + ph + 14) + "\" text-anchor=\"middle\" font-size=\"10\">" +
-           Tick(x0 + (x1 - x0) * i / 4.0) + "</text>";
+    s += "<text class=\"y-tick\" x=\"" + F(kLeft - 4) + "\" y=\"" + F(fy + 4) +
+         "\" text-anchor=\"end\" font-size=\"10\">" + Label(y, v) + "</text>";
+  }
+  if (x != nullptr) {
+    for (double v : x->values) {
+      const double fx = kLeft + pw * Frac(*x, v);
+      s += "<text class=\"x-tick\" x=\"" + F(fx) + "\" y=\"" + F(kTop + ph + 14) +
+           "\" text-anchor=\"middle\" font-size=\"10\">" + Label(*x, v) + "</text>";
     }
   }
   s += "<text x=\"" + F(kLeft + pw / 2.0) + "\" y=\"" + F(kH - 6) + "\" text-anchor=\"middle\" font-size=\"11\">" +
        Escape(xl) + "</text>";
   s += "<text x=\"14\" y=\"" + F(kTop + ph / 2.0) + "\" text-anchor=\"middle\" font-size=\"11\" transform=\"rotate(-90 14 " +
-       F(kTop + ph / 2.0) + ")\">" + Escape(yl) + "</text>";
+       F(kTop + ph / 2.0) + ")\">" + Escape(yl) + (y.log ? " (log)" : "") + "</text>";
   return s;
 }
 
@@ -66,17 +72,6 @@ std::string Legend(const std::vector<std::string>& names) {
          Escape(names[i]) + "</text>";
   }
   return s;
-}
-
-void Range(double* lo, double* hi) {
-  if (!std::isfinite(*lo)) {
-    *lo = 0;
-    *hi = 1;
-  }
-  if (*hi - *lo < 1e-12) {
-    *lo -= 0.5;
-    *hi += 0.5;
-  }
 }
 
 }  // namespace
@@ -95,13 +90,79 @@ std::string Escape(const std::string& t) {
   return o;
 }
 
+Ticks NiceTicks(double lo, double hi, int max_ticks) {  // max_ticks: intervals
+  if (!std::isfinite(lo) || !std::isfinite(hi)) lo = 0, hi = 1;
+  if (hi < lo) std::swap(lo, hi);
+  if (hi - lo <= 1e-12 * std::max(std::abs(lo), std::abs(hi))) {  // a constant: a band around it
+    const double pad = lo != 0 ? 0.1 * std::abs(lo) : 0.5;
+    lo -= pad;
+    hi += pad;
+  }
+  // The smallest step of 1, 2, 5 x 10^k whose widened domain has at most max_ticks intervals.
+  const int intervals = std::max(1, max_ticks);
+  const double mag = std::pow(10.0, std::floor(std::log10((hi - lo) / intervals)));
+  double step = 10 * mag;
+  for (double m : {1.0, 2.0, 5.0, 10.0}) {
+    const double c = m * mag;
+    if (std::ceil(hi / c - 1e-9) - std::floor(lo / c + 1e-9) <= intervals) {
+      step = c;
+      break;
+    }
+  }
+  Ticks t;
+  t.step = step;
+  const double k0 = std::floor(lo / step + 1e-9), k1 = std::ceil(hi / step - 1e-9);
+  t.lo = k0 * step;
+  t.hi = k1 * step;
+  for (double k = k0; k <= k1 + 0.5; k += 1) t.values.push_back(k * step);
+  return t;
+}
+
+Ticks LogTicks(double lo, double hi) {
+  Ticks t;
+  t.log = true;
+  if (!(lo > 0) || !(hi > 0) || !std::isfinite(lo) || !std::isfinite(hi)) lo = 1, hi = 10;
+  if (hi < lo) std::swap(lo, hi);
+  double a = std::floor(std::log10(lo) + 1e-9), b = std::ceil(std::log10(hi) - 1e-9);
+  if (b <= a) b = a + 1;
+  t.lo = std::pow(10.0, a);
+  t.hi = std::pow(10.0, b);
+  const bool minor = b - a < 3;
+  for (double e = a; e <= b + 0.5; e += 1) {
+    const double d = std::pow(10.0, e);
+    t.values.push_back(d);
+    if (minor && e < b) {
+      t.values.push_back(2 * d);
+      t.values.push_back(5 * d);
+    }
+  }
+  return t;
+}
+
+std::string TickLabel(double v, double step, bool scientific) {
+  if (std::abs(v) < 1e-12 * std::max(1.0, std::abs(step))) return "0";
+  const double a = std::abs(v);
+  char b[48];
+  if (scientific || a < 1e-3 || a >= 1e5) {
+    // m e k with as many mantissa digits as the step resolves: 2e-5, 1.5e-5.
+    const int e = static_cast<int>(std::floor(std::log10(a) + 1e-9));
+    const int digits = std::max(1, e - static_cast<int>(std::floor(std::log10(std::abs(step)) + 1e-9)) + 1);
+    std::snprintf(b, sizeof(b), "%.*ge%d", digits, v / std::pow(10.0, e), e);
+    return b;
+  }
+  const int decimals = std::max(0, -static_cast<int>(std::floor(std::log10(std::abs(step)) + 1e-9)));
+  std::snprintf(b, sizeof(b), "%.*f", decimals, v);
+  return b;
+}
+
 std::string LineChart(const std::string& title, const std::string& xl, const std::string& yl,
-                      const std::vector<Series>& series) {
+                      const std::vector<Series>& series, const LineOptions& options) {
   double x0 = std::numeric_limits<double>::infinity(), x1 = -x0, y0 = x0, y1 = -x0;
   int points = 0;
+  auto drawn = [&](double y) { return std::isfinite(y) && (!options.log_y || y > 0); };
   for (const Series& s : series) {
     for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
-      if (!std::isfinite(s.y[i]) || !std::isfinite(s.x[i])) continue;
+      if (!drawn(s.y[i]) || !std::isfinite(s.x[i])) continue;
       x0 = std::min(x0, s.x[i]);
       x1 = std::max(x1, s.x[i]);
       y0 = std::min(y0, s.y[i]);
@@ -109,12 +170,13 @@ std::string LineChart(const std::string& title, const std::string& xl, const std
       ++points;
     }
   }
-  Range(&x0, &x1);
-  Range(&y0, &y1);
+  const Ticks xt = points > 0 ? NiceTicks(x0, x1) : NiceTicks(0, 1);
+  const Ticks yt = options.log_y ? (points > 0 ? LogTicks(y0, y1) : LogTicks(1, 10))
+                                 : (points > 0 ? NiceTicks(y0, y1) : NiceTicks(0, 1));
   const int pw = kW - kLeft - kRight, ph = kH - kTop - kBottom;
-  auto px = [&](double x) { return kLeft + pw * (x - x0) / (x1 - x0); };
-  auto py = [&](double y) { return kTop + ph - ph * (y - y0) / (y1 - y0); };
-  std::string s = Open(title, points) + Axes(x0, x1, y0, y1, xl, yl);
+  auto px = [&](double x) { return kLeft + pw * Frac(xt, x); };
+  auto py = [&](double y) { return kTop + ph - ph * Frac(yt, y); };
+  std::string s = Open(title, points) + Axes(&xt, yt, xl, yl);
   std::vector<std::string> names;
   for (size_t k = 0; k < series.size(); ++k) {
     const Series& se = series[k];
@@ -123,7 +185,7 @@ std::string LineChart(const std::string& title, const std::string& xl, const std
     bool pen = false;
     int n = 0;
     for (size_t i = 0; i < se.x.size() && i < se.y.size(); ++i) {
-      if (!std::isfinite(se.y[i])) {
+      if (!drawn(se.y[i]) || !std::isfinite(se.x[i])) {
         pen = false;
         continue;
       }
@@ -134,12 +196,16 @@ std::string LineChart(const std::string& title, const std::string& xl, const std
       pen = true;
       ++n;
     }
-    if (n == 1) {  // a single point: a dot
-      for (size_t i = 0; i < se.x.size(); ++i) {
-        if (std::isfinite(se.y[i])) {
-          s += "<circle cx=\"" + F(px(se.x[i])) + "\" cy=\"" + F(py(se.y[i])) + "\" r=\"3\" fill=\"" + kPalette[k % 10] + "\"/>";
+    if (n == 1) {  // a single point: a marker with its value
+      for (size_t i = 0; i < se.x.size() && i < se.y.size(); ++i) {
+        if (drawn(se.y[i]) && std::isfinite(se.x[i])) {
+          s += "<circle class=\"marker\" cx=\"" + F(px(se.x[i])) + "\" cy=\"" + F(py(se.y[i])) + "\" r=\"4\" fill=\"" +
+               kPalette[k % 10] + "\"/><text class=\"marker-value\" x=\"" + F(px(se.x[i]) + 6) + "\" y=\"" +
+               F(py(se.y[i]) - 6) + "\" font-size=\"10\" fill=\"" + kPalette[k % 10] + "\">" + F(se.y[i], "%.4g") +
+               "</text>";
         }
       }
+      d.clear();
     }
     if (!d.empty()) {
       s += "<path d=\"" + d + "\" fill=\"none\" stroke=\"" + kPalette[k % 10] + "\" stroke-width=\"1.5\"/>";
@@ -160,8 +226,10 @@ std::string BarChart(const std::string& title, const std::string& yl, const std:
     }
   }
   if (y1 <= 0) y1 = 1;
+  const Ticks yt = NiceTicks(0, y1);
+  y1 = yt.hi;
   const int pw = kW - kLeft - kRight, ph = kH - kTop - kBottom;
-  std::string s = Open(title, points) + Axes(0, static_cast<double>(groups.size()), 0, y1, "", yl, false);
+  std::string s = Open(title, points) + Axes(nullptr, yt, "", yl);
   const double gw = pw / std::max<double>(1, groups.size());
   const double bw = gw * 0.8 / std::max<size_t>(1, series_names.size());
   for (size_t gi = 0; gi < groups.size(); ++gi) {

@@ -24,6 +24,7 @@ rgmt_test(deploy_cli_test SOURCES deploy_cli_test.cc ${CMAKE_SOURCE_DIR}/tests/c
           LIBS rgmt::deploy rgmt::nn SERIAL)
 target_compile_definitions(deploy_cli_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(deploy_cli_test rgmt)
+rgmt_test(svg_test SOURCES svg_test.cc LIBS rgmt::deploy)
 rgmt_test(report_test SOURCES report_test.cc LIBS rgmt::deploy)
 target_compile_definitions(report_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(report_test rgmt)
