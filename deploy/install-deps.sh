@@ -13,6 +13,7 @@ packages=(
   libgtest-dev googletest
   chromium
   libonnx-dev python3-onnx
+  slurm-wlm munge
 )
 # Node.js and npm run the test tools from npm (onnxruntime-node; deploy/test.sh installs
 # them); Debian's packages only where no node is installed already.

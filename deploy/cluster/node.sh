@@ -1,14 +1,25 @@
 #!/usr/bin/env bash
 # One node's share of rgmt.sbatch (run by srun, one task per node). Node 0: discovery
-# server, coordinator, learner (the learner ends the run; then this node stops the others).
-# Other nodes: RGMT_ACTORS_PER_NODE actors with ids (node - 1) * per_node + k; they exit when
-# the learner ends the run.
+# server, coordinator, learner (the learner ends the run; then this node stops the others)
+# and RGMT_HEAD_ACTORS (default 0) actors with ids 0 .. RGMT_HEAD_ACTORS - 1. Other nodes:
+# RGMT_ACTORS_PER_NODE actors with ids RGMT_HEAD_ACTORS + (node - 1) * per_node + k. Actors
+# exit when the learner ends the run.
 set -euo pipefail
 config="$1"; run_dir="$2"; shift 2
 bin="$RGMT_BIN"
 node="${SLURM_NODEID:?run under srun}"
 host="$(hostname -s)"
 common=(--config "$config" --set "runtime.num_actors=$RGMT_NUM_ACTORS")
+head_actors="${RGMT_HEAD_ACTORS:-0}"
+pids=()
+# start_actors FIRST_ID COUNT
+start_actors() {
+  for ((k = 0; k < $2; ++k)); do
+    id=$(( $1 + k ))
+    "$bin/rgmt-actor" "${common[@]}" --actor-id "$id" > "$run_dir/logs/actor_${id}_${host}.log" 2>&1 &
+    pids+=($!)
+  done
+}
 if [[ "$node" == 0 ]]; then
   port="${RGMT_DISCOVERY_SERVER##*:}"
   # The server binary itself (`fastdds discovery` is a wrapper that would outlive a kill).
@@ -18,20 +29,17 @@ if [[ "$node" == 0 ]]; then
   discovery=$!
   "$bin/rgmt-coordinator" "${common[@]}" --run-dir "$run_dir" > "$run_dir/logs/coordinator.log" 2>&1 &
   coordinator=$!
-  trap 'kill -TERM $coordinator $discovery 2>/dev/null || true' EXIT
+  start_actors 0 "$head_actors"
+  trap 'kill -TERM $coordinator $discovery ${pids[*]} 2>/dev/null || true' EXIT
   status=0
   "$bin/rgmt-learner" "${common[@]}" --run-dir "$run_dir" "$@" 2>&1 | tee -a "$run_dir/logs/learner.log" || status=$?
+  for p in ${pids[@]+"${pids[@]}"}; do wait "$p" || true; done
   wait "$coordinator" || true
   kill -TERM "$discovery" 2>/dev/null || true
   wait "$discovery" 2>/dev/null || true
   exit "$status"
 fi
-pids=()
-for ((k = 0; k < RGMT_ACTORS_PER_NODE; ++k)); do
-  id=$(( (node - 1) * RGMT_ACTORS_PER_NODE + k ))
-  "$bin/rgmt-actor" "${common[@]}" --actor-id "$id" > "$run_dir/logs/actor_${id}_${host}.log" 2>&1 &
-  pids+=($!)
-done
+start_actors $(( head_actors + (node - 1) * RGMT_ACTORS_PER_NODE )) "$RGMT_ACTORS_PER_NODE"
 trap 'kill -TERM "${pids[@]}" 2>/dev/null || true' TERM INT
 failed=0
 for p in "${pids[@]}"; do wait "$p" || failed=$((failed + 1)); done

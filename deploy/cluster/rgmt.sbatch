@@ -1,16 +1,21 @@
 #!/usr/bin/env bash
 # A multi-node rgmt training under Slurm (README, "Cluster"). Node 0 runs the Fast DDS
 # Discovery Server, rgmt-coordinator and rgmt-learner; every other node runs one rgmt-actor
-# per core. The same binaries and config on every node (a shared filesystem); UDP between
+# per core. A one-node allocation runs actors on node 0 too, on the cores the learner side
+# leaves free. The same binaries and config on every node (a shared filesystem); UDP between
 # nodes, no multicast needed.
 #
+#   sbatch --nodes=1 deploy/cluster/rgmt.sbatch deploy/configs/small.textproto runs/s1
 #   sbatch --nodes=9 deploy/cluster/rgmt.sbatch deploy/configs/stage1_paper.textproto runs/s1
 #   sbatch --nodes=9 deploy/cluster/rgmt.sbatch deploy/configs/stage2_paper.textproto runs/s2 \
 #          --from runs/s1/checkpoints/latest.rgmtw
 # Extra arguments go to rgmt-learner (--from, --resume, --iterations N).
 #
-# Environment: RGMT_BIN (default: build/bin of the submit dir), RGMT_ACTORS_PER_NODE
-# (default: the node's cores), RGMT_DISCOVERY_PORT (11811), RGMT_DDS_DOMAIN (the config's).
+# Environment: RGMT_BIN (default: build/bin of this checkout), RGMT_ACTORS_PER_NODE
+# (default: the node's cores), RGMT_HEAD_ACTORS (actors on node 0; default: with one node
+# the node's cores less RGMT_LEARNER_CORES (2), at least 1; with more nodes 0),
+# RGMT_DISCOVERY_PORT (11811), RGMT_HEAD_ADDRESS (node 0's address as the others reach it;
+# default: its first IPv4 address), RGMT_DDS_DOMAIN (the config's).
 #SBATCH --job-name=rgmt
 #SBATCH --nodes=2
 #SBATCH --ntasks-per-node=1
@@ -21,14 +26,36 @@ set -euo pipefail
 config="${1:?usage: sbatch rgmt.sbatch CONFIG RUN_DIR [rgmt-learner flags]}"
 run_dir="${2:?usage: sbatch rgmt.sbatch CONFIG RUN_DIR [rgmt-learner flags]}"
 shift 2
+# sbatch runs a spooled copy of this script (<spool>/jobN/slurm_script), so BASH_SOURCE does
+# not lead back to the checkout: ask Slurm for the submitted script's path.
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
-export RGMT_BIN="${RGMT_BIN:-$SLURM_SUBMIT_DIR/build/bin}"
+if [[ ! -x "$here/node.sh" ]]; then
+  submitted="$(scontrol show job "$SLURM_JOB_ID" 2>/dev/null | sed -n 's/^ *Command=\([^ ]*\).*/\1/p' | head -n 1)"
+  if [[ -n "$submitted" && -x "$(dirname "$submitted")/node.sh" ]]; then
+    here="$(cd "$(dirname "$submitted")" && pwd)"
+  else
+    here="$SLURM_SUBMIT_DIR/deploy/cluster"
+  fi
+fi
+[[ -x "$here/node.sh" ]] || { echo "rgmt.sbatch: cannot find deploy/cluster/node.sh (looked in $here)" >&2; exit 2; }
+export RGMT_BIN="${RGMT_BIN:-$(cd "$here/../.." && pwd)/build/bin}"
 mapfile -t nodes < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
-head_ip="$(getent ahostsv4 "${nodes[0]}" | awk 'NR==1 {print $1}')"
+head_ip="${RGMT_HEAD_ADDRESS:-$(getent ahostsv4 "${nodes[0]}" | awk 'NR==1 {print $1}')}"
 export RGMT_TRANSPORT=UDP
 export RGMT_DISCOVERY_SERVER="$head_ip:${RGMT_DISCOVERY_PORT:-11811}"
-export RGMT_ACTORS_PER_NODE="${RGMT_ACTORS_PER_NODE:-${SLURM_CPUS_ON_NODE:-$(nproc)}}"
-export RGMT_NUM_ACTORS=$(( (${#nodes[@]} - 1) * RGMT_ACTORS_PER_NODE ))
+cores="${SLURM_CPUS_ON_NODE:-$(nproc)}"
+export RGMT_ACTORS_PER_NODE="${RGMT_ACTORS_PER_NODE:-$cores}"
+if [[ -z "${RGMT_HEAD_ACTORS:-}" ]]; then
+  if [[ ${#nodes[@]} == 1 ]]; then
+    RGMT_HEAD_ACTORS=$(( cores - ${RGMT_LEARNER_CORES:-2} ))
+    (( RGMT_HEAD_ACTORS >= 1 )) || RGMT_HEAD_ACTORS=1
+  else
+    RGMT_HEAD_ACTORS=0
+  fi
+fi
+export RGMT_HEAD_ACTORS
+export RGMT_NUM_ACTORS=$(( RGMT_HEAD_ACTORS + (${#nodes[@]} - 1) * RGMT_ACTORS_PER_NODE ))
 mkdir -p "$run_dir/logs"
-echo "rgmt: head ${nodes[0]} ($RGMT_DISCOVERY_SERVER), $RGMT_NUM_ACTORS actors on $(( ${#nodes[@]} - 1 )) nodes"
+echo "rgmt: head ${nodes[0]} ($RGMT_DISCOVERY_SERVER), $RGMT_NUM_ACTORS actors: $RGMT_HEAD_ACTORS on the head," \
+     "$RGMT_ACTORS_PER_NODE on each of $(( ${#nodes[@]} - 1 )) other nodes; scripts $here, binaries $RGMT_BIN"
 srun --kill-on-bad-exit=0 "$here/node.sh" "$config" "$run_dir" "$@"

@@ -17,6 +17,11 @@ add_dependencies(runtime_test rgmt rgmt-actor rgmt-coordinator rgmt-learner)
 add_test(NAME ClusterScript.LoopbackTwoNodes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(ClusterScript.LoopbackTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+# A real Slurm 22.05 cluster on this machine (munged, slurmctld, three slurmd; root):
+# rgmt.sbatch on one node and on two (label slurm, about 30 s).
+add_test(NAME Slurm.SbatchOneAndTwoNodes
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(Slurm.SbatchOneAndTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT 600 LABELS slurm)
 rgmt_test(reference_stream_test SOURCES reference_stream_test.cc LIBS rgmt::deploy)
 rgmt_test(policy_runner_test SOURCES policy_runner_test.cc LIBS rgmt::deploy)
 target_compile_definitions(policy_runner_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -1,0 +1,138 @@
+#!/usr/bin/env bash
+# A real Slurm run: starts a Slurm 22.05 cluster on this machine (munged, slurmctld and three
+# slurmd as root, their config, state, spool and logs in a temp dir, ports picked free):
+# partition "one" is a single node with every core, partition "two" two nodes of one core
+# each (two slurmd on this host, `slurmd -N`). `sbatch --wait`s deploy/cluster/rgmt.sbatch
+# for 2 updates of the small config on each, and checks the job's output, the logs, run.db
+# (2 iterations, every actor seen) and the checkpoint (loaded by `rgmt export`). DDS stays on 127.0.0.1 with its own domain. Stops the daemons at
+# the end; no process outlives the test. Needs root and Debian's slurm-wlm + munge
+# (deploy/install-deps.sh installs them).
+#   slurm_test.sh SOURCE_DIR BIN_DIR
+set -euo pipefail
+src="$1"; bin="$2"
+for tool in munged slurmctld slurmd sbatch sinfo scontrol; do
+  command -v "$tool" > /dev/null || { echo "slurm_test: $tool not installed (deploy/install-deps.sh: slurm-wlm, munge)"; exit 1; }
+done
+[[ "$(id -u)" == 0 ]] || { echo "slurm_test: needs root (slurmd and munged run as root here)"; exit 1; }
+t0=$(date +%s)
+tmp="$(mktemp -d /tmp/rgmt-slurm.XXXXXX)"
+chmod 755 "$tmp"
+pids=()
+cleanup() {
+  for p in ${pids[@]+"${pids[@]}"}; do kill -TERM "$p" 2>/dev/null || true; done
+  sleep 1
+  for p in ${pids[@]+"${pids[@]}"}; do kill -KILL "$p" 2>/dev/null || true; done
+  pkill -KILL -f "$tmp/run" 2>/dev/null || true
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+free_port() { python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'; }
+host="$(hostname -s)"
+cpus="$(nproc)"
+
+# munge, with its own socket (the package's key).
+mkdir -p "$tmp/munge"
+munged --force --foreground --socket="$tmp/munge/munge.socket" --pid-file="$tmp/munge/munged.pid" \
+  --log-file="$tmp/munge/munged.log" --seed-file="$tmp/munge/munged.seed" > "$tmp/munge/out" 2>&1 &
+pids+=($!)
+
+mkdir -p "$tmp/state" "$tmp/spool-solo" "$tmp/spool-n1" "$tmp/spool-n2"
+conf="$tmp/slurm.conf"
+cat > "$conf" <<EOF
+ClusterName=rgmttest
+SlurmctldHost=$host
+SlurmUser=root
+SlurmdUser=root
+SlurmctldPort=$(free_port)
+AuthType=auth/munge
+AuthInfo=socket=$tmp/munge/munge.socket
+CredType=cred/munge
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core
+SchedulerType=sched/builtin
+MpiDefault=none
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+ReturnToService=2
+StateSaveLocation=$tmp/state
+SlurmdSpoolDir=$tmp/spool-%n
+SlurmctldPidFile=$tmp/slurmctld.pid
+SlurmdPidFile=$tmp/slurmd-%n.pid
+SlurmctldLogFile=$tmp/slurmctld.log
+SlurmdLogFile=$tmp/slurmd-%n.log
+NodeName=solo NodeHostname=$host NodeAddr=127.0.0.1 Port=$(free_port) CPUs=$cpus State=UNKNOWN
+NodeName=n1 NodeHostname=$host NodeAddr=127.0.0.1 Port=$(free_port) CPUs=1 State=UNKNOWN
+NodeName=n2 NodeHostname=$host NodeAddr=127.0.0.1 Port=$(free_port) CPUs=1 State=UNKNOWN
+PartitionName=one Nodes=solo Default=YES MaxTime=INFINITE State=UP
+PartitionName=two Nodes=n1,n2 MaxTime=INFINITE State=UP
+EOF
+export SLURM_CONF="$conf"
+for _ in $(seq 50); do [[ -S "$tmp/munge/munge.socket" ]] && break; sleep 0.1; done
+slurmctld -D -f "$conf" > "$tmp/slurmctld.out" 2>&1 &
+pids+=($!)
+for n in solo n1 n2; do
+  slurmd -D -N "$n" -f "$conf" > "$tmp/slurmd-$n.out" 2>&1 &
+  pids+=($!)
+done
+states=""
+for _ in $(seq 120); do
+  states="$(sinfo -h -N -o %T 2>/dev/null | sort | uniq -c | xargs || true)"
+  [[ "$states" == "3 idle" ]] && break
+  sleep 0.5
+done
+if [[ "$states" != "3 idle" ]]; then
+  echo "slurm_test: the nodes did not come up (states '$states')"
+  tail -n 20 "$tmp"/slurmctld.log "$tmp"/slurmd-*.log "$tmp"/*.out "$tmp/munge/munged.log" 2>/dev/null
+  exit 1
+fi
+t_up=$(date +%s)
+
+# The jobs: the small config, shortened, 2 updates; DDS on loopback only.
+config="$tmp/config.textproto"
+"$bin/rgmt" config show --config "$src/deploy/configs/small.textproto" --set ppo.horizon=8 \
+  --set runtime.envs_per_actor=4 --set runtime.actor_timeout_s=5 --set runtime.heartbeat_period_s=0.25 \
+  --set runtime.threads=1 > "$config"
+export RGMT_BIN="$bin"
+export RGMT_HEAD_ADDRESS=127.0.0.1
+export RGMT_DISCOVERY_LISTEN=127.0.0.1
+export RGMT_DDS_LOCALHOST_ONLY=1
+# job PARTITION NODES HEAD_NAME PLAN: one sbatch --wait and its checks.
+job() {
+  local partition="$1" nodes="$2" head="$3" plan="$4"
+  local run="$tmp/run-$partition" out="$tmp/job-$partition.out" rc=0 t=$(date +%s)
+  export RGMT_DISCOVERY_PORT="$(free_port)"
+  export RGMT_DDS_DOMAIN=$(( 200 + ($$ + nodes) % 30 ))
+  export RGMT_RUN_ID="slurm-$$-$partition"
+  (cd "$tmp" && timeout 420 sbatch --wait --partition="$partition" --nodes="$nodes" --time=10 --output="$out" \
+    "$src/deploy/cluster/rgmt.sbatch" "$config" "$run" --iterations 2 --quiet) > "$tmp/sbatch.out" 2>&1 || rc=$?
+  fail() {
+    echo "slurm_test ($partition): $1"
+    cat "$tmp/sbatch.out" "$out" 2>/dev/null
+    tail -n 20 "$run"/logs/*.log "$tmp"/slurmd-*.log "$tmp/slurmctld.log" 2>/dev/null
+    exit 1
+  }
+  [[ $rc == 0 ]] || fail "sbatch --wait exited $rc"
+  grep -q "Submitted batch job" "$tmp/sbatch.out" || fail "no job submitted"
+  grep -q "rgmt: head $head (127.0.0.1:$RGMT_DISCOVERY_PORT), $plan" "$out" || fail "not the plan '$plan'"
+  # sbatch ran a spooled copy of rgmt.sbatch: it must still have found the checkout's node.sh.
+  grep -q "scripts $src/deploy/cluster," "$out" || fail "rgmt.sbatch did not find deploy/cluster of the checkout"
+  local its actors_seen
+  its=$("$bin/rgmt" stats iterations --db "$run/run.db" --format csv | tail -n +2 | wc -l)
+  actors_seen=$("$bin/rgmt" stats actors --db "$run/run.db" --format csv | tail -n +2 | wc -l)
+  [[ $its == 2 ]] || fail "run.db has $its iterations, want 2"
+  [[ $actors_seen == 1 ]] || fail "run.db saw $actors_seen actors, want 1"
+  for log in learner coordinator discovery "actor_0_$(hostname -s)"; do
+    [[ -s "$run/logs/$log.log" ]] || fail "no $log log"
+  done
+  [[ -f "$run/checkpoints/latest.rgmtw" ]] || fail "no checkpoint"
+  "$bin/rgmt" export --checkpoint "$run/checkpoints/latest.rgmtw" --config "$config" --onnx "$tmp/policy.onnx" > /dev/null ||
+    fail "the checkpoint does not load"
+  sleep 1
+  if pgrep -f "$run" > /dev/null; then fail "rgmt processes outlived the job: $(pgrep -af "$run")"; fi
+  echo "slurm_test: partition $partition, $nodes node(s): 2 updates, $actors_seen actor, checkpoint loads, $(( $(date +%s) - t )) s"
+}
+job one 1 solo "1 actors: 1 on the head"
+job two 2 n1 "1 actors: 0 on the head, 1 on each of 1 other nodes"
+echo "slurm_test: Slurm $(sinfo -V | awk '{print $2}') up in $(( t_up - t0 )) s; $(( $(date +%s) - t0 )) s in all"
