@@ -8,6 +8,8 @@ add_library(rgmt_deploy
   pipeline_commands.cc
   policy_runner.cc
   reference_stream.cc
+  render.cc
+  render_command.cc
   report.cc
   report_command.cc
   stats_command.cc
@@ -18,6 +20,11 @@ add_library(rgmt_deploy
   trainer.cc
 )
 add_library(rgmt::deploy ALIAS rgmt_deploy)
+# rgmt render: MuJoCo's renderer in a software GL context (Debian's libosmesa6-dev).
+find_library(RGMT_OSMESA OSMesa REQUIRED)
+find_path(RGMT_OSMESA_INCLUDE GL/osmesa.h REQUIRED)
+target_include_directories(rgmt_deploy PRIVATE ${RGMT_OSMESA_INCLUDE})
+target_link_libraries(rgmt_deploy PRIVATE ${RGMT_OSMESA})
 target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::bus rgmt::config rgmt::coordinator rgmt::env rgmt::eval rgmt::export rgmt::learner rgmt::metrics
                       rgmt::metrics_log rgmt::motion rgmt::protocol rgmt::nn rgmt::sim rgmt::store rgmt::util)
 

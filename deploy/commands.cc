@@ -25,6 +25,7 @@ const Subcommand kSubcommands[] = {
     {"stratify", StratifyMain, "split clips into mastered / challenging sets with pi_base"},
     {"eval", EvalMain, "evaluate a checkpoint: success, MPJPE, d_vel, d_acc over seeds"},
     {"export", ExportMain, "write a checkpoint's actor as an ONNX model with its deploy metadata"},
+    {"render", RenderMain, "render a rollout (or the reference) to a video with MuJoCo offscreen + ffmpeg"},
     {"deploy", DeployMain, "run a policy at 50 Hz against a motion or a live mocap stream (MuJoCo as the robot)"},
     {"stream", StreamMain, "publish a motion file as a live mocap stream, with capture imperfections"},
     {"report", ReportMain, "one HTML page of runs: curves, results table, trade-off, error heatmap"},

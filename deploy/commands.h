@@ -49,6 +49,9 @@ int StreamMain(const std::vector<std::string>& args);
 // `rgmt export --checkpoint CKPT --onnx OUT` (deploy/export_command.cc).
 int ExportMain(const std::vector<std::string>& args);
 
+// `rgmt render ... -o OUT.mp4` (deploy/render_command.cc).
+int RenderMain(const std::vector<std::string>& args);
+
 // `rgmt report RUN... -o report.html` (deploy/report_command.cc).
 int ReportMain(const std::vector<std::string>& args);
 

@@ -14,6 +14,7 @@ packages=(
   chromium
   libonnx-dev python3-onnx
   slurm-wlm munge
+  libosmesa6-dev ffmpeg
 )
 # Node.js and npm run the test tools from npm (onnxruntime-node; deploy/test.sh installs
 # them); Debian's packages only where no node is installed already.
