@@ -55,7 +55,7 @@ class OffscreenGl {
 // MuJoCo's scene and render context, with the ghost pass.
 class Renderer {
  public:
-  Renderer(const mjModel* m, int width, int height) : m_(m), rect_{0, 0, width, height} {
+  Renderer(const mjModel* m, int width, int height, bool shadows) : m_(m), rect_{0, 0, width, height} {
     mjv_defaultScene(&scene_);
     mjv_defaultCamera(&camera_);
     mjv_defaultOption(&option_);
@@ -63,6 +63,8 @@ class Renderer {
     mjv_makeScene(m, &scene_, 2 * m->ngeom + 100);
     mjr_makeContext(m, &context_, mjFONTSCALE_150);
     mjr_setBuffer(mjFB_OFFSCREEN, &context_);
+    scene_.flags[mjRND_SHADOW] = shadows;
+    scene_.flags[mjRND_REFLECTION] = shadows;
     camera_.type = mjCAMERA_TRACKING;
     camera_.trackbodyid = mj_name2id(m, mjOBJ_BODY, "pelvis");
     camera_.distance = 3.2;
@@ -172,6 +174,7 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
     return InvalidArgumentError("render: " + out + ": the output must end in .mp4, .webm, .mkv or .gif");
   }
   if (!o.replay && policy == nullptr) return InvalidArgumentError("render: a policy is needed unless --replay");
+  if (o.frame_stride < 1) return InvalidArgumentError("render: frame_stride (" + std::to_string(o.frame_stride) + ") must be >= 1");
   if (clip.num_frames < 2) return InvalidArgumentError("render: the clip has fewer than 2 frames");
   const motion::Motion& motion = library->motions(clip.motion);
   const motion::MotionView view(motion);
@@ -190,11 +193,11 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
   env->ResetEnvTo(0, 0, 0);
   const mjModel* m = env->model(0);
   const double dt = cfg.env().control().physics_dt_s() * cfg.env().control().decimation();
-  report.fps = 1.0 / dt;
+  report.fps = 1.0 / (dt * o.frame_stride);
   sim::DataPtr ghost = sim::MakeData(m);
 
   RGMT_ASSIGN_OR_RETURN(std::unique_ptr<OffscreenGl> gl, OffscreenGl::Create(o.width, o.height));
-  Renderer renderer(m, o.width, o.height);
+  Renderer renderer(m, o.width, o.height, o.shadows);
   if (!renderer.ok()) {
     return InvalidArgumentError("render: the model's offscreen buffer is smaller than " + std::to_string(o.width) +
                                 " x " + std::to_string(o.height) + " (visual/global offwidth, offheight)");
@@ -223,6 +226,7 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
   const int max_frames = o.max_seconds > 0 ? static_cast<int>(std::floor(o.max_seconds / dt)) + 1 : clip.num_frames;
   const std::string mode = o.replay ? "reference (replay)" : "robot (solid), reference (green ghost)";
   double mpjpe_sum = 0;
+  int steps = 0;  // policy steps (frames of the clip) gone through
   for (int k = 0;; ++k) {
     const int frame = o.replay ? k : env->frame(0);
     view.Qpos(clip.start_frame + frame, ghost->qpos);
@@ -242,11 +246,14 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
       mpjpe_sum += tracker.last_frame_mpjpe_mm();
       err = "MPJPE " + Fmt("%.0f mm", tracker.last_frame_mpjpe_mm());
     }
-    const auto& rgb = renderer.Draw(o.replay ? nullptr : env->data(0), ghost.get(), report.clip_name,
-                                    "t = " + Fmt("%.2f s", frame * dt) + "\n" + err, "rgmt render: " + mode);
-    if (!enc->Write(rgb)) return fail(UnavailableError("render: ffmpeg stopped taking frames (see its message above)"));
-    ++report.frames;
-    if (report.frames >= max_frames || (o.replay && k >= last)) break;
+    if (k % o.frame_stride == 0) {
+      const auto& rgb = renderer.Draw(o.replay ? nullptr : env->data(0), ghost.get(), report.clip_name,
+                                      "t = " + Fmt("%.2f s", frame * dt) + "\n" + err, "rgmt render: " + mode);
+      if (!enc->Write(rgb)) return fail(UnavailableError("render: ffmpeg stopped taking frames (see its message above)"));
+      ++report.frames;
+    }
+    ++steps;
+    if (steps >= max_frames || (o.replay && k >= last)) break;
     if (o.replay) continue;
     pi->ForwardInference(env->actor_obs(), mean);
     env->Step(mean);
@@ -257,7 +264,7 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
     }
     if (r.timeout[0]) break;
   }
-  report.mpjpe_mm = o.replay ? 0 : mpjpe_sum / std::max(1, report.frames);
+  report.mpjpe_mm = o.replay ? 0 : mpjpe_sum / std::max(1, steps);
   const int status = enc->Close();
   if (status != 0) return fail(UnavailableError("render: ffmpeg failed (status " + std::to_string(status) + ")"));
   std::error_code ec;

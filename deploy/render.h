@@ -2,7 +2,8 @@
 // own renderer (mjr_*) in an offscreen OSMesa context (software GL: no display, no GPU) and
 // encoded by ffmpeg. The robot is drawn solid, the reference as a translucent green ghost at
 // its own world pose over it; a camera tracks the pelvis; the clip name, the time and the
-// frame's MPJPE are written on every frame. One frame per policy step (50 Hz by default).
+// frame's MPJPE are written on every frame. One frame per policy step (50 Hz by default;
+// RenderOptions::frame_stride thins them).
 #ifndef RGMT_DEPLOY_RENDER_H_
 #define RGMT_DEPLOY_RENDER_H_
 
@@ -25,11 +26,13 @@ struct RenderOptions {
   uint64_t seed = 1;
   double max_seconds = 0;  // stop after this much clip time (0 = the clip's end or a fall)
   int crf = 23;            // x264 quality (lower = better, larger)
+  int frame_stride = 1;    // one video frame every this many policy steps
+  bool shadows = true;     // shadows and floor reflections (software GL: most of the time)
 };
 
 struct RenderReport {
-  int frames = 0;
-  double fps = 0;
+  int frames = 0;          // video frames written
+  double fps = 0;          // their rate: the policy rate / frame_stride
   bool fell = false;       // the rollout ended on the failure rule before the clip's end
   double mpjpe_mm = 0;     // mean over the rendered frames (root-relative, as rgmt eval)
   std::string clip_name;

@@ -18,7 +18,8 @@ int RenderMain(const std::vector<std::string>& args) {
   std::vector<std::string> sets;
   int64_t clip = 0, width = 640, height = 480, seed = 1;
   double fps = 30, max_seconds = 0;
-  bool replay = false, randomize = false;
+  bool replay = false, randomize = false, fast = false;
+  int64_t stride = 1;
   FlagParser flags("rgmt render (--checkpoint CKPT | --replay) --motion LIB|CSV [--clip N] -o OUT.mp4",
                    "Renders a policy's rollout from the clip's first frame with MuJoCo's own renderer\n"
                    "(offscreen, software GL: no display or GPU needed) and encodes it with ffmpeg: the\n"
@@ -38,6 +39,8 @@ int RenderMain(const std::vector<std::string>& args) {
   flags.AddInt("seed", &seed, "rollout seed (default 1)");
   flags.AddInt("width", &width, "frame width in pixels (default 640)");
   flags.AddInt("height", &height, "frame height in pixels (default 480)");
+  flags.AddInt("stride", &stride, "one video frame every N policy steps (default 1: 50 fps)");
+  flags.AddBool("fast", &fast, "no shadows or floor reflections (about twice as fast in software GL)");
   flags.AddDouble("max-seconds", &max_seconds, "stop after this much clip time (default: the clip's end or a fall)");
   if (auto rc = ParseOrExit(flags, args, "render")) return *rc;
   if (replay == !checkpoint.empty()) {
@@ -101,6 +104,8 @@ int RenderMain(const std::vector<std::string>& args) {
   o.randomize = randomize;
   o.seed = static_cast<uint64_t>(seed);
   o.max_seconds = max_seconds;
+  o.frame_stride = static_cast<int>(stride);
+  o.shadows = !fast;
   StatusOr<RenderReport> r = RenderClip(*cfg, policy.get(), library, clips[clip], o, out);
   if (!r.ok()) {
     std::cerr << "rgmt render: " << r.status().message() << "\n";

@@ -14,6 +14,7 @@
 #include "common/nn/network_io.h"
 #include "common/store/run_db.h"
 #include "common/util/files.h"
+#include "deploy/render.h"
 #include "deploy/svg.h"
 
 namespace rgmt::deploy {
@@ -41,6 +42,68 @@ StatusOr<SetMetrics> Evaluate(const nn::Policy& policy, std::shared_ptr<const mo
   RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs, eval::EvaluateClips(policy, library, clips, eo));
   out.spread = eval::SummarizeOverSeeds(rs);
   return out;
+}
+
+std::string Base64(const std::string& bytes) {
+  static const char* kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((bytes.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const uint32_t a = static_cast<unsigned char>(bytes[i]);
+    const uint32_t b = i + 1 < bytes.size() ? static_cast<unsigned char>(bytes[i + 1]) : 0;
+    const uint32_t c = i + 2 < bytes.size() ? static_cast<unsigned char>(bytes[i + 2]) : 0;
+    const uint32_t v = (a << 16) | (b << 8) | c;
+    out += kAlphabet[(v >> 18) & 63];
+    out += kAlphabet[(v >> 12) & 63];
+    out += i + 1 < bytes.size() ? kAlphabet[(v >> 6) & 63] : '=';
+    out += i + 2 < bytes.size() ? kAlphabet[v & 63] : '=';
+  }
+  return out;
+}
+
+// Videos of `policy` on the best and the worst of `clips` (one rollout each from the first
+// frame, seed 1: longest survival, then lowest MPJPE), as <figure>s with WebM data: URIs.
+StatusOr<std::string> ClipVideos(const config::RunConfig& cfg, const nn::Policy& policy, const std::string& label,
+                                 std::shared_ptr<const motion::MotionLibrary> library,
+                                 const std::vector<motion::ClipRef>& clips, const eval::EvalOptions& eo,
+                                 const ReportOptions& o) {
+  if (clips.empty()) return std::string();
+  eval::EvalOptions vo = eo;
+  vo.seeds = {1};
+  RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs, eval::EvaluateClips(policy, library, clips, vo));
+  auto score = [&](const eval::RolloutResult& r) {
+    return static_cast<double>(r.metrics.frames) / clips[r.clip].num_frames * 1e6 - r.metrics.mpjpe_mm;
+  };
+  size_t best = 0, worst = 0;
+  for (size_t i = 1; i < rs.size(); ++i) {
+    if (score(rs[i]) > score(rs[best])) best = i;
+    if (score(rs[i]) < score(rs[worst])) worst = i;
+  }
+  std::vector<std::pair<std::string, size_t>> picks = {{"best", best}};
+  if (worst != best) picks.push_back({"worst", worst});
+  std::string html;
+  for (const auto& [kind, i] : picks) {
+    const motion::ClipRef& clip = clips[rs[i].clip];
+    RenderOptions ro;
+    ro.width = 320;
+    ro.height = 240;
+    ro.max_seconds = o.video_seconds;
+    ro.frame_stride = 2;
+    ro.shadows = false;
+    const std::string path = o.out + "." + kind + ".webm";
+    RGMT_ASSIGN_OR_RETURN(RenderReport r, RenderClip(cfg, &policy, library, clip, ro, path));
+    StatusOr<std::string> bytes = ReadFile(path);
+    std::error_code ec;
+    std::filesystem::remove(path, ec);
+    if (!bytes.ok()) return bytes.status();
+    const metrics::RolloutMetrics& m = rs[i].metrics;
+    html += "<figure><video class=\"rgmt-video\" autoplay loop muted playsinline width=\"320\" height=\"240\" "
+            "src=\"data:video/webm;base64," + Base64(*bytes) + "\"></video><figcaption>" + svg::Escape(kind) + ": " +
+            svg::Escape(r.clip_name) + " &mdash; " + (m.success ? std::string("reached the end") : "fell at frame " +
+            std::to_string(m.frames)) + " of " + std::to_string(clip.num_frames) + ", MPJPE " + F(m.mpjpe_mm) +
+            " mm (" + svg::Escape(label) + ", first " + F(o.video_seconds) + " s)</figcaption></figure>";
+  }
+  return html;
 }
 
 std::string Cells(const SetMetrics& m) {
@@ -200,6 +263,13 @@ Status WriteReport(const ReportOptions& o) {
     heat_rows.push_back(std::move(row));
   }
   table += "</tbody></table>";
+  std::string videos_html;
+  if (o.videos && !ckpts.empty()) {
+    std::vector<motion::ClipRef> both = generalist;
+    both.insert(both.end(), specialist.begin(), specialist.end());
+    RGMT_ASSIGN_OR_RETURN(std::unique_ptr<nn::Policy> last, nn::LoadPolicy(ckpts.back().second));
+    RGMT_ASSIGN_OR_RETURN(videos_html, ClipVideos(cfg, *last, ckpts.back().first, library, both, eo, o));
+  }
   const std::string tradeoff_svg = svg::BarChart("Generalist / specialist trade-off", "success rate (%)",
                                                  {"generalist", "specialist", "equally weighted"}, tradeoff);
   const std::string heat_svg = svg::Heatmap("Per-frame tracking error: " + heat_name, "frame", "mm MPJPE",
@@ -225,7 +295,13 @@ Status WriteReport(const ReportOptions& o) {
       "in mm/frame<sup>2</sup>; each rollout from the clip's first frame to its end or to a root-height deviation "
       "over " + F(cfg.eval().failure_height_threshold_m()) + " m.</p>" + table +
       "<h2>Generalist / specialist trade-off</h2>" + tradeoff_svg + "<h2>Temporal tracking error</h2>" + heat_svg +
-      "<pre id=\"rgmt-check\">not checked</pre><script>(function(){var c=document.querySelectorAll('svg.rgmt-chart');"
+      (videos_html.empty() ? std::string() : "<h2>Rollouts: the best and the worst clip</h2><div class=\"charts\">" +
+                                                 videos_html + "</div><p>Robot solid, reference as the green ghost.</p>") +
+      "<pre id=\"rgmt-check\">not checked</pre><pre id=\"rgmt-videos\"></pre><script>(function(){"
+      "var v=document.querySelectorAll('video.rgmt-video'),n=0,out=document.getElementById('rgmt-videos');"
+      "function show(){out.textContent='videos='+v.length+' loaded='+n;}"
+      "v.forEach(function(e){function ok(){if(e.videoWidth>0&&!e.rgmtOk){e.rgmtOk=1;++n;show();}}"
+      "if(e.readyState>=2)ok();e.addEventListener('loadeddata',ok);});show();})();(function(){var c=document.querySelectorAll('svg.rgmt-chart');"
       "var empty=[];c.forEach(function(s){if(!(+s.getAttribute('data-points')>0)||s.querySelectorAll('path,rect,circle')"
       ".length<2)empty.push(s.getAttribute('data-title'));});document.getElementById('rgmt-check').textContent='charts='+"
       "c.length+' empty='+empty.length+(empty.length?' ('+empty.join('; ')+')':'')+' rows='+"

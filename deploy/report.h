@@ -6,9 +6,12 @@
 //    MPJPE, d_vel, d_acc (mean +- std over seeds) on the generalist set (D_m; the whole
 //    library before a stratification) and the specialist set (D_c);
 //  - the generalist / specialist trade-off chart (both success rates and their mean);
-//  - a per-frame tracking-error heatmap of every checkpoint over one clip.
+//  - a per-frame tracking-error heatmap of every checkpoint over one clip;
+//  - videos of the last checkpoint on its best and its worst clip (deploy/render.h: WebM
+//    embedded as data: URIs, so the page stays self-contained).
 // A small inline script checks, once the page is loaded, that every chart has data and
-// writes the result into #rgmt-check (the report test reads it from headless Chromium).
+// writes the result into #rgmt-check, and counts the videos that load into #rgmt-videos (the
+// report test reads both from headless Chromium).
 #ifndef RGMT_DEPLOY_REPORT_H_
 #define RGMT_DEPLOY_REPORT_H_
 
@@ -32,6 +35,8 @@ struct ReportOptions {
   int seeds = 0;                  // 0 = eval.num_seeds
   std::string heatmap_motion;     // motion name; "" = the first clip of the specialist set
   int threads = 0;                // evaluation threads, 0 = all cores
+  bool videos = true;             // the best / worst clip videos
+  double video_seconds = 4;       // of each clip, from its first frame
 };
 
 // Errors: unreadable runs or checkpoints (naming them), evaluation, the output file.

@@ -13,6 +13,8 @@ int ReportMain(const std::vector<std::string>& args) {
   std::vector<std::string> runs, checkpoints, sets;
   std::string out, config_path, sets_run, heatmap;
   int64_t seeds = 0, threads = 0;
+  bool no_videos = false;
+  double video_seconds = 4;
   FlagParser flags("rgmt report RUN... -o report.html [--checkpoint LABEL=CKPT]... [--seeds N]",
                    "Writes one self-contained HTML page (inline SVG, no network): learning curves of each\n"
                    "run, generalist vs specialist success during training, the paper's results table for\n"
@@ -26,6 +28,8 @@ int ReportMain(const std::vector<std::string>& args) {
   flags.AddString("sets", &sets_run, "run folder whose run.db holds D_m / D_c (default: the first run with them)");
   flags.AddString("heatmap-motion", &heatmap, "motion of the heatmap clip (default: the first challenging clip)");
   flags.AddInt("threads", &threads, "evaluation threads (default: all cores)");
+  flags.AddBool("no-videos", &no_videos, "leave out the videos of the best and the worst clip");
+  flags.AddDouble("video-seconds", &video_seconds, "seconds of each clip in the videos (default 4)");
   flags.AddString("config", &config_path, "run config for the evaluation (default RUN/config.textproto of the first run)");
   flags.AddRepeated("set", &sets, "override one config field");
   if (auto rc = ParseOrExit(flags, args, "report")) return *rc;
@@ -47,6 +51,8 @@ int ReportMain(const std::vector<std::string>& args) {
   o.config = *cfg;
   o.seeds = static_cast<int>(seeds);
   o.threads = static_cast<int>(threads);
+  o.videos = !no_videos;
+  o.video_seconds = video_seconds;
   o.heatmap_motion = heatmap;
   if (!sets_run.empty()) o.sets_db = sets_run + "/run.db";
   for (const std::string& c : checkpoints) {

@@ -55,10 +55,27 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
   const std::string page = ReadFile(html).value();
   EXPECT_NE(page.find("Generalist (3 clips)"), std::string::npos);
   EXPECT_NE(page.find("Specialist (2 clips)"), std::string::npos);
-  EXPECT_EQ(page.find("http"), page.find("http://www.w3.org/2000/svg")) << "the page must need no network";
+  // The page needs no network: nothing is fetched from a URL (the SVG namespace is a name).
+  for (const char* fetch : {"src=\"http", "href=\"http", "url(http", "src='http", "href='http"}) {
+    EXPECT_EQ(page.find(fetch), std::string::npos) << fetch;
+  }
 
   const std::string dom = dir.File("dom.html");
-  ASSERT_EQ(Shell("timeout 120 chromium --headless --disable-gpu --no-sandbox --user-data-dir=" + dir.File("chrome") +
+  // The best / worst clip videos are embedded (no file left beside the page).
+  size_t videos = 0;
+  for (size_t p = page.find("data:video/webm;base64,"); p != std::string::npos;
+       p = page.find("data:video/webm;base64,", p + 1)) {
+    ++videos;
+  }
+  EXPECT_EQ(videos, 2u);
+  EXPECT_NE(page.find("best: "), std::string::npos);
+  EXPECT_NE(page.find("worst: "), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(html + ".best.webm"));
+  // --virtual-time-budget lets the page's asynchronous work (video decoding) run before the
+  // DOM is dumped.
+  ASSERT_EQ(Shell("timeout 120 chromium --headless --disable-gpu --no-sandbox --disable-background-networking "
+                  "--disable-component-update --no-first-run --autoplay-policy=no-user-gesture-required "
+                  "--virtual-time-budget=15000 --user-data-dir=" + dir.File("chrome") +
                   " --dump-dom file://" + html + " > " + dom + " 2>/dev/null"),
             0)
       << "headless chromium failed (is Debian's chromium installed? deploy/install-deps.sh installs it)";
@@ -66,6 +83,9 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
   // 6 learning curves + 1 training-dynamics chart + trade-off + heatmap, 2 table rows.
   EXPECT_NE(rendered.find("charts=9 empty=0 rows=2"), std::string::npos)
       << rendered.substr(rendered.find("id=\"rgmt-check\""), 200);
+  // Both videos decoded in Chromium (videoWidth > 0 once their data loaded).
+  EXPECT_NE(rendered.find("videos=2 loaded=2"), std::string::npos)
+      << rendered.substr(rendered.find("id=\"rgmt-videos\""), 100);
 }
 
 TEST(ReportTest, AMissingRunIsBadInput) {
