@@ -114,6 +114,13 @@ class Renderer {
   std::vector<unsigned char> rgb_;
 };
 
+// `s` as one single-quoted shell word.
+std::string ShellQuote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
 // ffmpeg reading raw rgb24 frames on stdin, writing `path` (the container from its name).
 class Encoder {
  public:
@@ -128,7 +135,7 @@ class Encoder {
     std::snprintf(rate, sizeof(rate), "%.6g", fps);
     const std::string cmd = "ffmpeg -nostdin -y -loglevel error -f rawvideo -pix_fmt rgb24 -s " + std::to_string(width) +
                             "x" + std::to_string(height) + " -r " + rate + " -i - " + codec + " -f " +
-                            (format == "mp4" ? std::string("mp4") : format) + " '" + path + "' 2>&1";
+                            format + " " + ShellQuote(path) + " 2>&1";
     FILE* pipe = popen(cmd.c_str(), "w");
     if (pipe == nullptr) return UnavailableError("render: cannot start ffmpeg");
     return std::unique_ptr<Encoder>(new Encoder(pipe));

@@ -29,6 +29,12 @@ std::pair<int, std::string> RunCommand(const std::string& command) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
+std::string Quote(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
 struct Decoded {
   int frames = 0;
   double duration_s = 0;
@@ -38,7 +44,7 @@ struct Decoded {
 Decoded Decode(const std::string& path, int w, int h) {
   Decoded d;
   auto [rc, probe] = RunCommand("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
-                                "stream=nb_read_frames,width,height:format=duration -of default=nw=1 " + path);
+                                "stream=nb_read_frames,width,height:format=duration -of default=nw=1 " + Quote(path));
   EXPECT_EQ(rc, 0) << probe;
   EXPECT_NE(probe.find("width=" + std::to_string(w)), std::string::npos) << probe;
   EXPECT_NE(probe.find("height=" + std::to_string(h)), std::string::npos) << probe;
@@ -46,7 +52,7 @@ Decoded Decode(const std::string& path, int w, int h) {
   if (f != std::string::npos) d.frames = std::stoi(probe.substr(f + 15));
   if (t != std::string::npos) d.duration_s = std::stod(probe.substr(t + 9));
   const std::string raw = path + ".rgb";
-  auto [rc2, out2] = RunCommand("ffmpeg -nostdin -v error -y -i " + path + " -f rawvideo -pix_fmt rgb24 " + raw);
+  auto [rc2, out2] = RunCommand("ffmpeg -nostdin -v error -y -i " + Quote(path) + " -f rawvideo -pix_fmt rgb24 " + Quote(raw));
   EXPECT_EQ(rc2, 0) << out2;
   FILE* in = std::fopen(raw.c_str(), "rb");
   const size_t size = static_cast<size_t>(w) * h * 3;
@@ -98,7 +104,7 @@ struct Fixture {
 TEST(Render, ReplayOfTheReferenceIsOneFramePerStepAndMoves) {
   Fixture fx;
   testing::TempDir dir;
-  const std::string out = dir.File("squat.mp4");
+  const std::string out = dir.File("it's a squat.mp4");  // a name the shell must not split
   RenderOptions o;
   o.width = 160;
   o.height = 120;
