@@ -1,6 +1,7 @@
 #include "deploy/commands.h"
 
 #include <csignal>
+#include <filesystem>
 #include <iostream>
 
 #include "common/protocol/process.h"
@@ -62,6 +63,14 @@ std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>
 }
 
 int ExitCodeFor(const Status& status) { return protocol::ExitCodeFor(status); }
+
+std::string RunConfigBesideCheckpoint(const std::string& checkpoint) {
+  const std::filesystem::path dir = std::filesystem::path(checkpoint).parent_path();
+  if (dir.filename() != "checkpoints") return "";
+  const std::filesystem::path cfg = dir.parent_path() / "config.textproto";
+  std::error_code ec;
+  return std::filesystem::is_regular_file(cfg, ec) ? cfg.string() : "";
+}
 
 const std::atomic<bool>* InstallStopSignals() {
   std::signal(SIGINT, OnStopSignal);

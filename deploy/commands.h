@@ -25,6 +25,10 @@ std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>
 // else kExitFailure (protocol::ExitCodeFor, the process mains' rule).
 int ExitCodeFor(const Status& status);
 
+// RUN/config.textproto for a checkpoint at RUN/checkpoints/X.rgmtw when that file exists,
+// else "" (the embedded defaults): how export and render find the config a policy trained with.
+std::string RunConfigBesideCheckpoint(const std::string& checkpoint);
+
 // Makes SIGINT / SIGTERM set the returned flag (the first one: a clean stop; a second one
 // kills, the default action). Process-wide; idempotent.
 const std::atomic<bool>* InstallStopSignals();

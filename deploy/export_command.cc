@@ -9,19 +9,6 @@
 #include "deploy/commands.h"
 
 namespace rgmt::deploy {
-namespace {
-
-// RUN/config.textproto for a checkpoint at RUN/checkpoints/X.rgmtw, if that file exists.
-std::string RunConfigBeside(const std::string& checkpoint) {
-  const std::filesystem::path dir = std::filesystem::path(checkpoint).parent_path();
-  if (dir.filename() != "checkpoints") return "";
-  const std::filesystem::path cfg = dir.parent_path() / "config.textproto";
-  std::error_code ec;
-  return std::filesystem::is_regular_file(cfg, ec) ? cfg.string() : "";
-}
-
-}  // namespace
-
 int ExportMain(const std::vector<std::string>& args) {
   std::string checkpoint, onnx, config_path;
   std::vector<std::string> sets;
@@ -38,7 +25,7 @@ int ExportMain(const std::vector<std::string>& args) {
   flags.AddString("config", &config_path, "run config the policy was trained with (default: see above)");
   flags.AddRepeated("set", &sets, "override one config field");
   if (auto rc = ParseOrExit(flags, args, "export")) return *rc;
-  if (config_path.empty()) config_path = RunConfigBeside(checkpoint);
+  if (config_path.empty()) config_path = RunConfigBesideCheckpoint(checkpoint);
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!cfg.ok()) {
     std::cerr << "rgmt export: " << cfg.status().message() << "\n";

@@ -1,5 +1,4 @@
 // `rgmt render` (deploy/render.h).
-#include <filesystem>
 #include <iostream>
 
 #include "common/config/config.h"
@@ -47,12 +46,7 @@ int RenderMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt render: give exactly one of --checkpoint CKPT and --replay\n";
     return kExitBadInput;
   }
-  if (config_path.empty() && !checkpoint.empty()) {
-    const std::filesystem::path dir = std::filesystem::path(checkpoint).parent_path();
-    const std::filesystem::path beside = dir.parent_path() / "config.textproto";
-    std::error_code ec;
-    if (dir.filename() == "checkpoints" && std::filesystem::is_regular_file(beside, ec)) config_path = beside.string();
-  }
+  if (config_path.empty() && !checkpoint.empty()) config_path = RunConfigBesideCheckpoint(checkpoint);
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!cfg.ok()) {
     std::cerr << "rgmt render: " << cfg.status().message() << "\n";

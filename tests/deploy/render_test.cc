@@ -19,15 +19,6 @@
 namespace rgmt::deploy {
 namespace {
 
-std::pair<int, std::string> RunCommand(const std::string& command) {
-  std::string out;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  RGMT_CHECK(pipe != nullptr) << command;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
 
 std::string Quote(const std::string& s) {
   std::string out = "'";
@@ -43,7 +34,7 @@ struct Decoded {
 
 Decoded Decode(const std::string& path, int w, int h) {
   Decoded d;
-  auto [rc, probe] = RunCommand("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+  auto [rc, probe] = testing::RunCommand("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
                                 "stream=nb_read_frames,width,height:format=duration -of default=nw=1 " + Quote(path));
   EXPECT_EQ(rc, 0) << probe;
   EXPECT_NE(probe.find("width=" + std::to_string(w)), std::string::npos) << probe;
@@ -52,7 +43,7 @@ Decoded Decode(const std::string& path, int w, int h) {
   if (f != std::string::npos) d.frames = std::stoi(probe.substr(f + 15));
   if (t != std::string::npos) d.duration_s = std::stod(probe.substr(t + 9));
   const std::string raw = path + ".rgb";
-  auto [rc2, out2] = RunCommand("ffmpeg -nostdin -v error -y -i " + Quote(path) + " -f rawvideo -pix_fmt rgb24 " + Quote(raw));
+  auto [rc2, out2] = testing::RunCommand("ffmpeg -nostdin -v error -y -i " + Quote(path) + " -f rawvideo -pix_fmt rgb24 " + Quote(raw));
   EXPECT_EQ(rc2, 0) << out2;
   FILE* in = std::fopen(raw.c_str(), "rb");
   const size_t size = static_cast<size_t>(w) * h * 3;
@@ -166,10 +157,10 @@ TEST(Render, BadOptionsAreRefusedAndLeaveNoFile) {
             StatusCode::kInvalidArgument);
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
   // The command: --replay with a checkpoint, and a clip out of range.
-  auto [rc, out] = RunCommand(testing::BinPath("rgmt") + " render --replay --checkpoint x.rgmtw --motion m -o " +
+  auto [rc, out] = testing::RunCommand(testing::BinPath("rgmt") + " render --replay --checkpoint x.rgmtw --motion m -o " +
                               dir.File("a.mp4"));
   EXPECT_EQ(rc, 2) << out;
-  auto [rc2, out2] = RunCommand(testing::BinPath("rgmt") + " render --replay --motion " + std::string(RGMT_SOURCE_DIR) +
+  auto [rc2, out2] = testing::RunCommand(testing::BinPath("rgmt") + " render --replay --motion " + std::string(RGMT_SOURCE_DIR) +
                                 "/common/assets/motions/stand.csv --fps 50 --clip 7 -o " + dir.File("b.mp4"));
   EXPECT_EQ(rc2, 2) << out2;
   EXPECT_NE(out2.find("--clip (7) must be in [0, 1)"), std::string::npos) << out2;

@@ -3,6 +3,7 @@
 #define RGMT_TESTS_TESTING_TESTING_H_
 
 #include <string>
+#include <utility>
 
 namespace rgmt::testing {
 
@@ -27,6 +28,10 @@ class TempDir {
 
 // Writes `text` to `path` (plain, non-atomic: test fixtures only).
 void WriteText(const std::string& path, const std::string& text);
+
+// Runs `command` in sh with stderr folded into stdout; returns its exit status (-1 when it
+// did not exit normally) and its output.
+std::pair<int, std::string> RunCommand(const std::string& command);
 
 // Path of a built executable in build/bin (e.g. "rgmt").
 std::string BinPath(const std::string& name);

@@ -163,16 +163,6 @@ Eigen::MatrixXf ReadMatrix(const std::string& path, Index rows_per_col, Index co
   return m;
 }
 
-// Runs `command`, returns its exit status and stdout.
-std::pair<int, std::string> RunCommand(const std::string& command) {
-  std::string out;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  RGMT_CHECK(pipe != nullptr) << command;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
 
 std::string Metadata(const onnx::ModelProto& model, const std::string& key) {
   for (const onnx::StringStringEntryProto& e : model.metadata_props()) {
@@ -255,7 +245,7 @@ TEST(OnnxExport, CommandUsesTheRunConfigBesideTheCheckpointAndRefusesBadInput) {
   const std::string ckpt = dir.File("run/checkpoints/latest.rgmtw");
   ASSERT_TRUE(nn::SavePolicy(ckpt, *policy, nullptr).ok());
   const std::string out = dir.File("policy.onnx");
-  auto [rc, text] = RunCommand(testing::BinPath("rgmt") + " export --checkpoint " + ckpt + " --onnx " + out);
+  auto [rc, text] = testing::RunCommand(testing::BinPath("rgmt") + " export --checkpoint " + ckpt + " --onnx " + out);
   ASSERT_EQ(rc, 0) << text;
   EXPECT_NE(text.find("run/config.textproto"), std::string::npos) << text;
   onnx::ModelProto model;
@@ -269,7 +259,7 @@ TEST(OnnxExport, CommandUsesTheRunConfigBesideTheCheckpointAndRefusesBadInput) {
   const std::string bad = dir.File("bad.rgmtw");
   testing::WriteText(bad, bytes.substr(0, bytes.size() / 2));
   const std::string bad_out = dir.File("bad.onnx");
-  auto [bad_rc, bad_text] = RunCommand(testing::BinPath("rgmt") + " export --checkpoint " + bad + " --onnx " + bad_out);
+  auto [bad_rc, bad_text] = testing::RunCommand(testing::BinPath("rgmt") + " export --checkpoint " + bad + " --onnx " + bad_out);
   EXPECT_EQ(bad_rc, 2) << bad_text;
   EXPECT_NE(bad_text.find("bad.rgmtw"), std::string::npos) << bad_text;
   EXPECT_FALSE(std::filesystem::exists(bad_out));
@@ -310,7 +300,7 @@ TEST_P(OnnxRuntimeTest, CheckerAcceptsAndOnnxRuntimeMatchesForwardInference) {
   ASSERT_TRUE(WriteFileAtomic(debug_model, debug.SerializeAsString()).ok());
 
   // 1. The reference checker and strict shape inference.
-  auto [check_rc, check_out] = RunCommand(std::string(RGMT_SYSTEM_PYTHON3) + " " + RGMT_EXPORT_TOOLS + "/check_onnx.py " + model);
+  auto [check_rc, check_out] = testing::RunCommand(std::string(RGMT_SYSTEM_PYTHON3) + " " + RGMT_EXPORT_TOOLS + "/check_onnx.py " + model);
   ASSERT_EQ(check_rc, 0) << check_out;
   EXPECT_NE(check_out.find("\"output_shapes\": {\"actions\": [\"batch\", 29]}"), std::string::npos) << check_out;
   EXPECT_NE(check_out.find("\"opset\": 17"), std::string::npos) << check_out;
@@ -319,7 +309,7 @@ TEST_P(OnnxRuntimeTest, CheckerAcceptsAndOnnxRuntimeMatchesForwardInference) {
   const std::string obs_path = dir.File("obs.bin");
   ASSERT_TRUE(WriteFileAtomic(obs_path, std::string_view(reinterpret_cast<const char*>(obs.data()), obs.size() * 4)).ok());
   const std::string prefix = dir.File("ort");
-  auto [ort_rc, ort_out] = RunCommand("NODE_PATH=" + std::string(RGMT_NODE_MODULES) + " node " + RGMT_EXPORT_TOOLS +
+  auto [ort_rc, ort_out] = testing::RunCommand("NODE_PATH=" + std::string(RGMT_NODE_MODULES) + " node " + RGMT_EXPORT_TOOLS +
                                "/ort_run.js " + debug_model + " " + obs_path + " " + std::to_string(n) + " " +
                                std::to_string(d) + " " + prefix);
   ASSERT_EQ(ort_rc, 0) << ort_out << "\n(onnxruntime-node missing? deploy/test.sh installs it into "
