@@ -103,8 +103,11 @@ struct ActorService::Impl {
 
   void HeartbeatLoop() {
     const double period = options.config.runtime().heartbeat_period_s();
+    // One heartbeat per period, and a last one when Run ends (state STOPPING, final counts),
+    // so that a short run still reports what it refused and that it stopped cleanly.
     std::unique_lock<std::mutex> lock(mu);
-    while (!heartbeat_done) {
+    for (;;) {
+      const bool last = heartbeat_done;
       lock.unlock();
       wire::Heartbeat h;
       stamper->Stamp(protocol::kHeartbeatTopic, h.mutable_header());
@@ -124,6 +127,7 @@ struct ActorService::Impl {
         RGMT_LOG(WARNING) << "actor " << options.actor_id << ": heartbeat: " << s.message();
       }
       lock.lock();
+      if (last) break;
       cv.wait_for(lock, std::chrono::duration<double>(period), [&] { return heartbeat_done; });
     }
   }
@@ -209,6 +213,7 @@ Status ActorService::Run() {
     Impl& m;
     std::thread& t;
     ~JoinHeartbeat() {
+      m.state.store(wire::Heartbeat::STOPPING);
       {
         std::lock_guard<std::mutex> lock(m.mu);
         m.heartbeat_done = true;

@@ -136,13 +136,17 @@ TEST_F(RuntimeTest, LauncherRunsCoordinatorLearnerAndTwoActorsToKUpdates) {
 // Sync mode, one actor, fixed seeds: the DDS processes give the in-process trainer's weights,
 // bit for bit, even with a stranger publishing on the run's topics meanwhile (its messages,
 // of another run id, are refused and counted).
+//
+// The learner and the actor start first and wait (the actor for the coordinator's sampling
+// table, the learner for the actor's chunks); the stranger publishes once it has matched
+// them; only then does the coordinator start the run. So its messages are queued before the
+// run's own, however slow discovery is on a loaded machine.
 TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId) {
   const std::string run = bus::testing::UniqueRunId("determinism");
   testing::TempDir dds_dir, local_dir;
   constexpr int kUpdates = 6;
-  // The stranger: same topics, another run id in its headers; up before the run, so that its
-  // messages reach the actor and the learner while they work.
   std::vector<std::string> sets = Sets(run);
+  sets.push_back("runtime.num_actors=1");
   config::RunConfig cfg = config::LoadRunConfig(kConfig, sets).value();
   auto bus = bus::MakeBus(cfg.runtime(), run).value();
   auto weights = bus::TypedPublisher<wire::PolicyWeights>::Create(*bus, protocol::kWeightsTopic,
@@ -151,33 +155,50 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
                                                                    bus::QosKind::kStream).value();
   auto heartbeats = bus::TypedSubscriber<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
                                                                   bus::QosKind::kBestEffort, 64).value();
-  protocol::HeaderStamper stranger("another-run", "stranger");
-  ChildProcess train;
-  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", std::to_string(kUpdates),
-                                                "--run-dir", dds_dir.path()})));
-  const double deadline = Now() + 60;
+  const std::vector<std::string> one_actor = {"--set", "runtime.num_actors=1"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), one_actor.begin(), one_actor.end());
+    return args;
+  };
+  ChildProcess coordinator, learner, actor;
+  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dds_dir.path(), "--iterations",
+                                                              std::to_string(kUpdates), "--quiet"}))));
+  ASSERT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"}))));
+  const double deadline = Now() + 120;
   while ((weights->NumMatched() < 1 || chunks->NumMatched() < 1) && Now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   ASSERT_GE(weights->NumMatched(), 1) << "no actor came up";
   ASSERT_GE(chunks->NumMatched(), 1) << "no learner came up";
   wire::Heartbeat h;
-  int64_t actor_refused = 0;
+  bool heard_actor = false;
+  while (!heard_actor && Now() < deadline) heard_actor = heartbeats->Take(bus::Duration(0.5), &h);
+  ASSERT_TRUE(heard_actor) << "no heartbeat from the actor";
+  protocol::HeaderStamper stranger("another-run", "stranger");
+  wire::PolicyWeights w;
+  stranger.Stamp(protocol::kWeightsTopic, w.mutable_header());
+  w.set_version(1000);
+  w.set_num_params(0);
+  ASSERT_TRUE(weights->Publish(w, bus::Duration(1)).ok());
   for (int i = 0; i < 3; ++i) {
-    wire::PolicyWeights w;
-    stranger.Stamp(protocol::kWeightsTopic, w.mutable_header());
-    w.set_version(1000 + i);
-    w.set_num_params(0);
-    ASSERT_TRUE(weights->Publish(w, bus::Duration(1)).ok());
     wire::TrajectoryChunk c;
     stranger.Stamp(protocol::kTrajectoryTopic, c.mutable_header());
     c.set_num_envs(1);
     ASSERT_TRUE(chunks->Publish(c, bus::Duration(1)).ok());
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));
   }
-  while (heartbeats->Take(bus::Duration(1.0), &h)) actor_refused = std::max<int64_t>(actor_refused, h.refused());
-  ASSERT_EQ(train.Wait(240), 0);
-  EXPECT_GE(actor_refused, 1) << "the actor did not count the stranger's weights";
+  ASSERT_TRUE(weights->raw().Flush(bus::Duration(10)).ok());
+  ASSERT_TRUE(chunks->raw().Flush(bus::Duration(10)).ok());
+  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dds_dir.path()}))));
+  int64_t actor_refused = 0;
+  // Until the actor's last heartbeat (it sends one as it stops).
+  while (heartbeats->Take(bus::Duration(10.0), &h)) {
+    actor_refused = std::max<int64_t>(actor_refused, h.refused());
+    if (h.state() == wire::Heartbeat::STOPPING) break;
+  }
+  ASSERT_EQ(learner.Wait(240), 0);
+  ASSERT_EQ(actor.Wait(60), 0);
+  ASSERT_EQ(coordinator.Wait(60), 0);
+  EXPECT_GE(actor_refused, 1) << "the actor's heartbeats did not count the stranger's weights";
   StatusOr<std::string> csv = ReadFile(dds_dir.File("metrics.csv"));
   ASSERT_TRUE(csv.ok());
   // The learner's count of refused chunks, in the last row of metrics.csv.
