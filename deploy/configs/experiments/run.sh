@@ -9,7 +9,11 @@
 # the configs' ppo.max_iterations), RGMT_SEEDS (evaluation seeds; default the config's),
 # RGMT_EXPERIMENTS (Stage II files to run; default all), RGMT_ARCH (architecture ablations;
 # default "unified_encoder no_fsq"), RGMT_SET (space-separated path=value overrides for every
-# step, e.g. "motions.library=a.motionlib,b.motionlib"), RGMT (the rgmt binary).
+# step, e.g. "motions.library=a.motionlib,b.motionlib"), RGMT (the rgmt binary),
+# RGMT_STAGE1_RUN (an existing Stage I run folder to start from instead of training one; it
+# is copied to OUT/stage1). The Stage II name "stage1_continued" goes on training a copy of
+# the Stage I run (--resume, same optimizer state) for the Stage II budget: the baseline of
+# equal budgets.
 set -euo pipefail
 scale="${1:?usage: run.sh small|paper OUT_DIR}"
 out="${2:?usage: run.sh small|paper OUT_DIR}"
@@ -50,11 +54,29 @@ stage_two() {  # NAME BASE_RUN overlay...
   "$rgmt" train --config "$cfg" "${sets[@]}" --set "run_id=$name" --from "$out/$base/checkpoints/latest.rgmtw" \
     --run-dir "$out/$name" --resume "${it2[@]}"
 }
-stage_one stage1
-echo "== stratification of $out/stage1"
-"$rgmt" stratify --checkpoint "$out/stage1/checkpoints/latest.rgmtw" --run-dir "$out/strata" \
-  --config "$base1,$here/stage1.textproto" "${sets[@]}"
-for e in $stage2; do stage_two "$e" stage1 "$e"; done
+stage_one_continued() {  # NAME: a copy of OUT/stage1 trained on for the Stage II budget
+  local name="$1"
+  echo "== Stage I continued: $name"
+  [[ -d "$out/$name" ]] || cp -r "$out/stage1" "$out/$name"
+  "$rgmt" train --config "$base1,$here/stage1.textproto" "${sets[@]}" --set "run_id=$name" --run-dir "$out/$name" \
+    --resume "${it2[@]}"
+}
+if [[ -n "${RGMT_STAGE1_RUN:-}" ]]; then
+  [[ -f "$RGMT_STAGE1_RUN/checkpoints/latest.rgmtw" ]] || { echo "run.sh: no checkpoint in $RGMT_STAGE1_RUN" >&2; exit 2; }
+  [[ -d "$out/stage1" ]] || cp -r "$RGMT_STAGE1_RUN" "$out/stage1"
+else
+  stage_one stage1
+fi
+if [[ -f "$out/strata/run.db" ]]; then
+  echo "== stratification: $out/strata (already there)"
+else
+  echo "== stratification of $out/stage1"
+  "$rgmt" stratify --checkpoint "$out/stage1/checkpoints/latest.rgmtw" --run-dir "$out/strata" \
+    --config "$base1,$here/stage1.textproto" "${sets[@]}"
+fi
+for e in $stage2; do
+  if [[ "$e" == stage1_continued ]]; then stage_one_continued "$e"; else stage_two "$e" stage1 "$e"; fi
+done
 for arch in unified_encoder no_fsq; do
   if [[ " ${RGMT_ARCH-unified_encoder no_fsq} " == *" $arch "* ]]; then
     stage_one "stage1_$arch" "$arch"
