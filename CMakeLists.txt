@@ -36,6 +36,12 @@ find_package(SQLite3 REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
 find_package(OpenMP)
+# The learner's data-parallel ranks (learner/learner_ranks.h): Open MPI from Debian
+# (libopenmpi-dev). Without it rgmt-learner runs one rank and says so when asked for more.
+option(RGMT_WITH_MPI "Build the learner's MPI ranks when MPI is found" ON)
+if(RGMT_WITH_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
 
 # The source tree root is the include root: #include "common/util/status.h".
 include_directories(${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})

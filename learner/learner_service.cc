@@ -20,6 +20,7 @@
 #include "common/store/run_db.h"
 #include "common/util/files.h"
 #include "common/util/log.h"
+#include "learner/learner_ranks.h"
 #include "learner/ppo_learner.h"
 
 namespace rgmt::learner {
@@ -284,6 +285,8 @@ Status LearnerService::Run() {
   lo.num_acquisition_bins = num_bins;
   lo.inspect_update = m.options.inspect_update;
   lo.inspect_path = dir + "/inspect_" + std::to_string(m.options.inspect_update) + ".json";
+  LearnerRanks* ranks = m.options.ranks != nullptr && m.options.ranks->size() > 1 ? m.options.ranks : nullptr;
+  lo.group = ranks;
   RGMT_ASSIGN_OR_RETURN(m.learner, PpoLearner::Create(lo));
   PpoLearner& learner = *m.learner;
 
@@ -300,6 +303,10 @@ Status LearnerService::Run() {
     RGMT_LOG(INFO) << "learner: no checkpoint in " << dir << ": starting fresh";
   }
   m.target = m.options.iterations >= 0 ? learner.version() + m.options.iterations : cfg.ppo().max_iterations();
+  if (ranks != nullptr) {
+    ranks->SendInit(lo, learner);
+    RGMT_LOG(INFO) << "learner: " << ranks->size() << " MPI ranks share each update's gradient slots";
+  }
 
   RGMT_ASSIGN_OR_RETURN(m.db, store::RunDb::Open(dir + "/run.db", store::Mode::kReadWrite));
   RGMT_ASSIGN_OR_RETURN(m.logger, metrics_log::MetricsLogger::Create({dir, true, true, false}));
@@ -432,6 +439,7 @@ Status LearnerService::Run() {
     probs.assign(table->probabilities().begin(), table->probabilities().end());
     if (static_cast<int>(probs.size()) != num_bins) probs.assign(num_bins, 1.0 / num_bins);
 
+    if (ranks != nullptr) ranks->SendUpdate(learner, last_critic, probs);
     const UpdateStats st = learner.Update(last_critic, probs);
     RGMT_RETURN_IF_ERROR(m.PublishWeights());
     const auto t2 = std::chrono::steady_clock::now();

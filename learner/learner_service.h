@@ -27,6 +27,8 @@
 
 namespace rgmt::learner {
 
+class LearnerRanks;
+
 struct LearnerServiceOptions {
   config::RunConfig config;     // the run (validated)
   std::string run_dir;          // created if missing
@@ -38,6 +40,8 @@ struct LearnerServiceOptions {
   // compute; weights stay at their first version).
   bool ingest_only = false;
   double ingest_seconds = 10;   // ingest_only: how long to measure
+  // The learner's other MPI ranks (this process is rank 0 of them); nullptr or one rank = none.
+  LearnerRanks* ranks = nullptr;
   const std::atomic<bool>* stop = nullptr;           // checked between and inside waits
   std::function<void(const std::string&)> progress;  // one line per update
 };

@@ -1,11 +1,31 @@
 // rgmt-learner: the run's learner process (learner/learner_service.h).
 #include <cstdio>
+#include <memory>
 
 #include "common/protocol/process.h"
 #include "common/util/log.h"
+#include "learner/learner_ranks.h"
 #include "learner/learner_service.h"
 
 int main(int argc, char** argv) {
+  // Under mpirun / srun: rank 0 is the learner below, the other ranks follow its updates.
+  std::unique_ptr<rgmt::learner::LearnerRanks> ranks;
+  if (rgmt::learner::LearnerRanks::Launched()) {
+    auto r = rgmt::learner::LearnerRanks::Init(&argc, &argv);
+    if (!r.ok()) {
+      std::fprintf(stderr, "rgmt-learner: %s\n", r.status().message().c_str());
+      return 2;
+    }
+    ranks = std::move(*r);
+    if (ranks->rank() > 0) {
+      const rgmt::Status s = ranks->Follow();
+      if (!s.ok()) {
+        RGMT_LOG(ERROR) << s.message();
+        return 1;
+      }
+      return 0;
+    }
+  }
   std::string run_dir, from;
   int64_t iterations = -1, inspect = -1;
   bool resume = false, quiet = false;
@@ -32,6 +52,7 @@ int main(int argc, char** argv) {
         o.from_checkpoint = from;
         o.resume = resume;
         o.inspect_update = inspect;
+        o.ranks = ranks.get();
         o.stop = stop;
         if (!quiet) o.progress = [](const std::string& line) { RGMT_LOG(INFO) << line; };
         o.ingest_only = ingest_seconds > 0;

@@ -75,6 +75,9 @@ PpoLearner::PpoLearner(const LearnerOptions& options, VariantSettings settings)
       schedule_(options.config.ppo().learning_rate(), AdaptiveKlOptions::FromConfig(options.config.ppo())),
       weight_(PaceOptions::FromConfig(options.config.pace()), settings_.lambda_mode) {
   parallel_.threads = options.config.runtime().threads();
+  parallel_.chunk_size = options.config.runtime().learner_chunk_size();
+  parallel_.slots = options.config.runtime().learner_max_slots();
+  parallel_.group = options.group;
 }
 
 StatusOr<std::unique_ptr<PpoLearner>> PpoLearner::Create(const LearnerOptions& options) {
@@ -234,13 +237,18 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   int64_t clip_den = 0;
   int steps = 0;
   std::vector<MiniBatch> acq_batches, con_batches, all_acq_batches;
-  const Eigen::Index chunk = parallel_.chunk_size;
-  // As many gradient slots as the batch has chunks (at most parallel_.slots): the bits
+  // As many gradient slots as the batch has chunks, at most learner_max_slots: the bits
   // depend on the batch size and config only, and small batches drain no idle slots.
-  auto SlotsFor = [&](Eigen::Index n) {
-    nn::ParallelOptions o = parallel_;
-    o.slots = static_cast<int>(std::clamp<Eigen::Index>((n + chunk - 1) / chunk, 1, parallel_.slots));
-    return o;
+  auto SlotsFor = [&](Eigen::Index n) { return nn::ForBatch(parallel_, n); };
+  // Per-slot statistics, summed in slot order (over the ranks: each slot lives on one).
+  auto sum_over_ranks = [&](std::vector<ChunkStats>* cs) {
+    std::vector<double> flat;
+    for (const ChunkStats& c : *cs) flat.insert(flat.end(), {c.surrogate, c.entropy, c.kl, c.clipped, c.value, c.l_con});
+    nn::SumDisjoint(&flat, parallel_);
+    for (size_t i = 0; i < cs->size(); ++i) {
+      const double* f = &flat[6 * i];
+      (*cs)[i] = {f[0], f[1], f[2], f[3], f[4], f[5]};
+    }
   };
   for (int epoch = 0; epoch < ppo.num_epochs(); ++epoch) {
     acq_batches.clear();
@@ -256,7 +264,11 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
       actor_grads.setZero();
       critic_grads.setZero();
       const double M = static_cast<double>(ia.size());
-      std::vector<ChunkStats> cs(static_cast<size_t>((std::max<size_t>(ia.size(), ic.size()) + chunk - 1) / chunk + 1));
+      const nn::ParallelOptions acq_par = SlotsFor(static_cast<Eigen::Index>(ia.size()));
+      std::vector<ChunkStats> cs(static_cast<size_t>(acq_par.slots));
+      auto stats_of = [&](Eigen::Index begin) -> ChunkStats& {
+        return cs[static_cast<size_t>(nn::SlotOf(begin, static_cast<Eigen::Index>(ia.size()), acq_par.slots))];
+      };
       double kl = 0;
       if (!ia.empty()) {
         Gather(s.actor_obs(), ia, &obs_b);
@@ -280,25 +292,26 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
           Eigen::VectorXf logp(n), klv(n);
           nn::GaussianLogProb<float>(mean, log_std, act_b.middleCols(begin, n), logp);
           nn::GaussianKl<float>(mean_b.middleCols(begin, n), old_log_std, mean, log_std, klv);
-          ChunkStats& c = cs[static_cast<size_t>(begin / chunk)];
-          c.surrogate = surr;
-          c.entropy = nn::GaussianEntropy<float>(log_std) * n / M;
-          c.kl = klv.cast<double>().sum() / M;
+          ChunkStats& c = stats_of(begin);
+          c.surrogate += surr;
+          c.entropy += nn::GaussianEntropy<float>(log_std) * n / M;
+          c.kl += klv.cast<double>().sum() / M;
           for (Eigen::Index i = 0; i < n; ++i) {
             c.clipped += std::fabs(std::exp(static_cast<double>(logp[i]) - oldlp_b[begin + i]) - 1.0) > clip;
           }
           return surr + ent;
         };
-        policy_->ForwardBackward(obs_b, ppo_loss, actor_grads, SlotsFor(obs_b.cols()), &policy_ws_);
+        policy_->ForwardBackward(obs_b, ppo_loss, actor_grads, acq_par, &policy_ws_);
         auto value_loss = [&](Eigen::Index begin, const nn::VecIn<float>& value, nn::VecOut<float> dvalue) -> double {
           const Eigen::Index n = value.size();
           const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(ppo.value_loss_coef() / M));
           const double l = nn::ValueLoss<float>(value, val_b.segment(begin, n), ret_b.segment(begin, n), w,
                                                 value_clip, dvalue);
-          cs[static_cast<size_t>(begin / chunk)].value = ppo.value_loss_coef() > 0 ? l / ppo.value_loss_coef() : 0;
+          stats_of(begin).value += ppo.value_loss_coef() > 0 ? l / ppo.value_loss_coef() : 0;
           return l;
         };
-        critic_->ForwardBackward(crit_b, value_loss, critic_grads, SlotsFor(crit_b.cols()), &critic_ws_);
+        critic_->ForwardBackward(crit_b, value_loss, critic_grads, acq_par, &critic_ws_);
+        sum_over_ranks(&cs);
         for (const ChunkStats& c : cs) {
           sum_surr += c.surrogate;
           sum_value += c.value;
@@ -313,16 +326,19 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
         con_ref_b.resize(policy_->action_dim(), static_cast<Eigen::Index>(ic.size()));
         for (size_t j = 0; j < ic.size(); ++j) con_ref_b.col(static_cast<Eigen::Index>(j)) = ref_mean.col(con_column[ic[j]]);
         const double Mc = static_cast<double>(ic.size());
-        std::vector<double> lcon(static_cast<size_t>((con_obs_b.cols() + chunk - 1) / chunk + 1), 0.0);
+        const Eigen::Index n_con = con_obs_b.cols();
+        const nn::ParallelOptions con_par = SlotsFor(con_obs_b.cols());
+        std::vector<double> lcon(static_cast<size_t>(con_par.slots), 0.0);
         auto con_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>&,
                             nn::MatOut<float> dmean, nn::VecOut<float>) -> double {
           const Eigen::Index n = mean.cols();
           const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(lambda / Mc));
           const double l = nn::ConsolidationLoss<float>(mean, con_ref_b.middleCols(begin, n), w, dmean);
-          lcon[static_cast<size_t>(begin / chunk)] = l / lambda;
+          lcon[static_cast<size_t>(nn::SlotOf(begin, n_con, con_par.slots))] += l / lambda;
           return l;
         };
-        policy_->ForwardBackward(con_obs_b, con_loss, actor_grads, SlotsFor(con_obs_b.cols()), &consolidation_ws_);
+        policy_->ForwardBackward(con_obs_b, con_loss, actor_grads, con_par, &consolidation_ws_);
+        nn::SumDisjoint(&lcon, parallel_);
         for (double v : lcon) sum_lcon += v;
       }
       std::vector<nn::VecOut<float>> grads{actor_grads, critic_grads};

@@ -28,6 +28,7 @@
 #include "common/nn/adam.h"
 #include "common/nn/critic.h"
 #include "common/nn/network_io.h"
+#include "common/nn/parallel.h"
 #include "common/nn/policy.h"
 #include "common/nn/weights_io.h"
 #include "common/util/status.h"
@@ -48,6 +49,9 @@ struct LearnerOptions {
   // Writes the update's internals as JSON to inspect_path at update inspect_update (-1: never).
   int64_t inspect_update = -1;
   std::string inspect_path;
+  // The learner's data-parallel ranks (learner_ranks.h), which must each run this Update on
+  // the same storage; nullptr = one process. Not owned.
+  nn::SlotGroup* group = nullptr;
 };
 
 // Everything a practitioner watches, per update.

@@ -118,4 +118,22 @@ std::vector<int32_t> RolloutStorage::RoleIndices(Role role) const {
   return out;
 }
 
+std::vector<std::span<std::byte>> RolloutStorage::InputBuffers() {
+  auto bytes = [](auto* data, size_t n) { return std::span<std::byte>(reinterpret_cast<std::byte*>(data), n * sizeof(*data)); };
+  std::vector<std::span<std::byte>> out;
+  for (Eigen::MatrixXf* m : {&actor_obs_, &critic_obs_, &actions_, &action_mean_, &action_std_}) {
+    out.push_back(bytes(m->data(), static_cast<size_t>(m->size())));
+  }
+  for (Eigen::VectorXf* v : {&log_prob_, &values_, &rewards_}) out.push_back(bytes(v->data(), static_cast<size_t>(v->size())));
+  for (std::vector<uint8_t>* v : {&failure_, &timeout_, &diverged_, &roles_}) out.push_back(bytes(v->data(), v->size()));
+  for (std::vector<int32_t>* v : {&clips_, &bins_}) out.push_back(bytes(v->data(), v->size()));
+  out.push_back(bytes(policy_versions_.data(), policy_versions_.size()));
+  return out;
+}
+
+void RolloutStorage::MarkStepsWritten() {
+  std::fill(step_written_.begin(), step_written_.end(), num_envs_);
+  steps_written_ = horizon_;
+}
+
 }  // namespace rgmt::learner

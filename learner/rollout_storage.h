@@ -5,6 +5,7 @@
 #define RGMT_LEARNER_ROLLOUT_STORAGE_H_
 
 #include <Eigen/Core>
+#include <cstddef>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -103,6 +104,12 @@ class RolloutStorage {
   std::span<const float> advantages() const { return Span(advantages_); }
   std::span<const float> returns() const { return Span(returns_); }
   std::span<const float> normalized_advantages() const { return Span(normalized_advantages_); }
+
+  // Every buffer Add / AddEnvs writes, as raw bytes in a fixed order: a copy of a filled
+  // rollout into another process's storage of the same shape (the learner's MPI ranks).
+  std::vector<std::span<std::byte>> InputBuffers();
+  // Marks every step written, after InputBuffers() were filled from a complete rollout.
+  void MarkStepsWritten();
 
   // Ascending transition indices whose role is `role` (allocates: once per update).
   std::vector<int32_t> RoleIndices(Role role) const;

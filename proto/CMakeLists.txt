@@ -1,5 +1,5 @@
 # Generated C++ for every .proto here, in one library; includes are "proto/x.pb.h".
-set(RGMT_PROTOS options.proto config.proto motion.proto tensorboard.proto messages.proto)
+set(RGMT_PROTOS options.proto config.proto motion.proto tensorboard.proto messages.proto learner_ranks.proto)
 set(RGMT_PROTO_SRCS)
 set(RGMT_PROTO_HDRS)
 foreach(proto ${RGMT_PROTOS})

@@ -81,8 +81,9 @@ double CriticT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
   ws->value.resize(threads);
   ws->dvalue.resize(threads);
   ws->slot_grads.resize(options.slots);
-  for (VecX<S>& s : ws->slot_grads) {
-    if (s.size() != num_params()) s = VecX<S>::Zero(num_params());
+  const SlotRange own = OwnSlots(options);
+  for (int s = own.first; s < own.end; ++s) {
+    if (ws->slot_grads[s].size() != num_params()) ws->slot_grads[s] = VecX<S>::Zero(num_params());
   }
   std::vector<double> slot_loss(options.slots, 0.0);
   ForEachSlotChunk(obs.cols(), options, [&](int t, int s, Index begin, Index count) {
@@ -94,7 +95,8 @@ double CriticT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
                          Eigen::Map<VecX<S>>(dvalue.data(), count));
     Backward(dvalue, &ws->caches[t], ws->slot_grads[s]);
   });
-  DrainSlots<S>(&ws->slot_grads, grads, threads);
+  ReduceSlots<S>(&ws->slot_grads, grads, options);
+  SumDisjoint(&slot_loss, options);
   double total = 0;
   for (double l : slot_loss) total += l;
   return total;

@@ -28,30 +28,60 @@ int ResolveThreads(const ParallelOptions& options) {
 #endif
 }
 
+ParallelOptions ForBatch(const ParallelOptions& options, Index n) {
+  ParallelOptions o = options;
+  o.slots = static_cast<int>(std::clamp<Index>((n + options.chunk_size - 1) / options.chunk_size, 1, options.slots));
+  return o;
+}
+
+SlotRange OwnSlots(const ParallelOptions& options) {
+  if (options.group == nullptr) return {0, options.slots};
+  const int64_t r = options.group->rank(), k = options.group->size();
+  return {static_cast<int>(r * options.slots / k), static_cast<int>((r + 1) * options.slots / k)};
+}
+
+int SlotOf(Index index, Index total, int slots) {
+  // The largest s with s * total / slots <= index.
+  int s = static_cast<int>(std::min<Index>(slots - 1, index * slots / std::max<Index>(total, 1)));
+  while (s + 1 < slots && (s + 1) * total / slots <= index) ++s;
+  while (s > 0 && s * total / slots > index) --s;
+  return s;
+}
+
 void ForEachSlotChunk(Index total, const ParallelOptions& options,
                       const std::function<void(int, int, Index, Index)>& fn) {
   RGMT_CHECK(options.chunk_size >= 1 && options.slots >= 1)
       << "chunk_size " << options.chunk_size << ", slots " << options.slots;
   const Index chunk = options.chunk_size;
-  const Index chunks = (total + chunk - 1) / chunk;
   const int slots = options.slots;
   const int threads = ResolveThreads(options);
-  // Slot s owns chunks [s * chunks / slots, (s + 1) * chunks / slots).
+  const SlotRange own = OwnSlots(options);
   auto run_slot = [&](int s) {
-    const Index first = s * chunks / slots;
-    const Index last = (s + 1) * chunks / slots;
-    for (Index c = first; c < last; ++c) {
-      const Index begin = c * chunk;
-      fn(ThreadId(), s, begin, std::min(chunk, total - begin));
-    }
+    const Index first = s * total / slots;
+    const Index last = (s + 1) * total / slots;
+    for (Index begin = first; begin < last; begin += chunk) fn(ThreadId(), s, begin, std::min(chunk, last - begin));
   };
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (int s = 0; s < slots; ++s) run_slot(s);
+  for (int s = own.first; s < own.end; ++s) run_slot(s);
 #else
   (void)threads;
-  for (int s = 0; s < slots; ++s) run_slot(s);
+  for (int s = own.first; s < own.end; ++s) run_slot(s);
 #endif
+}
+
+template <typename S>
+void ReduceSlots(std::vector<VecX<S>>* slots, VecOut<S> out, const ParallelOptions& options) {
+  if (options.group == nullptr) {
+    DrainSlots<S>(slots, out, ResolveThreads(options));
+    return;
+  }
+  const SlotRange own = OwnSlots(options);
+  options.group->ReduceSlots(slots, own.first, own.end, out);
+}
+
+void SumDisjoint(std::vector<double>* values, const ParallelOptions& options) {
+  if (options.group != nullptr) options.group->SumDisjoint(values->data(), values->size());
 }
 
 void ForEachChunk(Index total, const ParallelOptions& options,
@@ -97,5 +127,7 @@ void DrainSlots(std::vector<VecX<S>>* slots, VecOut<S> out, int threads) {
 
 template void DrainSlots<float>(std::vector<VecX<float>>*, VecOut<float>, int);
 template void DrainSlots<double>(std::vector<VecX<double>>*, VecOut<double>, int);
+template void ReduceSlots<float>(std::vector<VecX<float>>*, VecOut<float>, const ParallelOptions&);
+template void ReduceSlots<double>(std::vector<VecX<double>>*, VecOut<double>, const ParallelOptions&);
 
 }  // namespace rgmt::nn

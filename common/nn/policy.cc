@@ -276,8 +276,9 @@ double PolicyT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
   ws->dmean.resize(threads);
   ws->dlog_std.resize(threads);
   ws->slot_grads.resize(options.slots);
-  for (VecX<S>& s : ws->slot_grads) {
-    if (s.size() != num_params()) s = VecX<S>::Zero(num_params());
+  const SlotRange own = OwnSlots(options);
+  for (int s = own.first; s < own.end; ++s) {
+    if (ws->slot_grads[s].size() != num_params()) ws->slot_grads[s] = VecX<S>::Zero(num_params());
   }
   std::vector<double> slot_loss(options.slots, 0.0);
   const Index a = action_dim();
@@ -290,7 +291,8 @@ double PolicyT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
     slot_loss[s] += loss(begin, mean, log_std(), dmean, ws->dlog_std[t]);
     Backward(dmean, ws->dlog_std[t], &ws->caches[t], ws->slot_grads[s]);
   });
-  DrainSlots<S>(&ws->slot_grads, grads, threads);
+  ReduceSlots<S>(&ws->slot_grads, grads, options);
+  SumDisjoint(&slot_loss, options);
   double total = 0;
   for (double l : slot_loss) total += l;
   return total;
