@@ -11,6 +11,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <thread>
 
@@ -19,6 +20,7 @@
 #include "common/util/files.h"
 #include "common/util/log.h"
 #include "deploy/trainer.h"
+#include "learner/learner_ranks.h"
 
 namespace rgmt::deploy {
 namespace {
@@ -60,6 +62,20 @@ std::string Tail(const std::string& path, int n) {
     }
   }
   return text->substr(pos == 0 ? 0 : pos + 1);
+}
+
+// `name` if it has a '/', else the first executable `name` on $PATH; "" if none.
+std::string FindInPath(const std::string& name) {
+  if (name.find('/') != std::string::npos) return ::access(name.c_str(), X_OK) == 0 ? name : "";
+  const char* path = std::getenv("PATH");
+  std::string dirs = path != nullptr ? path : "/usr/bin:/bin";
+  for (size_t b = 0, e; b <= dirs.size(); b = e + 1) {
+    e = dirs.find(':', b);
+    if (e == std::string::npos) e = dirs.size();
+    const std::string candidate = (e > b ? dirs.substr(b, e - b) : std::string(".")) + "/" + name;
+    if (::access(candidate.c_str(), X_OK) == 0) return candidate;
+  }
+  return "";
 }
 
 // fork + exec with stdout / stderr appended to `log_path`, stdin from /dev/null, in process
@@ -143,16 +159,35 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   }
   const int64_t target = options.iterations >= 0 ? start_iteration + options.iterations : cfg.ppo().max_iterations();
 
+  // The learner's MPI ranks: mpirun from PATH (or $RGMT_MPIRUN) starts them.
+  std::vector<std::string> mpirun;
+  if (options.learner_ranks > 1) {
+    if (!learner::LearnerRanks::Available()) {
+      return fail(2, "--learner-ranks " + std::to_string(options.learner_ranks) +
+                         ": this build has no MPI (install libopenmpi-dev and rebuild; deploy/install-deps.sh does)");
+    }
+    mpirun = learner::LocalMpirunCommand(options.learner_ranks);
+    const std::string found = FindInPath(mpirun.front());
+    if (found.empty()) return fail(2, "--learner-ranks: '" + mpirun.front() + "' is not on PATH (Debian: openmpi-bin)");
+    mpirun.front() = found;
+  }
   std::vector<Child> children;
   pid_t pgid = 0;
+  // `wrapper` (mpirun ...) runs the binary when given.
   auto start = [&](const std::string& name, const std::string& exe, std::vector<std::string> args, bool is_actor,
-                   const std::string& log_name) -> Status {
+                   const std::string& log_name, const std::vector<std::string>& wrapper = {}) -> Status {
     Child c;
     c.name = name;
     c.is_actor = is_actor;
     c.log_path = dir + "/logs/" + log_name + ".log";
     args.insert(args.begin(), {"--config", cfg_path});
-    RGMT_ASSIGN_OR_RETURN(c.pid, Spawn(bin + "/" + exe, args, c.log_path, pgid));
+    std::string path = bin + "/" + exe;
+    if (!wrapper.empty()) {
+      args.insert(args.begin(), path);
+      args.insert(args.begin(), wrapper.begin() + 1, wrapper.end());
+      path = wrapper.front();
+    }
+    RGMT_ASSIGN_OR_RETURN(c.pid, Spawn(path, args, c.log_path, pgid));
     if (pgid == 0) pgid = c.pid;
     c.running = true;
     children.push_back(c);
@@ -198,7 +233,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   if (!options.from_checkpoint.empty()) largs.insert(largs.end(), {"--from", options.from_checkpoint});
   if (options.resume) largs.push_back("--resume");
   if (options.inspect_update >= 0) largs.insert(largs.end(), {"--inspect-update", std::to_string(options.inspect_update)});
-  if (started.ok()) started = start("learner", "rgmt-learner", largs, false, "learner");
+  if (started.ok()) started = start("learner", "rgmt-learner", largs, false, "learner", mpirun);
   for (int a = 0; started.ok() && a < num_actors; ++a) {
     started = start("actor " + std::to_string(a), "rgmt-actor", {"--actor-id", std::to_string(a)}, true,
                     "actor_" + std::to_string(a));
@@ -209,7 +244,9 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
     wait_all(5, SIGKILL);
     return fail(1, started.message());
   }
-  RGMT_LOG(INFO) << "started coordinator, learner and " << num_actors << " actor(s); logs in " << dir << "/logs";
+  RGMT_LOG(INFO) << "started coordinator, learner"
+                 << (options.learner_ranks > 1 ? " (" + std::to_string(options.learner_ranks) + " MPI ranks)" : "")
+                 << " and " << num_actors << " actor(s); logs in " << dir << "/logs";
 
   std::unique_ptr<store::RunDb> db;
   int64_t shown_iteration = -1;

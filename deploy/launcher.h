@@ -29,6 +29,8 @@ struct LaunchOptions {
   std::string from_checkpoint;  // Stage II pi_base
   bool resume = false;
   int64_t inspect_update = -1;
+  // > 1: rgmt-learner runs as this many MPI ranks on this machine (learner/learner_ranks.h).
+  int learner_ranks = 1;
   std::string bin_dir;          // where the process binaries are; "" = beside this executable
   const std::atomic<bool>* stop = nullptr;
   // The progress line (redrawn in place on a terminal, one line per update otherwise).

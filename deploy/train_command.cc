@@ -17,7 +17,7 @@ namespace rgmt::deploy {
 int TrainMain(const std::vector<std::string>& args) {
   std::string config_path, run_dir, from;
   std::vector<std::string> sets;
-  int64_t stage = 0, iterations = -1, actors = -1, inspect = -1;
+  int64_t stage = 0, iterations = -1, actors = -1, inspect = -1, learner_ranks = 1;
   bool in_process = false, resume = false, quiet = false;
   std::string bin_dir;
   FlagParser flags(
@@ -38,6 +38,8 @@ int TrainMain(const std::vector<std::string>& args) {
   flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
   flags.AddInt("actors", &actors, "actor processes (default runtime.num_actors; 0 = one per core)");
   flags.AddBool("in-process", &in_process, "coordinator, learner and actors as threads of this process");
+  flags.AddInt("learner-ranks", &learner_ranks,
+               "learner MPI ranks on this machine (mpirun -n K rgmt-learner); same bits as 1 [default 1]");
   flags.AddString("bin-dir", &bin_dir, "where rgmt-coordinator, rgmt-learner, rgmt-actor are (default: beside rgmt)");
   flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw");
   flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
@@ -48,6 +50,14 @@ int TrainMain(const std::vector<std::string>& args) {
     sets.insert(sets.begin(), {"stage=STAGE_2", "variant=FULL"});
   } else if (stage != 0 && stage != 1) {
     std::cerr << "rgmt train: --stage (" << stage << ") must be 1 or 2\n";
+    return kExitBadInput;
+  }
+  if (learner_ranks < 1) {
+    std::cerr << "rgmt train: --learner-ranks (" << learner_ranks << ") must be >= 1\n";
+    return kExitBadInput;
+  }
+  if (learner_ranks > 1 && in_process) {
+    std::cerr << "rgmt train: --learner-ranks runs rgmt-learner under mpirun; it does not go with --in-process\n";
     return kExitBadInput;
   }
   if (actors >= 0) sets.push_back("runtime.num_actors=" + std::to_string(actors));
@@ -75,6 +85,7 @@ int TrainMain(const std::vector<std::string>& args) {
     lo.from_checkpoint = from;
     lo.resume = resume;
     lo.inspect_update = inspect;
+    lo.learner_ranks = static_cast<int>(learner_ranks);
     lo.bin_dir = bin_dir;
     lo.stop = stop;
     const bool tty = ::isatty(STDOUT_FILENO);

@@ -19,6 +19,7 @@
 #include "common/store/run_db.h"
 #include "common/util/files.h"
 #include "deploy/trainer.h"
+#include "learner/learner_ranks.h"
 #include "tests/common/bus/bus_test_util.h"
 #include "tests/testing/testing.h"
 
@@ -236,6 +237,40 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "the weights differ after " << kUpdates << " updates";
   const Eigen::VectorXf before = ActorParams(dds_dir.File("checkpoints/ckpt_000004.rgmtw"));
   EXPECT_GT((a - before).cwiseAbs().maxCoeff(), 0.0f) << "the last updates changed nothing";
+}
+
+// `rgmt train --learner-ranks 2`: the learner runs as 2 MPI ranks (mpirun, shared memory)
+// that split every mini-batch's gradient slots; the weights after K updates are the
+// in-process trainer's, bit for bit.
+TEST_F(RuntimeTest, TwoLearnerRanksGiveTheInProcessTrainersWeights) {
+  ASSERT_TRUE(learner::LearnerRanks::Available()) << "built without MPI (libopenmpi-dev)";
+  const std::string run = bus::testing::UniqueRunId("ranks");
+  testing::TempDir mpi_dir, local_dir;
+  constexpr int kUpdates = 4;
+  std::vector<std::string> sets = Sets(run);
+  // 8 samples per mini-batch in chunks of 2: 4 slots, 2 on each rank.
+  sets.push_back("runtime.learner_chunk_size=2");
+  sets.push_back("runtime.num_actors=1");
+  std::vector<std::string> args = {"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir",
+                                   mpi_dir.path(), "--learner-ranks", "2", "--set", "runtime.learner_chunk_size=2"};
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, args)));
+  ASSERT_EQ(train.Wait(240), 0);
+  StatusOr<std::string> log = ReadFile(mpi_dir.File("logs/learner.log"));
+  ASSERT_TRUE(log.ok());
+  EXPECT_NE(log->find("learner rank 1 of 2: following rank 0"), std::string::npos) << *log;
+  EXPECT_NE(log->find("learner rank 1: stopped at update " + std::to_string(kUpdates)), std::string::npos) << *log;
+
+  TrainOptions o;
+  o.config = config::LoadRunConfig(kConfig, sets).value();
+  o.run_dir = local_dir.path();
+  o.iterations = kUpdates;
+  ASSERT_TRUE(TrainInProcess(o).ok());
+  const Eigen::VectorXf a = ActorParams(mpi_dir.File("checkpoints/latest.rgmtw"));
+  const Eigen::VectorXf b = ActorParams(local_dir.File("checkpoints/latest.rgmtw"));
+  ASSERT_GT(a.size(), 0);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "2 ranks and one process differ after " << kUpdates << " updates";
 }
 
 // Coordinator, learner and 2 actors as separate processes: a SIGKILLed actor is marked lost
