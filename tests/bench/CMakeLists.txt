@@ -5,7 +5,8 @@ rgmt_bench(bus_bench SOURCES bus_bench.cc ../common/bus/bus_test_util.cc LIBS rg
 rgmt_bench(nn_bench SOURCES nn_bench.cc LIBS rgmt::nn rgmt::util)
 rgmt_bench(learner_bench SOURCES learner_bench.cc LIBS rgmt::learner rgmt::config rgmt::env)
 rgmt_bench(runtime_bench SOURCES runtime_bench.cc ../common/bus/bus_test_util.cc
-           LIBS rgmt::actor rgmt::bus rgmt::config rgmt::protocol rgmt::store rgmt::testing)
-target_compile_definitions(runtime_bench PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(runtime_bench rgmt rgmt-actor rgmt-coordinator rgmt-learner)
+           LIBS rgmt::actor rgmt::bus rgmt::config rgmt::learner rgmt::protocol rgmt::store rgmt::testing)
+target_compile_definitions(runtime_bench PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                           RGMT_BENCH_DIR="${CMAKE_BINARY_DIR}/bench")
+add_dependencies(runtime_bench rgmt rgmt-actor rgmt-coordinator rgmt-learner learner_bench)
 rgmt_bench(survival_bench SOURCES survival_bench.cc LIBS rgmt::env rgmt::config rgmt::motion)

@@ -9,8 +9,10 @@
 //  3. one paper-config actor's production rate (RolloutWorker::Collect, 64 envs, paper
 //     network), so (2) / (3) says how many actors one learner can absorb before it is the
 //     bottleneck, and the learner's update rate (tests/bench/learner_bench) what it can train.
+//  4. the learner's paper-config update rate for 1 and 2 threads and 2 MPI ranks, and the
+//     "actors absorbed" figure: update samples/s over (3).
 //   runtime_bench [--iterations=12] [--actors=1,2] [--ingest_actors=1,2,4] [--ingest_s=8]
-//                 [--skip=e2e,ingest,actor]
+//                 [--learner_envs=128] [--skip=e2e,ingest,actor,learner]
 #include <unistd.h>
 
 #include <algorithm>
@@ -30,6 +32,7 @@
 #include "common/motion/library.h"
 #include "common/protocol/protocol.h"
 #include "common/store/run_db.h"
+#include "learner/learner_ranks.h"
 #include "tests/bench/bench_util.h"
 #include "tests/common/bus/bus_test_util.h"
 #include "tests/testing/testing.h"
@@ -181,7 +184,7 @@ void Ingest(const std::vector<int>& actor_counts, double seconds) {
   }
 }
 
-void PaperActor() {
+double PaperActor() {
   Say("== 3. one paper-config actor (64 envs, paper network): RolloutWorker::Collect");
   config::RunConfig cfg = config::LoadRunConfig(kPaper, {}).value();
   auto lib = std::make_shared<const motion::MotionLibrary>(motion::LoadConfiguredLibrary(cfg.motions()).value());
@@ -207,6 +210,41 @@ void PaperActor() {
     rates.push_back(t.num_envs * t.horizon / s);
   }
   Say("  " + F("%.0f", Median(rates)) + " samples/s per actor (median of 3 horizons, one thread)");
+  return Median(rates);
+}
+
+// 4. The learner's update rate at the paper config (tests/bench/learner_bench, 128 envs x 24
+// steps: the paper's network and mini-batch shape, a smaller batch) for 1 and 2 threads and
+// 2 MPI ranks x 1 thread, and how many paper actors each absorbs (its samples/s over one
+// actor's from 3).
+void Absorbed(double actor_sps, const std::string& envs) {
+  Say("== 4. the learner's paper-config update (learner_bench --envs " + envs + ") and the actors it absorbs");
+  const std::string bench = std::string(RGMT_BENCH_DIR) + "/learner_bench";
+  std::string mpirun;
+  for (const std::string& a : learner::LocalMpirunCommand(2)) mpirun += "'" + a + "' ";
+  struct Case {
+    const char* what;
+    std::string command;
+  };
+  const std::string args = " --envs " + envs + " --updates 1";
+  const std::vector<Case> cases = {{"1 rank x 1 thread ", bench + args + " --threads 1"},
+                                   {"1 rank x 2 threads", bench + args + " --threads 2"},
+                                   {"2 ranks x 1 thread", mpirun + bench + args + " --threads 1"}};
+  double base = 0;
+  for (const Case& c : cases) {
+    const auto [rc, out] = testing::RunCommand(c.command);
+    const size_t at = out.find("update: ");
+    if (rc != 0 || at == std::string::npos) {
+      Say(std::string("  ") + c.what + ": failed (" + std::to_string(rc) + ")\n" + out);
+      continue;
+    }
+    const double sps = std::stod(out.substr(at + 8));
+    const size_t roof = out.find("network math at ");
+    if (base == 0) base = sps;
+    Say(std::string("  ") + c.what + ": " + F("%.0f", sps) + " rollout samples/s (x" + F("%.2f", sps / base) +
+        " of 1 x 1), " + (roof != std::string::npos ? out.substr(roof, out.find('\n', roof) - roof) : "") +
+        "; absorbs " + F("%.2f", actor_sps > 0 ? sps / actor_sps : 0) + " paper actors");
+  }
 }
 
 }  // namespace
@@ -217,7 +255,9 @@ int main(int argc, char** argv) {
   const std::string skip = get("skip", "");
   if (skip.find("e2e") == std::string::npos) EndToEnd(Ints(get("actors", "1,2")), std::stoi(get("iterations", "12")));
   if (skip.find("ingest") == std::string::npos) Ingest(Ints(get("ingest_actors", "1,2,4")), std::stod(get("ingest_s", "8")));
-  if (skip.find("actor") == std::string::npos) PaperActor();
+  double actor_sps = 0;
+  if (skip.find("actor") == std::string::npos) actor_sps = PaperActor();
+  if (skip.find("learner") == std::string::npos) Absorbed(actor_sps, get("learner_envs", "128"));
   bus::ShmCleanupOptions o;
   o.name_prefix = "fastrtps_";
   (void)bus::RemoveLeftoverShmFiles(o);
