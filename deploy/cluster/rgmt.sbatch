@@ -5,8 +5,14 @@
 # leaves free. The same binaries and config on every node (a shared filesystem); UDP between
 # nodes, no multicast needed.
 #
+# --learner-nodes K (first, before CONFIG): the first K nodes run the learner as K MPI ranks
+# (learner/learner_ranks.h; srun --mpi=pmix, one rank per node, rank 0 on node 0 with the
+# coordinator and the discovery server); actors run on the other nodes (on node 0 when there
+# are none).
+#
 #   sbatch --nodes=1 deploy/cluster/rgmt.sbatch deploy/configs/small.textproto runs/s1
 #   sbatch --nodes=9 deploy/cluster/rgmt.sbatch deploy/configs/stage1_paper.textproto runs/s1
+#   sbatch --nodes=10 deploy/cluster/rgmt.sbatch --learner-nodes 2 deploy/configs/stage1_paper.textproto runs/s1
 #   sbatch --nodes=9 deploy/cluster/rgmt.sbatch deploy/configs/stage2_paper.textproto runs/s2 \
 #          --from runs/s1/checkpoints/latest.rgmtw
 # Extra arguments go to rgmt-learner (--from, --resume, --iterations N).
@@ -23,8 +29,11 @@
 #SBATCH --time=48:00:00
 #SBATCH --output=rgmt-%j.out
 set -euo pipefail
-config="${1:?usage: sbatch rgmt.sbatch CONFIG RUN_DIR [rgmt-learner flags]}"
-run_dir="${2:?usage: sbatch rgmt.sbatch CONFIG RUN_DIR [rgmt-learner flags]}"
+usage="usage: sbatch rgmt.sbatch [--learner-nodes K] CONFIG RUN_DIR [rgmt-learner flags]"
+learner_nodes="${RGMT_LEARNER_NODES:-1}"
+if [[ "${1:-}" == --learner-nodes ]]; then learner_nodes="${2:?$usage}"; shift 2; fi
+config="${1:?$usage}"
+run_dir="${2:?$usage}"
 shift 2
 # sbatch runs a spooled copy of this script (<spool>/jobN/slurm_script), so BASH_SOURCE does
 # not lead back to the checkout: ask Slurm for the submitted script's path.
@@ -43,10 +52,17 @@ mapfile -t nodes < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
 head_ip="${RGMT_HEAD_ADDRESS:-$(getent ahostsv4 "${nodes[0]}" | awk 'NR==1 {print $1}')}"
 export RGMT_TRANSPORT=UDP
 export RGMT_DISCOVERY_SERVER="$head_ip:${RGMT_DISCOVERY_PORT:-11811}"
+if ! [[ "$learner_nodes" =~ ^[0-9]+$ ]] || (( learner_nodes < 1 || learner_nodes > ${#nodes[@]} )); then
+  echo "rgmt.sbatch: --learner-nodes ($learner_nodes) must be 1 .. ${#nodes[@]} (the allocation's nodes)" >&2; exit 2
+fi
+export RGMT_LEARNER_NODES="$learner_nodes"
+RGMT_LEARNER_NODELIST="$(IFS=,; echo "${nodes[*]:0:$learner_nodes}")"
+export RGMT_LEARNER_NODELIST
 cores="${SLURM_CPUS_ON_NODE:-$(nproc)}"
 export RGMT_ACTORS_PER_NODE="${RGMT_ACTORS_PER_NODE:-$cores}"
+actor_nodes=$(( ${#nodes[@]} - learner_nodes ))
 if [[ -z "${RGMT_HEAD_ACTORS:-}" ]]; then
-  if [[ ${#nodes[@]} == 1 ]]; then
+  if (( actor_nodes == 0 )); then
     RGMT_HEAD_ACTORS=$(( cores - ${RGMT_LEARNER_CORES:-2} ))
     (( RGMT_HEAD_ACTORS >= 1 )) || RGMT_HEAD_ACTORS=1
   else
@@ -54,8 +70,10 @@ if [[ -z "${RGMT_HEAD_ACTORS:-}" ]]; then
   fi
 fi
 export RGMT_HEAD_ACTORS
-export RGMT_NUM_ACTORS=$(( RGMT_HEAD_ACTORS + (${#nodes[@]} - 1) * RGMT_ACTORS_PER_NODE ))
+export RGMT_NUM_ACTORS=$(( RGMT_HEAD_ACTORS + actor_nodes * RGMT_ACTORS_PER_NODE ))
 mkdir -p "$run_dir/logs"
+learner_note=""
+(( learner_nodes > 1 )) && learner_note=", learner ranks on $RGMT_LEARNER_NODELIST"
 echo "rgmt: head ${nodes[0]} ($RGMT_DISCOVERY_SERVER), $RGMT_NUM_ACTORS actors: $RGMT_HEAD_ACTORS on the head," \
-     "$RGMT_ACTORS_PER_NODE on each of $(( ${#nodes[@]} - 1 )) other nodes; scripts $here, binaries $RGMT_BIN"
+     "$RGMT_ACTORS_PER_NODE on each of $actor_nodes other nodes$learner_note; scripts $here, binaries $RGMT_BIN"
 srun --kill-on-bad-exit=0 "$here/node.sh" "$config" "$run_dir" "$@"

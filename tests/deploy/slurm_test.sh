@@ -3,7 +3,8 @@
 # slurmd as root, their config, state, spool and logs in a temp dir, ports picked free):
 # partition "one" is a single node with every core, partition "two" two nodes of one core
 # each (two slurmd on this host, `slurmd -N`). `sbatch --wait`s deploy/cluster/rgmt.sbatch
-# for 2 updates of the small config on each, and checks the job's output, the logs, run.db
+# for 2 updates of the small config on each, and on "two" again with --learner-nodes 2 (the
+# learner as 2 MPI ranks, srun --mpi=pmix, one per node), and checks the job's output, the logs, run.db
 # (2 iterations, every actor seen) and the checkpoint (loaded by `rgmt export`). DDS stays on 127.0.0.1 with its own domain. Stops the daemons at
 # the end; no process outlives the test. Needs root and Debian's slurm-wlm + munge
 # (deploy/install-deps.sh installs them).
@@ -72,8 +73,13 @@ export SLURM_CONF="$conf"
 for _ in $(seq 50); do [[ -S "$tmp/munge/munge.socket" ]] && break; sleep 0.1; done
 slurmctld -D -f "$conf" > "$tmp/slurmctld.out" 2>&1 &
 pids+=($!)
+# Each slurmd reads its own copy of slurm.conf, beside an mpi.conf of its own: the nodes
+# share one host, and PMIx's per-step client directory must differ between them.
 for n in solo n1 n2; do
-  slurmd -D -N "$n" -f "$conf" > "$tmp/slurmd-$n.out" 2>&1 &
+  mkdir -p "$tmp/conf-$n" "$tmp/pmix-$n"
+  cp "$conf" "$tmp/conf-$n/slurm.conf"
+  echo "PMIxCliTmpDirBase=$tmp/pmix-$n" > "$tmp/conf-$n/mpi.conf"
+  slurmd -D -N "$n" -f "$tmp/conf-$n/slurm.conf" > "$tmp/slurmd-$n.out" 2>&1 &
   pids+=($!)
 done
 states=""
@@ -98,15 +104,16 @@ export RGMT_BIN="$bin"
 export RGMT_HEAD_ADDRESS=127.0.0.1
 export RGMT_DISCOVERY_LISTEN=127.0.0.1
 export RGMT_DDS_LOCALHOST_ONLY=1
-# job PARTITION NODES HEAD_NAME PLAN: one sbatch --wait and its checks.
+# job PARTITION NODES HEAD_NAME PLAN [LEARNER_NODES]: one sbatch --wait and its checks.
 job() {
-  local partition="$1" nodes="$2" head="$3" plan="$4"
-  local run="$tmp/run-$partition" out="$tmp/job-$partition.out" rc=0 t=$(date +%s)
+  local partition="$1" nodes="$2" head="$3" plan="$4" learner_nodes="${5:-1}"
+  local run="$tmp/run-$partition-$learner_nodes" out="$tmp/job-$partition-$learner_nodes.out" rc=0 t=$(date +%s)
   export RGMT_DISCOVERY_PORT="$(free_port)"
   export RGMT_DDS_DOMAIN=$(( 200 + ($$ + nodes) % 30 ))
-  export RGMT_RUN_ID="slurm-$$-$partition"
+  export RGMT_RUN_ID="slurm-$$-$partition-$learner_nodes"
   (cd "$tmp" && timeout 420 sbatch --wait --partition="$partition" --nodes="$nodes" --time=10 --output="$out" \
-    "$src/deploy/cluster/rgmt.sbatch" "$config" "$run" --iterations 2 --quiet) > "$tmp/sbatch.out" 2>&1 || rc=$?
+    "$src/deploy/cluster/rgmt.sbatch" --learner-nodes "$learner_nodes" "$config" "$run" --iterations 2 --quiet) \
+    > "$tmp/sbatch.out" 2>&1 || rc=$?
   fail() {
     echo "slurm_test ($partition): $1"
     cat "$tmp/sbatch.out" "$out" 2>/dev/null
@@ -127,6 +134,10 @@ job() {
     [[ -s "$run/logs/$log.log" ]] || fail "no $log log"
   done
   [[ -f "$run/checkpoints/latest.rgmtw" ]] || fail "no checkpoint"
+  if (( learner_nodes > 1 )); then
+    grep -q "learner rank 1 of $learner_nodes: following rank 0" "$run/logs/learner.log" || fail "no learner rank 1 in the log"
+    grep -q "learner rank 1: stopped at update 2" "$run/logs/learner.log" || fail "learner rank 1 did not follow to update 2"
+  fi
   "$bin/rgmt" export --checkpoint "$run/checkpoints/latest.rgmtw" --config "$config" --onnx "$tmp/policy.onnx" > /dev/null ||
     fail "the checkpoint does not load"
   sleep 1
@@ -135,4 +146,5 @@ job() {
 }
 job one 1 solo "1 actors: 1 on the head"
 job two 2 n1 "1 actors: 0 on the head, 1 on each of 1 other nodes"
+job two 2 n1 "1 actors: 1 on the head, 1 on each of 0 other nodes, learner ranks on n1,n2" 2
 echo "slurm_test: Slurm $(sinfo -V | awk '{print $2}') up in $(( t_up - t0 )) s; $(( $(date +%s) - t0 )) s in all"
