@@ -15,6 +15,7 @@ packages=(
   libonnx-dev python3-onnx
   slurm-wlm munge
   libosmesa6-dev ffmpeg
+  libopenmpi-dev openmpi-bin
 )
 # Node.js and npm run the test tools from npm (onnxruntime-node; deploy/test.sh installs
 # them); Debian's packages only where no node is installed already.
