@@ -483,6 +483,10 @@ Status LearnerService::Run() {
     log.Log("perf/samples_per_s", sps);
     log.Log("perf/wait_s", wait_s);
     log.Log("perf/update_s", update_s);
+    log.Log("perf/forward_backward_s", st.seconds_forward_backward);
+    log.Log("perf/gather_s", st.seconds_gather);
+    log.Log("perf/optimizer_s", st.seconds_optimizer);
+    log.Log("perf/prepare_s", st.seconds_prepare);
     log.Log("runtime/actors", static_cast<double>(batch.size()));
     log.Log("runtime/stale_chunks", static_cast<double>(m.stale_chunks));
     log.Log("runtime/refused_chunks", static_cast<double>(m.chunks_in->refusals().total()));

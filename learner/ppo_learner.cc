@@ -1,6 +1,7 @@
 #include "learner/ppo_learner.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <random>
@@ -162,6 +163,15 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   UpdateStats st;
   std::mt19937_64 rng(SplitMix64(options_.config.seed() * 0x5851f42d4c957f2dULL + static_cast<uint64_t>(version_)));
 
+  using TimerClock = std::chrono::steady_clock;
+  const TimerClock::time_point t_start = TimerClock::now();
+  TimerClock::time_point t_mark = t_start;
+  // Adds the time since the last mark to *into.
+  auto lap = [&](double* into) {
+    const TimerClock::time_point now = TimerClock::now();
+    *into += std::chrono::duration<double>(now - t_mark).count();
+    t_mark = now;
+  };
   // 1. Values and GAE.
   {
     Eigen::MatrixXf v(1, N), last(1, s.num_envs());
@@ -226,6 +236,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
     for (size_t k = 0; k < con.size(); ++k) con_column[con[k]] = static_cast<int32_t>(k);
   }
 
+  lap(&st.seconds_prepare);
   // 4. Epochs of mini-batch steps.
   Eigen::VectorXf actor_grads(policy_->num_params()), critic_grads(critic_->num_params());
   Eigen::MatrixXf obs_b, crit_b, act_b, mean_b, std_b, con_obs_b, con_ref_b;
@@ -280,6 +291,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
         Gather(s.normalized_advantages(), ia, &adv_b);
         Gather(s.returns(), ia, &ret_b);
         Gather(s.values(), ia, &val_b);
+        lap(&st.seconds_gather);
         const Eigen::VectorXf old_log_std = std_b.col(0).array().log().matrix();
         auto ppo_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>& log_std,
                             nn::MatOut<float> dmean, nn::VecOut<float> dlog_std) -> double {
@@ -312,6 +324,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
         };
         critic_->ForwardBackward(crit_b, value_loss, critic_grads, acq_par, &critic_ws_);
         sum_over_ranks(&cs);
+        lap(&st.seconds_forward_backward);
         for (const ChunkStats& c : cs) {
           sum_surr += c.surrogate;
           sum_value += c.value;
@@ -323,6 +336,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
       }
       if (use_lcon && !ic.empty()) {
         Gather(s.actor_obs(), ic, &con_obs_b);
+        lap(&st.seconds_gather);
         con_ref_b.resize(policy_->action_dim(), static_cast<Eigen::Index>(ic.size()));
         for (size_t j = 0; j < ic.size(); ++j) con_ref_b.col(static_cast<Eigen::Index>(j)) = ref_mean.col(con_column[ic[j]]);
         const double Mc = static_cast<double>(ic.size());
@@ -339,6 +353,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
         };
         policy_->ForwardBackward(con_obs_b, con_loss, actor_grads, con_par, &consolidation_ws_);
         nn::SumDisjoint(&lcon, parallel_);
+        lap(&st.seconds_forward_backward);
         for (double v : lcon) sum_lcon += v;
       }
       std::vector<nn::VecOut<float>> grads{actor_grads, critic_grads};
@@ -352,6 +367,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
       sum_lr += actor_adam_->learning_rate();
       actor_adam_->Step(policy_->params(), actor_grads);
       critic_adam_->Step(critic_->params(), critic_grads);
+      lap(&st.seconds_optimizer);
       ++steps;
     }
   }
@@ -390,7 +406,9 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
     st.mean_advantage = sa / n;
   }
 
+  lap(&st.seconds_prepare);  // the statistics after the steps
   UpdateInputNormalization();
+  lap(&st.seconds_normalization);
 
   if (options_.inspect_update == version_ && !options_.inspect_path.empty()) {
     std::string json = "{\"update\": " + std::to_string(version_) + ", \"rho\": " + std::to_string(st.rho) +
@@ -402,6 +420,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
                        (plan ? StarPlanToJson(*plan, all_acq_batches) : std::string("null")) + "}\n";
     (void)WriteFileAtomic(options_.inspect_path, json);
   }
+  st.seconds_total = std::chrono::duration<double>(TimerClock::now() - t_start).count();
   return st;
 }
 

@@ -75,6 +75,11 @@ struct UpdateStats {
   int64_t star_pool = 0;        // |P| (0 without STAR)
   double action_std = 0;        // mean exp(log_std)
   double mean_learning_rate = 0;  // the adaptive schedule's rate averaged over the update's mini-batch steps
+  // Where the update's wall time went (seconds): values, GAE, PACE, STAR and pi_ref's
+  // actions; gathering mini-batch columns; forward + backward (incl. the slot sums);
+  // gradient clipping + Adam; the input statistics; the whole update.
+  double seconds_prepare = 0, seconds_gather = 0, seconds_forward_backward = 0, seconds_optimizer = 0;
+  double seconds_normalization = 0, seconds_total = 0;
 };
 
 class PpoLearner {

@@ -198,16 +198,27 @@ int main(int argc, char** argv) {
   std::mt19937_64 rng(1);
   Eigen::MatrixXf last = Eigen::MatrixXf::Random(o.critic_dim, E);
   const std::vector<double> probs = {1.0};
+  learner::UpdateStats parts;
   auto one_update = [&] {
     FillRollout(l.get(), o, &rng);
     const auto t0 = Clock::now();
     if (o.group != nullptr) ranks->SendUpdate(*l, last, probs);
-    l->Update(last, probs);
+    const double bcast = Seconds(t0);
+    parts = l->Update(last, probs);
+    parts.seconds_prepare += bcast;  // the broadcast of the rollout counts as preparation
     return Seconds(t0);
   };
   one_update();
   double secs = 0;
-  for (int64_t u = 0; u < updates; ++u) secs += one_update();
+  double prep = 0, gather = 0, fwbw = 0, opt = 0, norm = 0;
+  for (int64_t u = 0; u < updates; ++u) {
+    secs += one_update();
+    prep += parts.seconds_prepare;
+    gather += parts.seconds_gather;
+    fwbw += parts.seconds_forward_backward;
+    opt += parts.seconds_optimizer;
+    norm += parts.seconds_normalization;
+  }
   if (ranks) ranks->SendStop();
   const double samples = static_cast<double>(E) * T * updates;
   const double passes = samples * cfg->ppo().num_epochs();
@@ -223,6 +234,11 @@ int main(int argc, char** argv) {
               static_cast<long long>(minibatch), mb.slots, nranks, nthreads);
   std::printf("update: %.0f rollout samples/s (%.0f sample-epochs/s, %.1f GFLOP/s network math), %.2f s per update\n",
               samples / secs, passes / secs, gflop / secs, secs / updates);
+  auto pct = [&](double v) { return 100.0 * v / secs; };
+  std::printf("time: forward+backward %.0f%% (%.1f GFLOP/s while in it), gather %.1f%%, optimizer %.1f%%, "
+              "prepare (values, GAE, STAR, pi_ref%s) %.1f%%, input statistics %.1f%%\n",
+              pct(fwbw), gflop / std::max(1e-9, fwbw), pct(gather), pct(opt), o.group ? ", broadcast" : "", pct(prep),
+              pct(norm));
   std::printf("roofline: nn::MatMul 1024x1024x%d %.1f GFLOP/s per thread x %d = %.1f GFLOP/s; network math at %.0f%% of it\n",
               cfg->runtime().learner_chunk_size(), roof / (nthreads * nranks), nthreads * nranks, roof,
               100.0 * gflop / secs / roof);
