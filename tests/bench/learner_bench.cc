@@ -170,17 +170,14 @@ int main(int argc, char** argv) {
       return 0.0;
     };
     std::vector<double> t(static_cast<size_t>(balance));
+    // One warm-up (buffers, caches), then every slot once, as an update runs them.
+    l->policy().ForwardBackward(obs.middleCols(0, minibatch / balance), loss, grads, p, &ws);
     for (int64_t s = 0; s < balance; ++s) {
       const Eigen::Index b = s * minibatch / balance, e = (s + 1) * minibatch / balance;
       const Eigen::MatrixXf part = obs.middleCols(b, e - b);
-      l->policy().ForwardBackward(part, loss, grads, p, &ws);  // warm-up
-      double best = 1e30;
-      for (int r = 0; r < 3; ++r) {
-        const auto t0 = Clock::now();
-        l->policy().ForwardBackward(part, loss, grads, p, &ws);
-        best = std::min(best, Seconds(t0));
-      }
-      t[static_cast<size_t>(s)] = best;
+      const auto t0 = Clock::now();
+      l->policy().ForwardBackward(part, loss, grads, p, &ws);
+      t[static_cast<size_t>(s)] = Seconds(t0);
     }
     double sum = 0;
     for (double v : t) sum += v;
