@@ -6,16 +6,18 @@
 #   2. the balance of 64 gradient slots of the paper's 24,576-sample mini-batch on one thread;
 #   3. the ranks' ordered slot sum at the paper's parameter count (2 ranks, shared memory).
 # Run it on a quiet machine.
-#   tests/bench/learner_scale_bench.sh [--envs 128] [--slots 64]
+#   tests/bench/learner_scale_bench.sh [--envs 128] [--slots 64] [--config deploy/configs/stage1_paper.textproto]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 bench="${RGMT_BENCH_DIR:-$root/build/bench}/learner_bench"
 envs=128
 slots=64
+config="$root/deploy/configs/stage1_paper.textproto"
 while [ $# -gt 0 ]; do
   case "$1" in
     --envs) envs="$2"; shift 2 ;;
     --slots) slots="$2"; shift 2 ;;
+    --config) config="$2"; shift 2 ;;
     -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "learner_scale_bench: unknown argument '$1'" >&2; exit 2 ;;
   esac
@@ -30,7 +32,7 @@ echo "== 1. paper-config update, --envs $envs"
 declare -A sps
 for case in "1x1" "1x2" "2x1"; do
   ranks="${case%x*}"; threads="${case#*x}"
-  cmd=("$bench" --envs "$envs" --updates 2 --threads "$threads")
+  cmd=("$bench" --config "$config" --envs "$envs" --updates 2 --threads "$threads")
   [ "$ranks" == 2 ] && cmd=("${mpirun[@]}" "${cmd[@]}")
   out="$("${cmd[@]}" 2>&1 | grep -v '^I ')"
   echo "-- $ranks rank(s) x $threads thread(s)"
@@ -40,6 +42,6 @@ done
 awk -v a="${sps[1x1]}" -v b="${sps[1x2]}" -v c="${sps[2x1]}" 'BEGIN {
   printf "scaling 1 -> 2: threads x%.2f (efficiency %.0f%%), ranks x%.2f (efficiency %.0f%%)\n", b / a, 50 * b / a, c / a, 50 * c / a }'
 echo "== 2. balance: the paper mini-batch as $slots slots, one thread"
-"$bench" --envs 4096 --balance "$slots" --threads 1
+"$bench" --config "$config" --envs 4096 --balance "$slots" --threads 1
 echo "== 3. the ranks' slot sum (2 ranks)"
-"${mpirun[@]}" "$bench" --reduce --threads 1 2>&1 | grep -v '^I '
+"${mpirun[@]}" "$bench" --config "$config" --reduce --threads 1 2>&1 | grep -v '^I '
