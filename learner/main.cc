@@ -33,7 +33,10 @@ int main(int argc, char** argv) {
   rgmt::FlagParser flags("rgmt-learner --config FILE --run-dir RUN [--from CKPT] [--resume] [--set path=value]...",
                          "The run's learner: PPO with PACE and STAR on the actors' trajectory chunks; publishes\n"
                          "weights, writes checkpoints, TensorBoard / CSV metrics and the iterations table.\n"
-                         "SIGINT / SIGTERM: stops after the current update, checkpoints, ends the run.");
+                         "SIGINT / SIGTERM: stops after the current update, checkpoints, ends the run.\n"
+                         "Under mpirun -n K or srun --mpi=pmix: K data-parallel ranks; rank 0 is this learner,\n"
+                         "the others share every update's gradient slots (same bits as one rank;\n"
+                         "docs/learner_scaling.md).");
   flags.AddString("run-dir", &run_dir, "run folder (default runs/<run_id>)");
   flags.AddString("from", &from, "Stage II: the Stage I checkpoint pi_base");
   flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
