@@ -7,7 +7,8 @@
 #                                                 # deploy/cluster/rgmt.sbatch there)
 # Environment: RGMT_STAGE1_ITERS / RGMT_STAGE2_ITERS (updates; default small 60 / 30, paper:
 # the configs' ppo.max_iterations), RGMT_SEEDS (evaluation seeds; default the config's),
-# RGMT_EXPERIMENTS (Stage II files to run; default all), RGMT_ARCH (architecture ablations;
+# RGMT_EXPERIMENTS (Stage II files to run; default all), RGMT_EVAL_RANDOMIZE (0: evaluate the
+# report without domain randomisation; default on), RGMT_ARCH (architecture ablations;
 # default "unified_encoder no_fsq"), RGMT_SET (space-separated path=value overrides for every
 # step, e.g. "motions.library=a.motionlib,b.motionlib"), RGMT (the rgmt binary),
 # RGMT_STAGE1_RUN (an existing Stage I run folder to start from instead of training one; it
@@ -87,5 +88,7 @@ done
 runs=("$out/stage1")
 for e in $stage2; do runs+=("$out/$e"); done
 for arch in ${RGMT_ARCH-unified_encoder no_fsq}; do runs+=("$out/full_$arch"); done
+# Evaluation with domain randomisation (the seeds then differ), unless RGMT_EVAL_RANDOMIZE=0.
+eval_dr=(--set "eval.randomization=$([[ "${RGMT_EVAL_RANDOMIZE:-1}" == 0 ]] && echo false || echo true)")
 echo "== report -> $out/report.html"
-"$rgmt" report "${runs[@]}" --sets "$out/strata" "${seeds[@]}" "${sets[@]}" -o "$out/report.html"
+"$rgmt" report "${runs[@]}" --sets "$out/strata" "${seeds[@]}" "${sets[@]}" "${eval_dr[@]}" -o "$out/report.html"
