@@ -46,8 +46,22 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
     for (size_t i = 0; i < clips.size(); ++i) clips[i].set = i < 3 ? store::ClipSet::kMastered : store::ClipSet::kChallenging;
     ASSERT_TRUE(db->UpsertClips(clips).ok());
   }
+  // A short Stage II (Full: PACE + STAR) from it, on those sets, for the STAR pool chart.
+  const std::string run2 = dir.File("s2");
+  {
+    std::filesystem::create_directories(run2);
+    std::filesystem::copy_file(run + "/run.db", run2 + "/run.db");
+    TrainOptions o2 = o;
+    o2.config.set_stage(config::STAGE_2);
+    o2.config.set_variant(config::FULL);
+    o2.run_dir = run2;
+    o2.iterations = 2;
+    o2.from_checkpoint = run + "/checkpoints/latest.rgmtw";
+    const Status trained = TrainInProcess(o2);
+    ASSERT_TRUE(trained.ok()) << trained.message();
+  }
   const std::string html = dir.File("report.html");
-  ASSERT_EQ(Shell(testing::BinPath("rgmt") + " report " + run + " --checkpoint base=" + run +
+  ASSERT_EQ(Shell(testing::BinPath("rgmt") + " report " + run + " " + run2 + " --checkpoint base=" + run +
                   "/checkpoints/ckpt_000001.rgmtw --checkpoint final=" + run + "/checkpoints/latest.rgmtw --seeds 1 -o " +
                   html + " > " + dir.File("out.txt") + " 2>&1"),
             0)
@@ -55,6 +69,7 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
   const std::string page = ReadFile(html).value();
   EXPECT_NE(page.find("Generalist (3 clips)"), std::string::npos);
   EXPECT_NE(page.find("Specialist (2 clips)"), std::string::npos);
+  EXPECT_NE(page.find("STAR pool size |P|"), std::string::npos) << "the Full run's STAR pool is not charted";
   // The page needs no network: nothing is fetched from a URL (the SVG namespace is a name).
   for (const char* fetch : {"src=\"http", "href=\"http", "url(http", "src='http", "href='http"}) {
     EXPECT_EQ(page.find(fetch), std::string::npos) << fetch;
@@ -80,8 +95,9 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
             0)
       << "headless chromium failed (is Debian's chromium installed? deploy/install-deps.sh installs it)";
   const std::string rendered = ReadFile(dom).value();
-  // 6 learning curves + 1 training-dynamics chart + trade-off + heatmap, 2 table rows.
-  EXPECT_NE(rendered.find("charts=9 empty=0 rows=2"), std::string::npos)
+  // 6 learning curves + the STAR pool + 2 training-dynamics charts + trade-off + heatmap, 2
+  // table rows.
+  EXPECT_NE(rendered.find("charts=11 empty=0 rows=2"), std::string::npos)
       << rendered.substr(rendered.find("id=\"rgmt-check\""), 200);
   // Both videos decoded in Chromium (videoWidth > 0 once their data loaded).
   EXPECT_NE(rendered.find("videos=2 loaded=2"), std::string::npos)
