@@ -45,22 +45,28 @@ stage_one() {  # NAME [overlay...]
   echo "== Stage I: $name"
   "$rgmt" train --config "$cfg" "${sets[@]}" --set "run_id=$name" --run-dir "$out/$name" --resume "${it1[@]}"
 }
+# A Stage II step that finished leaves OUT/NAME/run.sh.done: a rerun of the chain skips it
+# (--iterations counts updates to run now, so --resume alone would train it again).
 stage_two() {  # NAME BASE_RUN overlay...
   local name="$1" base="$2"; shift 2
   local cfg="$base2"
   for o in "$@"; do cfg="$cfg,$here/$o.textproto"; done
+  if [[ -f "$out/$name/run.sh.done" ]]; then echo "== Stage II: $name (done)"; return; fi
   echo "== Stage II: $name (from $base)"
   mkdir -p "$out/$name"
   [[ -f "$out/$name/run.db" ]] || cp "$out/strata/run.db" "$out/$name/run.db"
   "$rgmt" train --config "$cfg" "${sets[@]}" --set "run_id=$name" --from "$out/$base/checkpoints/latest.rgmtw" \
     --run-dir "$out/$name" --resume "${it2[@]}"
+  touch "$out/$name/run.sh.done"
 }
 stage_one_continued() {  # NAME: a copy of OUT/stage1 trained on for the Stage II budget
   local name="$1"
+  if [[ -f "$out/$name/run.sh.done" ]]; then echo "== Stage I continued: $name (done)"; return; fi
   echo "== Stage I continued: $name"
   [[ -d "$out/$name" ]] || cp -r "$out/stage1" "$out/$name"
   "$rgmt" train --config "$base1,$here/stage1.textproto" "${sets[@]}" --set "run_id=$name" --run-dir "$out/$name" \
     --resume "${it2[@]}"
+  touch "$out/$name/run.sh.done"
 }
 if [[ -n "${RGMT_STAGE1_RUN:-}" ]]; then
   [[ -f "$RGMT_STAGE1_RUN/checkpoints/latest.rgmtw" ]] || { echo "run.sh: no checkpoint in $RGMT_STAGE1_RUN" >&2; exit 2; }
