@@ -291,7 +291,30 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   bool stopping = false;
   bool failed = false;
   std::string first_failure;
+  // When the coordinator ended cleanly while the learner still runs: a STOP the learner did
+  // not send (another run with this run id on the bus), so nobody feeds the learner.
+  double coordinator_gone_at = -1;
+  auto learner_running = [&]() {
+    for (const Child& c : children) {
+      if (c.running && c.name == "learner") return true;
+    }
+    return false;
+  };
   while (any_running()) {
+    const double now_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+    if (coordinator_gone_at >= 0 && !stopping && learner_running() &&
+        now_s - coordinator_gone_at > cfg.runtime().orphaned_learner_timeout_s()) {
+      stopping = true;
+      failed = true;
+      first_failure = "the coordinator stopped " + Fmt("%.0f", cfg.runtime().orphaned_learner_timeout_s()) +
+                      " s ago but the learner did not end the run: a STOP on this run's control topic came from "
+                      "elsewhere (another run with run id '" + cfg.run_id() +
+                      "' on this bus? give each run its own --set run_id=...); stopped the learner";
+      RGMT_LOG(ERROR) << first_failure;
+      for (const Child& c : children) {
+        if (c.running && c.name == "learner") ::kill(c.pid, SIGTERM);
+      }
+    }
     if (!stopping && options.stop != nullptr && options.stop->load()) {
       stopping = true;
       RGMT_LOG(INFO) << "stopping: the learner checkpoints and ends the run";
@@ -321,7 +344,9 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
                             << c->log_path;
           if (first_failure.empty()) first_failure = "rgmt-" + c->name + " " + Describe(c->status) + "; see " + c->log_path;
         }
-      } else if (!Clean(c->status)) {
+      } else if (Clean(c->status)) {
+        if (learner_running()) coordinator_gone_at = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+      } else {
         // The coordinator exits cleanly after the learner's STOP (possibly a moment before the
         // learner itself is gone); any other end stops the run.
         failed = true;

@@ -273,6 +273,37 @@ TEST_F(RuntimeTest, TwoLearnerRanksGiveTheInProcessTrainersWeights) {
   EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "2 ranks and one process differ after " << kUpdates << " updates";
 }
 
+// A STOP the run's learner did not send (a second run of the same run id on this bus, as
+// two `rgmt train` of one config were before runs had their own identity) stops the
+// coordinator and the actors; the learner is left with nobody to feed it. The launcher must
+// not wait forever: it stops the learner (which checkpoints), names the cause and exits 1.
+TEST_F(RuntimeTest, AStopFromElsewhereEndsTheRunWithAnErrorInsteadOfAHang) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("orphan");
+  std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir", dir.path(), "--quiet",
+                                   "--set", "runtime.orphaned_learner_timeout_s=3"};
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, args)));
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) { return LastIteration(db) >= 2; })) << "no progress";
+  config::RunConfig cfg = config::LoadRunConfig(kConfig, Sets(run)).value();
+  auto bus = bus::MakeBus(cfg.runtime(), run).value();
+  auto control = bus::TypedPublisher<wire::RunControl>::Create(*bus, protocol::kControlTopic,
+                                                               bus::QosKind::kLatestState).value();
+  protocol::HeaderStamper other_learner(run, "learner");  // the same run id: accepted by all
+  wire::RunControl stop;
+  other_learner.Stamp(protocol::kControlTopic, stop.mutable_header());
+  stop.set_command(wire::RunControl::STOP);
+  ASSERT_TRUE(control->Publish(stop, bus::Duration(1)).ok());
+  (void)control->raw().Flush(bus::Duration(10));
+  const double t0 = Now();
+  EXPECT_EQ(train.Wait(120), 1) << "the launcher did not end the orphaned run with exit 1";
+  EXPECT_LT(Now() - t0, 90);
+  StatusOr<std::string> log = ReadFile(dir.File("logs/learner.log"));
+  ASSERT_TRUE(log.ok());
+  EXPECT_NE(log->find("learner: stopped at update"), std::string::npos) << *log;
+  EXPECT_TRUE(std::filesystem::exists(dir.File("checkpoints/latest.rgmtw"))) << "the stopped learner left no checkpoint";
+}
+
 // Coordinator, learner and 2 actors as separate processes: a SIGKILLed actor is marked lost
 // and the run goes on; restarted, it rejoins with the current weights; a SIGKILLed learner,
 // restarted with --resume, continues from its last checkpoint; SIGTERM ends the run cleanly.
