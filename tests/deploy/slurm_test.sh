@@ -23,7 +23,8 @@ cleanup() {
   for p in ${pids[@]+"${pids[@]}"}; do kill -TERM "$p" 2>/dev/null || true; done
   sleep 1
   for p in ${pids[@]+"${pids[@]}"}; do kill -KILL "$p" 2>/dev/null || true; done
-  pkill -KILL -f "$tmp/run" 2>/dev/null || true
+  # Anything started with a path in the temp dir (actors name its config, not the run folder).
+  pkill -KILL -f "$tmp/" 2>/dev/null || true
   rm -rf "$tmp"
 }
 trap cleanup EXIT
