@@ -1,19 +1,17 @@
 #include "deploy/report.h"
 
-#include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <functional>
 #include <map>
-#include <string_view>
 #include <vector>
 
 #include "common/config/config.h"
 #include "common/config/variant.h"
 #include "common/eval/evaluate.h"
+#include "common/metrics_log/csv_logger.h"
 #include "common/metrics/metrics.h"
 #include "common/motion/library.h"
 #include "common/motion/motion_view.h"
@@ -46,45 +44,6 @@ bool UsesStar(const std::string& run) {
   if (!cfg.ok()) return false;
   StatusOr<config::VariantSettings> v = config::SettingsForVariant(cfg->variant(), cfg->pace());
   return v.ok() && v->use_star;
-}
-
-// One column of RUN/metrics.csv against its "step" column; empty when the file or the
-// column is missing (runs before the column existed, or without metrics.csv).
-svg::Series CsvSeries(const std::string& run, const std::string& column, const std::string& name) {
-  svg::Series out{name, {}, {}};
-  StatusOr<std::string> text = ReadFile(run + "/metrics.csv");
-  if (!text.ok()) return out;
-  auto split = [](std::string_view line) {
-    std::vector<std::string_view> cells;
-    for (size_t b = 0, e; b <= line.size(); b = e + 1) {
-      e = line.find(',', b);
-      if (e == std::string_view::npos) e = line.size();
-      cells.push_back(line.substr(b, e - b));
-    }
-    return cells;
-  };
-  std::string_view all(*text);
-  size_t eol = all.find('\n');
-  if (eol == std::string_view::npos) return out;
-  const std::vector<std::string_view> header = split(all.substr(0, eol));
-  const auto step_it = std::find(header.begin(), header.end(), "step");
-  const auto col_it = std::find(header.begin(), header.end(), column);
-  if (step_it == header.end() || col_it == header.end()) return out;
-  const size_t step_col = static_cast<size_t>(step_it - header.begin()), col = static_cast<size_t>(col_it - header.begin());
-  for (size_t b = eol + 1; b < all.size(); b = eol + 1) {
-    eol = all.find('\n', b);
-    if (eol == std::string_view::npos) eol = all.size();
-    const std::vector<std::string_view> cells = split(all.substr(b, eol - b));
-    if (cells.size() != header.size()) continue;  // a torn last line
-    char* end = nullptr;
-    const std::string x(cells[step_col]), y(cells[col]);
-    const double xv = std::strtod(x.c_str(), &end);
-    if (end == x.c_str()) continue;
-    const double yv = std::strtod(y.c_str(), &end);
-    out.x.push_back(xv);
-    out.y.push_back(end == y.c_str() ? kNan : yv);
-  }
-  return out;
 }
 
 StatusOr<SetMetrics> Evaluate(const nn::Policy& policy, std::shared_ptr<const motion::MotionLibrary> library,
@@ -229,11 +188,11 @@ Status WriteReport(const ReportOptions& o) {
   {
     std::vector<svg::Series> pool;
     for (size_t i = 0; i < curves.size(); ++i) {
-      svg::Series sr = CsvSeries(o.runs[i], "star/pool", curves[i].name);
-      // Stage I runs log 0 (no STAR); an empty pool in a STAR run is worth seeing.
-      bool star = false;
-      for (double v : sr.y) star = star || std::isfinite(v);
-      if (star && curves[i].rows.size() > 0 && UsesStar(o.runs[i])) pool.push_back(std::move(sr));
+      // Stage I runs log 0 (no STAR); an empty pool in a STAR run is worth seeing. Runs
+      // without metrics.csv or the column are left out.
+      if (!UsesStar(o.runs[i])) continue;
+      StatusOr<metrics_log::MetricsColumn> col = metrics_log::ReadMetricsColumn(o.runs[i], "star/pool");
+      if (col.ok() && !col->steps.empty()) pool.push_back({curves[i].name, std::move(col->steps), std::move(col->values)});
     }
     if (!pool.empty()) curves_html += svg::LineChart("STAR pool size |P|", "update", "transitions", pool);
   }

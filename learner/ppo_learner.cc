@@ -253,6 +253,7 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   auto SlotsFor = [&](Eigen::Index n) { return nn::ForBatch(parallel_, n); };
   // Per-slot statistics, summed in slot order (over the ranks: each slot lives on one).
   auto sum_over_ranks = [&](std::vector<ChunkStats>* cs) {
+    if (parallel_.group == nullptr) return;
     std::vector<double> flat;
     for (const ChunkStats& c : *cs) flat.insert(flat.end(), {c.surrogate, c.entropy, c.kl, c.clipped, c.value, c.l_con});
     nn::SumDisjoint(&flat, parallel_);

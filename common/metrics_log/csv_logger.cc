@@ -1,5 +1,8 @@
 #include "common/metrics_log/csv_logger.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
 #include <cerrno>
 #include <cinttypes>
 #include <cstring>
@@ -160,6 +163,35 @@ Status CsvLogger::Close() {
   file_ = nullptr;
   if (rc != 0) return InternalError(path_ + ": close failed: " + std::strerror(errno));
   return OkStatus();
+}
+
+StatusOr<MetricsColumn> ReadMetricsColumn(const std::string& run_dir, const std::string& tag) {
+  const std::string path = run_dir + "/" + kCsvFileName;
+  RGMT_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  const std::string_view all(text);
+  size_t eol = all.find('\n');
+  if (eol == std::string_view::npos) return NotFoundError(path + ": no complete header line");
+  const std::vector<std::string> header = Split(all.substr(0, eol));
+  const auto col_it = std::find(header.begin(), header.end(), tag);
+  if (header.empty() || header.front() != "step" || col_it == header.end()) {
+    return NotFoundError(path + ": no column '" + tag + "'");
+  }
+  const size_t col = static_cast<size_t>(col_it - header.begin());
+  auto number = [](const std::string& cell) {
+    char* end = nullptr;
+    const double v = std::strtod(cell.c_str(), &end);
+    return cell.empty() || *end != '\0' ? std::nan("") : v;
+  };
+  MetricsColumn out;
+  for (size_t b = eol + 1; b < all.size(); b = eol + 1) {
+    eol = all.find('\n', b);
+    if (eol == std::string_view::npos) break;  // a torn last line
+    const std::vector<std::string> cells = Split(all.substr(b, eol - b));
+    if (cells.size() != header.size()) continue;
+    out.steps.push_back(number(cells[0]));
+    out.values.push_back(number(cells[col]));
+  }
+  return out;
 }
 
 }  // namespace rgmt::metrics_log

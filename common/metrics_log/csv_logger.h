@@ -17,6 +17,14 @@ namespace rgmt::metrics_log {
 // The file name CsvLogger writes in its run folder.
 inline constexpr char kCsvFileName[] = "metrics.csv";
 
+// Column `tag` of RUN/metrics.csv beside its step column, rows in file order; an empty or
+// non-numeric cell is NaN and a torn last line (a writer killed mid-row) is skipped.
+// Errors: the file's (kNotFound when missing), kNotFound for a column the file lacks.
+struct MetricsColumn {
+  std::vector<double> steps, values;
+};
+StatusOr<MetricsColumn> ReadMetricsColumn(const std::string& run_dir, const std::string& tag);
+
 // A CSV file with header `step,wall_time,<tags...>`. The tag columns are fixed by the first
 // row written (in that row's order), or on resume by the existing header. Values are
 // written with %.9g, wall_time with %.6f; a tag missing from a row leaves its cell empty.

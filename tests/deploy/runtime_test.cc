@@ -14,6 +14,7 @@
 #include "common/bus/make_bus.h"
 #include "common/bus/shm_cleanup.h"
 #include "common/config/config.h"
+#include "common/metrics_log/csv_logger.h"
 #include "common/nn/weights_io.h"
 #include "common/protocol/protocol.h"
 #include "common/store/run_db.h"
@@ -90,6 +91,15 @@ Eigen::VectorXf ActorParams(const std::string& checkpoint) {
   EXPECT_TRUE(f.ok()) << f.status().message();
   if (!f.ok() || f->FindBlock("actor") == nullptr) return {};
   return f->FindBlock("actor")->data;
+}
+
+// The actor parameters of the two runs' latest checkpoints are equal, bit for bit.
+void ExpectSameLatestActor(const testing::TempDir& a_dir, const testing::TempDir& b_dir, const std::string& what) {
+  const Eigen::VectorXf a = ActorParams(a_dir.File("checkpoints/latest.rgmtw"));
+  const Eigen::VectorXf b = ActorParams(b_dir.File("checkpoints/latest.rgmtw"));
+  ASSERT_GT(a.size(), 0);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << what << ": the weights differ";
 }
 
 class RuntimeTest : public ::testing::Test {
@@ -200,29 +210,11 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   ASSERT_EQ(actor.Wait(60), 0);
   ASSERT_EQ(coordinator.Wait(60), 0);
   EXPECT_GE(actor_refused, 1) << "the actor's heartbeats did not count the stranger's weights";
-  StatusOr<std::string> csv = ReadFile(dds_dir.File("metrics.csv"));
-  ASSERT_TRUE(csv.ok());
   // The learner's count of refused chunks, in the last row of metrics.csv.
-  std::vector<std::string> lines;
-  for (size_t b = 0, e; b < csv->size(); b = e + 1) {
-    e = csv->find('\n', b);
-    if (e == std::string::npos) e = csv->size();
-    if (e > b) lines.push_back(csv->substr(b, e - b));
-  }
-  ASSERT_GE(lines.size(), 2u);
-  auto split = [](const std::string& line) {
-    std::vector<std::string> out;
-    for (size_t b = 0, e; b <= line.size(); b = e + 1) {
-      e = line.find(',', b);
-      if (e == std::string::npos) e = line.size();
-      out.push_back(line.substr(b, e - b));
-    }
-    return out;
-  };
-  const std::vector<std::string> header = split(lines.front()), last = split(lines.back());
-  const auto col = std::find(header.begin(), header.end(), "runtime/refused_chunks");
-  ASSERT_NE(col, header.end());
-  EXPECT_GE(std::stod(last[static_cast<size_t>(col - header.begin())]), 1.0) << "the stranger's chunks were not refused";
+  StatusOr<metrics_log::MetricsColumn> refused = metrics_log::ReadMetricsColumn(dds_dir.path(), "runtime/refused_chunks");
+  ASSERT_TRUE(refused.ok()) << refused.status().message();
+  ASSERT_FALSE(refused->values.empty());
+  EXPECT_GE(refused->values.back(), 1.0) << "the stranger's chunks were not refused";
 
   cfg.mutable_runtime()->set_num_actors(1);
   TrainOptions o;
@@ -230,11 +222,9 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   o.run_dir = local_dir.path();
   o.iterations = kUpdates;
   ASSERT_TRUE(TrainInProcess(o).ok());
+  ExpectSameLatestActor(dds_dir, local_dir, "DDS processes and the in-process trainer");
+  if (HasFatalFailure()) return;
   const Eigen::VectorXf a = ActorParams(dds_dir.File("checkpoints/latest.rgmtw"));
-  const Eigen::VectorXf b = ActorParams(local_dir.File("checkpoints/latest.rgmtw"));
-  ASSERT_GT(a.size(), 0);
-  ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "the weights differ after " << kUpdates << " updates";
   const Eigen::VectorXf before = ActorParams(dds_dir.File("checkpoints/ckpt_000004.rgmtw"));
   EXPECT_GT((a - before).cwiseAbs().maxCoeff(), 0.0f) << "the last updates changed nothing";
 }
@@ -266,11 +256,7 @@ TEST_F(RuntimeTest, TwoLearnerRanksGiveTheInProcessTrainersWeights) {
   o.run_dir = local_dir.path();
   o.iterations = kUpdates;
   ASSERT_TRUE(TrainInProcess(o).ok());
-  const Eigen::VectorXf a = ActorParams(mpi_dir.File("checkpoints/latest.rgmtw"));
-  const Eigen::VectorXf b = ActorParams(local_dir.File("checkpoints/latest.rgmtw"));
-  ASSERT_GT(a.size(), 0);
-  ASSERT_EQ(a.size(), b.size());
-  EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << "2 ranks and one process differ after " << kUpdates << " updates";
+  ExpectSameLatestActor(mpi_dir, local_dir, "2 learner ranks and one process");
 }
 
 // A STOP the run's learner did not send (a second run of the same run id on this bus, as

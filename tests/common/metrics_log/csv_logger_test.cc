@@ -33,6 +33,33 @@ TEST(CsvLoggerTest, HeaderFromFirstRowAndEmptyCells) {
   EXPECT_EQ((*csv)->WriteRow(3, 13.0, {{"loss", 1.0}}).code(), StatusCode::kFailedPrecondition);
 }
 
+// What the report and the tests read back: one column beside the steps; an empty cell is
+// NaN, a torn last line is skipped, a missing column or file is kNotFound.
+TEST(CsvLoggerTest, ReadMetricsColumnReadsWhatWasWritten) {
+  testing::TempDir dir;
+  auto csv = CsvLogger::Open(dir.File("run"));
+  ASSERT_TRUE(csv.ok());
+  ASSERT_TRUE((*csv)->WriteRow(1, 10.0, {{"loss", 0.5}, {"star/pool", 12}}).ok());
+  ASSERT_TRUE((*csv)->WriteRow(2, 11.0, {{"star/pool", 73}}).ok());
+  ASSERT_TRUE((*csv)->Close().ok());
+  {
+    StatusOr<std::string> text = ReadFile((*csv)->path());
+    ASSERT_TRUE(text.ok());
+    testing::WriteText((*csv)->path(), *text + "3,12.0,0.2,");  // a writer killed mid-row
+  }
+  StatusOr<MetricsColumn> pool = ReadMetricsColumn(dir.File("run"), "star/pool");
+  ASSERT_TRUE(pool.ok()) << pool.status().message();
+  EXPECT_EQ(pool->steps, (std::vector<double>{1, 2}));
+  EXPECT_EQ(pool->values, (std::vector<double>{12, 73}));
+  StatusOr<MetricsColumn> loss = ReadMetricsColumn(dir.File("run"), "loss");
+  ASSERT_TRUE(loss.ok());
+  ASSERT_EQ(loss->values.size(), 2u);
+  EXPECT_EQ(loss->values[0], 0.5);
+  EXPECT_TRUE(std::isnan(loss->values[1]));
+  EXPECT_EQ(ReadMetricsColumn(dir.File("run"), "nope").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(ReadMetricsColumn(dir.File("absent"), "loss").status().code(), StatusCode::kNotFound);
+}
+
 TEST(CsvLoggerTest, BadRowsAreErrorsAndWriteNothing) {
   testing::TempDir dir;
   auto csv = CsvLogger::Open(dir.path());
