@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "common/bus/make_bus.h"
 #include "common/bus/shm_cleanup.h"
 #include "common/store/run_db.h"
 #include "common/util/files.h"
@@ -137,6 +138,9 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   if (options.num_actors > 0) cfg.mutable_runtime()->set_num_actors(options.num_actors);
   const int num_actors = ResolveNumActors(cfg.runtime());
   cfg.mutable_runtime()->set_num_actors(num_actors);
+  // The run's own identity on the bus: another run of this config (on this machine or this
+  // DDS domain) never meets it. A nonce given with --set is kept (to join a run on purpose).
+  if (cfg.runtime().run_nonce().empty()) cfg.mutable_runtime()->set_run_nonce(bus::NewRunNonce());
   const std::string& dir = options.run_dir;
   if (Status s = MakeDirs(dir + "/logs"); !s.ok()) return fail(2, s.message());
   std::string text;
@@ -246,7 +250,8 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   }
   RGMT_LOG(INFO) << "started coordinator, learner"
                  << (options.learner_ranks > 1 ? " (" + std::to_string(options.learner_ranks) + " MPI ranks)" : "")
-                 << " and " << num_actors << " actor(s); logs in " << dir << "/logs";
+                 << " and " << num_actors << " actor(s) on bus topics " << bus::FullTopicName(bus::BusRunId(cfg.runtime(), cfg.run_id()), "*")
+                 << "; logs in " << dir << "/logs";
 
   std::unique_ptr<store::RunDb> db;
   int64_t shown_iteration = -1;
@@ -290,6 +295,8 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
 
   bool stopping = false;
   bool failed = false;
+  int64_t stall_iteration = -1;
+  Clock::time_point stall_since = Clock::now();
   std::string first_failure;
   // When the coordinator ended cleanly while the learner still runs: a STOP the learner did
   // not send (another run with this run id on the bus), so nobody feeds the learner.
@@ -308,8 +315,8 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
       failed = true;
       first_failure = "the coordinator stopped " + Fmt("%.0f", cfg.runtime().orphaned_learner_timeout_s()) +
                       " s ago but the learner did not end the run: a STOP on this run's control topic came from "
-                      "elsewhere (another run with run id '" + cfg.run_id() +
-                      "' on this bus? give each run its own --set run_id=...); stopped the learner";
+                      "elsewhere (another run with bus id '" + bus::BusRunId(cfg.runtime(), cfg.run_id()) +
+                      "' on this bus: was runtime.run_nonce given to two runs?); stopped the learner";
       RGMT_LOG(ERROR) << first_failure;
       for (const Child& c : children) {
         if (c.running && c.name == "learner") ::kill(c.pid, SIGTERM);
@@ -360,6 +367,16 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
       }
     }
     refresh(false);
+    // No new update for runtime.stall_warning_s: say so (once per period), with who is alive.
+    if (result.last_iteration != stall_iteration) {
+      stall_iteration = result.last_iteration;
+      stall_since = Clock::now();
+    } else if (!stopping && std::chrono::duration<double>(Clock::now() - stall_since).count() >
+                                cfg.runtime().stall_warning_s()) {
+      stall_since = Clock::now();
+      RGMT_LOG(WARNING) << "no new update for " << Fmt("%.0f", cfg.runtime().stall_warning_s()) << " s (at update "
+                        << result.last_iteration << "; " << line << "); see " << dir << "/logs/learner.log";
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
   refresh(true);

@@ -9,6 +9,11 @@
 // and the run goes on with the others (the coordinator marks it lost), but the launcher's
 // exit code is then 1. Children are in their own process group, get SIGTERM if the launcher
 // dies (PR_SET_PDEATHSIG), and the shared-memory files they leave are removed at the end.
+//
+// Identity: unless runtime.run_nonce is set, the launcher draws one for the run, so its bus
+// topics ("rgmt/<run_id>.<nonce>/...") are its own: two runs of one config never meet. A
+// coordinator that stops while the learner runs on ends the run with exit 1 after
+// runtime.orphaned_learner_timeout_s; no new update for runtime.stall_warning_s is logged.
 #ifndef RGMT_DEPLOY_LAUNCHER_H_
 #define RGMT_DEPLOY_LAUNCHER_H_
 

@@ -81,6 +81,7 @@ struct LearnerService::Impl {
   std::map<int64_t, wire::SamplingTable> tables;  // by through_version, the last few
   wire::SamplingTable latest_table;
   int64_t stale_chunks = 0;
+  int64_t straggler_batches = 0;  // sync batches that went on without a live actor
   IngestStats ingest;
   int64_t target = 0;
 
@@ -144,6 +145,7 @@ struct LearnerService::Impl {
     double last_note = start;
     std::map<int, std::vector<wire::TrajectoryChunk>> got;
     int64_t count = 0;
+    double first_chunk_at = -1;
     wire::TrajectoryChunk c;
     for (;;) {
       if (Stopped()) return false;
@@ -166,6 +168,7 @@ struct LearnerService::Impl {
           ingest.bytes += static_cast<int64_t>(c.ByteSizeLong());
           ingest.samples += static_cast<int64_t>(c.num_envs()) * c.horizon();
           auto& v = got[c.actor_id()];
+          if (got.size() == 1 && v.empty()) first_chunk_at = protocol::SteadySeconds();
           if (sync) v.clear();  // one per actor and version
           v.push_back(std::move(c));
           ++count;
@@ -188,6 +191,20 @@ struct LearnerService::Impl {
       if (ready && first && rt.num_actors() > 0 && static_cast<int>(alive.size()) < rt.num_actors() &&
           protocol::SteadySeconds() - start < 3 * rt.actor_timeout_s()) {
         ready = false;  // start-up: let every launched actor join the first batch
+      }
+      if (!ready && sync && first_chunk_at >= 0 &&
+          protocol::SteadySeconds() - first_chunk_at > rt.sync_straggler_timeout_s()) {
+        // Live (heartbeats) but no chunk: the batch goes on without them.
+        std::string missing;
+        for (int id : alive) {
+          if (got.count(id) == 0) missing += (missing.empty() ? "" : ", ") + std::to_string(id);
+        }
+        ++straggler_batches;
+        RGMT_LOG(WARNING) << "learner: version " << version << " goes on without actor(s) " << missing
+                          << ": alive but no chunk " << rt.sync_straggler_timeout_s()
+                          << " s after the first (runtime.sync_straggler_timeout_s; " << straggler_batches
+                          << " such batch(es) so far)";
+        ready = true;
       }
       if (ready) break;
       if (protocol::SteadySeconds() - last_note > 30) {

@@ -33,8 +33,8 @@ bool IsNameChar(char c) {
 }  // namespace
 
 Status ValidateRunId(const std::string& name) {
-  if (name.empty() || name.size() > 64) {
-    return InvalidArgumentError("bus run id '" + name + "' must have 1..64 characters");
+  if (name.empty() || name.size() > 100) {
+    return InvalidArgumentError("bus run id '" + name + "' must have 1..100 characters");
   }
   for (char c : name) {
     if (!IsNameChar(c)) {

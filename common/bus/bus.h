@@ -132,7 +132,7 @@ class Bus {
   std::string run_id_;
 };
 
-// Ok if `name` is a valid run id: 1..64 characters of [A-Za-z0-9_.-].
+// Ok if `name` is a valid run id: 1..100 characters of [A-Za-z0-9_.-].
 Status ValidateRunId(const std::string& name);
 // Ok if `name` is a valid topic: 1..128 characters of [A-Za-z0-9_.-/], no leading, trailing
 // or doubled '/'.

@@ -1,5 +1,10 @@
 #include "common/bus/make_bus.h"
 
+#include <unistd.h>
+
+#include <cctype>
+#include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <utility>
 
@@ -7,10 +12,47 @@
 
 namespace rgmt::bus {
 
+namespace {
+Status CheckNonce(const config::RuntimeConfig& runtime) {
+  for (char c : runtime.run_nonce()) {
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-') {
+      return InvalidArgumentError("runtime.run_nonce '" + runtime.run_nonce() + "' has '" + std::string(1, c) +
+                                  "': only [A-Za-z0-9_-] are allowed");
+    }
+  }
+  return OkStatus();
+}
+}  // namespace
+
+std::string BusRunId(const config::RuntimeConfig& runtime, const std::string& run_id) {
+  return runtime.run_nonce().empty() ? run_id : run_id + "." + runtime.run_nonce();
+}
+
+std::string NewRunNonce() {
+  unsigned char bytes[6] = {};
+  bool got = false;
+  if (FILE* f = std::fopen("/dev/urandom", "rb")) {
+    got = std::fread(bytes, 1, sizeof(bytes), f) == sizeof(bytes);
+    std::fclose(f);
+  }
+  if (!got) {
+    uint64_t x = static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
+                 (static_cast<uint64_t>(::getpid()) << 40);
+    for (unsigned char& b : bytes) {
+      b = static_cast<unsigned char>(x);
+      x = (x >> 8) | (x << 56);
+    }
+  }
+  char hex[2 * sizeof(bytes) + 1];
+  for (size_t i = 0; i < sizeof(bytes); ++i) std::snprintf(hex + 2 * i, 3, "%02x", bytes[i]);
+  return hex;
+}
+
 StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& runtime,
                                                 const std::string& run_id) {
+  RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   DdsBusOptions o;
-  o.run_id = run_id;
+  o.run_id = BusRunId(runtime, run_id);
   o.domain_id = runtime.dds_domain_id();
   switch (runtime.transport()) {
     case config::TRANSPORT_UNSET:
@@ -37,9 +79,10 @@ StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& run
 
 StatusOr<std::unique_ptr<Bus>> MakeBus(const config::RuntimeConfig& runtime,
                                        const std::string& run_id) {
+  RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   if (runtime.transport() == config::INPROCESS) {
     InMemoryBusOptions o;
-    o.run_id = run_id;
+    o.run_id = BusRunId(runtime, run_id);
     RGMT_ASSIGN_OR_RETURN(std::unique_ptr<InMemoryBus> bus, InMemoryBus::Create(std::move(o)));
     return std::unique_ptr<Bus>(std::move(bus));
   }

@@ -21,7 +21,8 @@ std::vector<std::string> EnvironmentOverrides() {
   const std::pair<const char*, const char*> vars[] = {{"RGMT_RUN_ID", "run_id"},
                                                       {"RGMT_TRANSPORT", "runtime.transport"},
                                                       {"RGMT_DISCOVERY_SERVER", "runtime.discovery_server"},
-                                                      {"RGMT_DDS_DOMAIN", "runtime.dds_domain_id"}};
+                                                      {"RGMT_DDS_DOMAIN", "runtime.dds_domain_id"},
+                                                      {"RGMT_RUN_NONCE", "runtime.run_nonce"}};
   for (const auto& [var, path] : vars) {
     const char* v = std::getenv(var);
     if (v != nullptr && *v != '\0') sets.push_back(std::string(path) + "=" + v);

@@ -21,7 +21,9 @@
 # (default: the node's cores), RGMT_HEAD_ACTORS (actors on node 0; default: with one node
 # the node's cores less RGMT_LEARNER_CORES (2), at least 1; with more nodes 0),
 # RGMT_DISCOVERY_PORT (11811), RGMT_HEAD_ADDRESS (node 0's address as the others reach it;
-# default: its first IPv4 address), RGMT_DDS_DOMAIN (the config's).
+# default: its first IPv4 address), RGMT_DDS_DOMAIN (the config's), RGMT_RUN_NONCE (the
+# run's identity on the bus, runtime.run_nonce; default: drawn here, so two jobs of one
+# config on one DDS domain never meet).
 #SBATCH --job-name=rgmt
 #SBATCH --nodes=2
 #SBATCH --ntasks-per-node=1
@@ -52,6 +54,7 @@ mapfile -t nodes < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
 head_ip="${RGMT_HEAD_ADDRESS:-$(getent ahostsv4 "${nodes[0]}" | awk 'NR==1 {print $1}')}"
 export RGMT_TRANSPORT=UDP
 export RGMT_DISCOVERY_SERVER="$head_ip:${RGMT_DISCOVERY_PORT:-11811}"
+export RGMT_RUN_NONCE="${RGMT_RUN_NONCE:-$(od -An -N6 -tx1 /dev/urandom | tr -d ' \n')}"
 if ! [[ "$learner_nodes" =~ ^[0-9]+$ ]] || (( learner_nodes < 1 || learner_nodes > ${#nodes[@]} )); then
   echo "rgmt.sbatch: --learner-nodes ($learner_nodes) must be 1 .. ${#nodes[@]} (the allocation's nodes)" >&2; exit 2
 fi
@@ -74,6 +77,6 @@ export RGMT_NUM_ACTORS=$(( RGMT_HEAD_ACTORS + actor_nodes * RGMT_ACTORS_PER_NODE
 mkdir -p "$run_dir/logs"
 learner_note=""
 (( learner_nodes > 1 )) && learner_note=", learner ranks on $RGMT_LEARNER_NODELIST"
-echo "rgmt: head ${nodes[0]} ($RGMT_DISCOVERY_SERVER), $RGMT_NUM_ACTORS actors: $RGMT_HEAD_ACTORS on the head," \
+echo "rgmt: head ${nodes[0]} ($RGMT_DISCOVERY_SERVER, run nonce $RGMT_RUN_NONCE), $RGMT_NUM_ACTORS actors: $RGMT_HEAD_ACTORS on the head," \
      "$RGMT_ACTORS_PER_NODE on each of $actor_nodes other nodes$learner_note; scripts $here, binaries $RGMT_BIN"
 srun --kill-on-bad-exit=0 "$here/node.sh" "$config" "$run_dir" "$@"

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -259,23 +260,108 @@ TEST_F(RuntimeTest, TwoLearnerRanksGiveTheInProcessTrainersWeights) {
   ExpectSameLatestActor(mpi_dir, local_dir, "2 learner ranks and one process");
 }
 
-// A STOP the run's learner did not send (a second run of the same run id on this bus, as
-// two `rgmt train` of one config were before runs had their own identity) stops the
-// coordinator and the actors; the learner is left with nobody to feed it. The launcher must
-// not wait forever: it stops the learner (which checkpoints), names the cause and exits 1.
+// Two `rgmt train` of one config (the same run id) at once on one machine: each launcher
+// draws its run's nonce, so the runs never meet; both finish, each with the weights the
+// in-process trainer gives alone, bit for bit.
+TEST_F(RuntimeTest, TwoRunsOfOneConfigAtOnceNeverMeetAndEachGivesItsResultAlone) {
+  const std::string run = bus::testing::UniqueRunId("twins");
+  testing::TempDir a_dir, b_dir, local_dir;
+  constexpr int kUpdates = 4;
+  std::vector<std::string> sets = Sets(run);
+  sets.push_back("runtime.num_actors=1");
+  auto args = [&](const testing::TempDir& dir) {
+    return std::vector<std::string>{"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir",
+                                    dir.path(), "--quiet"};
+  };
+  ChildProcess a, b;
+  ASSERT_TRUE(a.Start(Command("rgmt", run, args(a_dir))));
+  ASSERT_TRUE(b.Start(Command("rgmt", run, args(b_dir))));
+  ASSERT_EQ(a.Wait(300), 0);
+  ASSERT_EQ(b.Wait(120), 0);
+  const config::RunConfig a_cfg = config::LoadRunConfig(a_dir.File("config.textproto"), {}).value();
+  const config::RunConfig b_cfg = config::LoadRunConfig(b_dir.File("config.textproto"), {}).value();
+  EXPECT_EQ(a_cfg.run_id(), run);
+  EXPECT_EQ(b_cfg.run_id(), run);
+  EXPECT_FALSE(a_cfg.runtime().run_nonce().empty());
+  EXPECT_NE(a_cfg.runtime().run_nonce(), b_cfg.runtime().run_nonce());
+
+  TrainOptions o;
+  o.config = config::LoadRunConfig(kConfig, sets).value();
+  o.run_dir = local_dir.path();
+  o.iterations = kUpdates;
+  ASSERT_TRUE(TrainInProcess(o).ok());
+  ExpectSameLatestActor(a_dir, local_dir, "the first of two runs at once and the run alone");
+  ExpectSameLatestActor(b_dir, local_dir, "the second of two runs at once and the run alone");
+}
+
+// Synchronous PPO with an "actor" that sends heartbeats (so it is live) but never a chunk:
+// each batch waits runtime.sync_straggler_timeout_s for it, then goes on without it, named
+// in the learner's log; the run reaches its updates.
+TEST_F(RuntimeTest, AnActorWithHeartbeatsButNoChunksDoesNotHoldTheSyncBatch) {
+  const std::string run = bus::testing::UniqueRunId("straggler");
+  testing::TempDir dir;
+  constexpr int kUpdates = 3;
+  const config::RunConfig cfg = config::LoadRunConfig(kConfig, Sets(run)).value();
+  auto bus = bus::MakeBus(cfg.runtime(), run).value();
+  auto heartbeats = bus::TypedPublisher<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
+                                                                 bus::QosKind::kBestEffort).value();
+  std::atomic<bool> done{false};
+  std::thread silent_actor([&] {
+    protocol::HeaderStamper stamper(run, "actor-7");
+    while (!done.load()) {
+      wire::Heartbeat h;
+      stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+      h.set_actor_id(7);
+      h.set_state(wire::Heartbeat::COLLECTING);
+      (void)heartbeats->Publish(h, bus::Duration(0.1));
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set",
+                                          "runtime.sync_straggler_timeout_s=1.5"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ChildProcess coordinator, learner, actor;
+  const std::string learner_log = dir.File("learner_stderr.log");
+  EXPECT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()}))));
+  EXPECT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations",
+                                                              std::to_string(kUpdates), "--quiet"})),
+                            learner_log));
+  EXPECT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"}))));
+  const int learner_rc = learner.Wait(240);
+  done = true;
+  silent_actor.join();
+  ASSERT_EQ(learner_rc, 0) << "the learner did not finish (held by the silent actor?)";
+  EXPECT_EQ(actor.Wait(60), 0);
+  EXPECT_EQ(coordinator.Wait(60), 0);
+  StatusOr<std::string> log = ReadFile(learner_log);
+  ASSERT_TRUE(log.ok());
+  EXPECT_NE(log->find("goes on without actor(s) 7"), std::string::npos) << *log;
+  EXPECT_NE(log->find("learner: stopped at update " + std::to_string(kUpdates)), std::string::npos) << *log;
+}
+
+// A STOP the run's learner did not send (another run given the same run id and the same
+// runtime.run_nonce, on purpose here) stops the coordinator and the actors; the learner is
+// left with nobody to feed it. The launcher must not wait forever: it stops the learner
+// (which checkpoints), names the cause and exits 1.
 TEST_F(RuntimeTest, AStopFromElsewhereEndsTheRunWithAnErrorInsteadOfAHang) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("orphan");
   std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir", dir.path(), "--quiet",
-                                   "--set", "runtime.orphaned_learner_timeout_s=3"};
+                                   "--set", "runtime.orphaned_learner_timeout_s=3", "--set",
+                                   "runtime.run_nonce=joined"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args)));
   ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) { return LastIteration(db) >= 2; })) << "no progress";
-  config::RunConfig cfg = config::LoadRunConfig(kConfig, Sets(run)).value();
+  std::vector<std::string> sets = Sets(run);
+  sets.push_back("runtime.run_nonce=joined");
+  config::RunConfig cfg = config::LoadRunConfig(kConfig, sets).value();
   auto bus = bus::MakeBus(cfg.runtime(), run).value();
   auto control = bus::TypedPublisher<wire::RunControl>::Create(*bus, protocol::kControlTopic,
                                                                bus::QosKind::kLatestState).value();
-  protocol::HeaderStamper other_learner(run, "learner");  // the same run id: accepted by all
+  protocol::HeaderStamper other_learner(bus->run_id(), "learner");  // the same identity: accepted by all
   wire::RunControl stop;
   other_learner.Stamp(protocol::kControlTopic, stop.mutable_header());
   stop.set_command(wire::RunControl::STOP);

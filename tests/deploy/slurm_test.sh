@@ -123,7 +123,9 @@ job() {
   }
   [[ $rc == 0 ]] || fail "sbatch --wait exited $rc"
   grep -q "Submitted batch job" "$tmp/sbatch.out" || fail "no job submitted"
-  grep -q "rgmt: head $head (127.0.0.1:$RGMT_DISCOVERY_PORT), $plan" "$out" || fail "not the plan '$plan'"
+  # Each job draws its run's nonce (its identity on the bus), passed to every node.
+  grep -qE "rgmt: head $head \(127\.0\.0\.1:$RGMT_DISCOVERY_PORT, run nonce [0-9a-f]{12}\), $plan" "$out" ||
+    fail "not the plan '$plan' (with a drawn run nonce)"
   # sbatch ran a spooled copy of rgmt.sbatch: it must still have found the checkout's node.sh.
   grep -q "scripts $src/deploy/cluster," "$out" || fail "rgmt.sbatch did not find deploy/cluster of the checkout"
   local its actors_seen

@@ -78,9 +78,18 @@ ChildProcess::~ChildProcess() {
   if (out_fd_ >= 0) ::close(out_fd_);
 }
 
-bool ChildProcess::Start(const std::vector<std::string>& argv) {
+bool ChildProcess::Start(const std::vector<std::string>& argv, const std::string& stderr_path) {
   int fds[2];
   if (::pipe2(fds, O_CLOEXEC) != 0) return false;
+  int err_fd = -1;
+  if (!stderr_path.empty()) {
+    err_fd = ::open(stderr_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (err_fd < 0) {
+      ::close(fds[0]);
+      ::close(fds[1]);
+      return false;
+    }
+  }
   const pid_t parent = ::getpid();
   std::vector<char*> args;
   for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
@@ -89,6 +98,7 @@ bool ChildProcess::Start(const std::vector<std::string>& argv) {
   if (pid < 0) {
     ::close(fds[0]);
     ::close(fds[1]);
+    if (err_fd >= 0) ::close(err_fd);
     return false;
   }
   if (pid == 0) {
@@ -97,12 +107,14 @@ bool ChildProcess::Start(const std::vector<std::string>& argv) {
     ::prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (::getppid() != parent) ::_exit(127);
     ::dup2(fds[1], STDOUT_FILENO);
+    if (err_fd >= 0) ::dup2(err_fd, STDERR_FILENO);
     ::execv(args[0], args.data());
     std::fprintf(stderr, "exec %s: %s\n", args[0], std::strerror(errno));
     ::_exit(127);
   }
   ::setpgid(pid, pid);  // also from here: no race with the child's own call
   ::close(fds[1]);
+  if (err_fd >= 0) ::close(err_fd);
   pid_ = pid;
   out_fd_ = fds[0];
   return true;

@@ -34,7 +34,8 @@ class ChildProcess {
   ChildProcess& operator=(const ChildProcess&) = delete;
 
   // Starts argv[0] (a path) with `argv`; false (and a message on stderr) if it did not start.
-  bool Start(const std::vector<std::string>& argv);
+  // The child's stderr is this process's, or the file `stderr_path` (truncated) when given.
+  bool Start(const std::vector<std::string>& argv, const std::string& stderr_path = "");
   // The next line of the child's stdout, waiting up to `timeout_s`; nullopt on timeout/EOF.
   std::optional<std::string> ReadLine(double timeout_s);
   // Reads lines until one starts with `prefix`; returns it, or nullopt on timeout/EOF.

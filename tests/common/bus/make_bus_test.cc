@@ -51,6 +51,39 @@ TEST(MakeBusTest, InProcessBusesOfOneProcessMeet) {
   EXPECT_EQ(sub->Take(Duration(1)).value_or(""), "w");
 }
 
+// runtime.run_nonce is part of the bus identity: buses of one run id with different nonces
+// never meet (two runs of one config); an empty nonce is the run id alone.
+TEST(MakeBusTest, TheRunNonceSeparatesRunsOfOneRunId) {
+  config::RuntimeConfig rt;
+  rt.set_transport(config::INPROCESS);
+  const std::string run = testing::UniqueRunId("nonce");
+  EXPECT_EQ(BusRunId(rt, run), run);
+  config::RuntimeConfig first = rt, second = rt;
+  first.set_run_nonce(NewRunNonce());
+  second.set_run_nonce(NewRunNonce());
+  ASSERT_EQ(first.run_nonce().size(), 12u);
+  ASSERT_NE(first.run_nonce(), second.run_nonce());
+  EXPECT_EQ(BusRunId(first, run), run + "." + first.run_nonce());
+  auto a = MakeBus(first, run).value();
+  auto b = MakeBus(second, run).value();
+  auto a2 = MakeBus(first, run).value();
+  EXPECT_EQ(a->run_id(), run + "." + first.run_nonce());
+  auto sub_b = b->CreateSubscriber("weights", QosKind::kLatestState, 1).value();
+  auto sub_a2 = a2->CreateSubscriber("weights", QosKind::kLatestState, 1).value();
+  auto pub = a->CreatePublisher("weights", QosKind::kLatestState).value();
+  ASSERT_TRUE(pub->Publish("w", Duration(1)).ok());
+  EXPECT_EQ(sub_a2->Take(Duration(1)).value_or(""), "w");
+  EXPECT_FALSE(sub_b->Take(Duration(0.2)).has_value()) << "another nonce heard this run";
+  config::RuntimeConfig bad = rt;
+  bad.set_run_nonce("a.b");
+  const StatusOr<std::unique_ptr<Bus>> refused = MakeBus(bad, run);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("runtime.run_nonce 'a.b' has '.'"), std::string::npos)
+      << refused.status().message();
+  bad.set_transport(config::SHM);
+  EXPECT_EQ(DdsBusOptionsFromConfig(bad, run).status().code(), StatusCode::kInvalidArgument);
+}
+
 TEST(MakeBusTest, ShmBusFromDefaults) {
   config::RuntimeConfig rt;
   rt.set_dds_domain_id(testing::TestDomainId());
