@@ -17,6 +17,25 @@ set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 option(RGMT_NATIVE "Tune for this machine's CPU (-march=native)" OFF)
 option(RGMT_BUILD_TESTS "Build the tests and benchmarks" ON)
 
+# Sanitizers and fuzzing (docs/fuzzing.md). RGMT_SANITIZE builds every target (the whole
+# suite) with ASan + UBSan; RGMT_FUZZ (clang only) also links tests/fuzz with libFuzzer and
+# adds its smoke tests. Both are off in the default build.
+option(RGMT_SANITIZE "Build every target with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(RGMT_FUZZ "Build the fuzz targets with libFuzzer (clang; implies RGMT_SANITIZE)" OFF)
+set(RGMT_FUZZ_SMOKE_SECONDS 5 CACHE STRING "How long each fuzz smoke test fuzzes (RGMT_FUZZ)")
+if(RGMT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "RGMT_FUZZ needs clang: CC=clang-14 CXX=clang++-14 cmake -DRGMT_FUZZ=ON ...")
+  endif()
+  set(RGMT_SANITIZE ON)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  add_compile_definitions(FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)
+endif()
+if(RGMT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 if(RGMT_NATIVE)
   add_compile_options(-march=native)
@@ -24,7 +43,9 @@ else()
   # AVX2 + FMA is what every x86-64 server of the last decade has (x86-64-v3).
   add_compile_options(-march=x86-64-v3)
 endif()
-if(CMAKE_BUILD_TYPE STREQUAL "Release")
+if(RGMT_SANITIZE)
+  add_compile_options(-O1)  # after the build type's flags: the sanitizers' usual level
+elseif(CMAKE_BUILD_TYPE STREQUAL "Release")
   add_compile_options(-O3)
 endif()
 

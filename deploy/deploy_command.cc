@@ -120,13 +120,7 @@ int DeployMain(const std::vector<std::string>& args) {
     }
     bus = std::move(*b);
     auto in = protocol::Inbox<wire::MocapFrame>::Create(*bus, kMocapTopic, bus::QosKind::kStream, 1024,
-                                                        [](const wire::MocapFrame& f) -> Status {
-                                                          if (f.root_pos_size() != 3 || f.root_quat_size() != 4 ||
-                                                              f.joint_pos_size() != sim::kNumJoints) {
-                                                            return InvalidArgumentError("a mocap frame needs 3 + 4 + 29 values");
-                                                          }
-                                                          return OkStatus();
-                                                        });
+                                                        protocol::CheckMocapFrame);
     if (!in.ok()) {
       std::cerr << "rgmt deploy: " << in.status().message() << "\n";
       return kExitFailure;

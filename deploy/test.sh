@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Builds rgmt (Release, -j2) and runs the whole test suite with ctest. Installs the Debian
-# packages it needs first (deploy/install-deps.sh) and the npm test tools (tests/export).
-# Extra arguments go to ctest (-R regex...).
+# Builds rgmt (Release, -j2) and runs the whole test suite with ctest, then the fuzz smoke.
+# Installs the Debian packages it needs first (deploy/install-deps.sh) and the npm test tools
+# (tests/export). Extra arguments go to ctest (-R regex...).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -18,5 +18,13 @@ if [ ! -d "$npm_dir/node_modules/onnxruntime-node" ] || ! cmp -s tests/export/pa
   cp tests/export/package.json tests/export/package-lock.json "$npm_dir/"
   (cd "$npm_dir" && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error >/dev/null)
 fi
-cd "$build"
-ctest --output-on-failure -j"${RGMT_JOBS:-2}" --timeout 900 "$@"
+(cd "$build" && ctest --output-on-failure -j"${RGMT_JOBS:-2}" --timeout 900 "$@")
+# The fuzz smoke (docs/fuzzing.md): the fuzz targets built with clang, libFuzzer, ASan and
+# UBSan in their own build folder, each fuzzed for a few seconds from its seeds. Skipped when
+# ctest arguments pick tests, or with RGMT_FUZZ_SMOKE=0.
+if [ $# -eq 0 ] && [ "${RGMT_FUZZ_SMOKE:-1}" != 0 ]; then
+  fuzz_build="${RGMT_FUZZ_BUILD_DIR:-build-fuzz}"
+  CC=clang-14 CXX=clang++-14 cmake -S . -B "$fuzz_build" -DCMAKE_BUILD_TYPE=Release -DRGMT_FUZZ=ON >/dev/null
+  cmake --build "$fuzz_build" -j"${RGMT_JOBS:-2}" --target fuzz_targets
+  (cd "$fuzz_build" && ctest --output-on-failure -L fuzz --timeout 300)
+fi

@@ -240,9 +240,10 @@ void CrossChecks(const RunConfig& c, Checker* ck) {
     const int g_out = pol.command_encoder_dims(pol.command_encoder_dims_size() - 1);
     if (a_out != latent) ck->Fail("policy.action_encoder_dims", std::to_string(a_out) + " output", "must equal the state encoder output (" + std::to_string(latent) + ")");
     if (g_out != latent) ck->Fail("policy.command_encoder_dims", std::to_string(g_out) + " output", "must equal the state encoder output (" + std::to_string(latent) + ")");
-    if (latent % pol.history_heads() != 0) ck->Fail("policy.history_heads", std::to_string(pol.history_heads()), "must divide the latent size " + std::to_string(latent));
-    if (latent % pol.cross_attention_heads() != 0) ck->Fail("policy.cross_attention_heads", std::to_string(pol.cross_attention_heads()), "must divide the latent size " + std::to_string(latent));
-    if (pol.use_fsq() && pol.fsq_tokens() * pol.fsq_token_dim() != latent) {
+    // Heads < 1 are refused by their own bound above; no division by them here.
+    if (pol.history_heads() > 0 && latent % pol.history_heads() != 0) ck->Fail("policy.history_heads", std::to_string(pol.history_heads()), "must divide the latent size " + std::to_string(latent));
+    if (pol.cross_attention_heads() > 0 && latent % pol.cross_attention_heads() != 0) ck->Fail("policy.cross_attention_heads", std::to_string(pol.cross_attention_heads()), "must divide the latent size " + std::to_string(latent));
+    if (pol.use_fsq() && int64_t{pol.fsq_tokens()} * pol.fsq_token_dim() != latent) {
       ck->Fail("policy.fsq_token_dim", std::to_string(pol.fsq_token_dim()),
                "times policy.fsq_tokens (" + std::to_string(pol.fsq_tokens()) + ") must equal the latent size " + std::to_string(latent));
     }

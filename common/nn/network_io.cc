@@ -72,6 +72,12 @@ StatusOr<PolicyIo> IoOf(const WeightsFile& file, const std::string& source) {
   for (const IoField& f : kIoFields) {
     const std::optional<int64_t> v = file.GetInt(f.key);
     if (!v) return InvalidArgumentError(source + ": no integer scalar " + f.key);
+    // Generous for any robot, and small enough that PolicyIo's int sizes cannot overflow.
+    constexpr int64_t kMaxIoSize = 16384;
+    if (*v < 1 || *v > kMaxIoSize) {
+      return InvalidArgumentError(source + ": " + f.key + " is " + std::to_string(*v) + ", outside 1.." +
+                                  std::to_string(kMaxIoSize));
+    }
     io.*f.field = static_cast<int>(*v);
   }
   return io;
@@ -149,13 +155,27 @@ Status SavePolicy(const std::string& path, const Policy& actor, const Critic* cr
   return WriteWeightsFile(path, MakeWeightsFile(actor, critic));
 }
 
+StatusOr<std::unique_ptr<Policy>> PolicyFromFile(const WeightsFile& file, const std::string& source) {
+  RGMT_ASSIGN_OR_RETURN(const PolicyIo io, IoOf(file, source));
+  // The network the config and sizes describe must be the one the file holds, checked before
+  // anything of its size is allocated (a damaged file could ask for gigabytes).
+  StatusOr<Index> n = Policy::NumParamsOf(file.config, io);
+  if (!n.ok()) return n.status().WithPrefix(source);
+  const WeightsBlock* actor = file.FindBlock("actor");
+  if (actor == nullptr) return InvalidArgumentError(source + ": no block 'actor'");
+  if (actor->data.size() != *n) {
+    return InvalidArgumentError(source + ": block 'actor' holds " + std::to_string(actor->data.size()) +
+                                " parameters; the file's config and sizes make a network of " + std::to_string(*n));
+  }
+  StatusOr<std::unique_ptr<Policy>> policy = Policy::Create(file.config, io, /*seed=*/0);
+  if (!policy.ok()) return policy.status().WithPrefix(source);
+  RGMT_RETURN_IF_ERROR(LoadNetworks(file, source, policy->get(), nullptr));
+  return policy;
+}
+
 StatusOr<std::unique_ptr<Policy>> LoadPolicy(const std::string& path) {
   RGMT_ASSIGN_OR_RETURN(const WeightsFile file, ReadWeightsFile(path));
-  RGMT_ASSIGN_OR_RETURN(const PolicyIo io, IoOf(file, path));
-  StatusOr<std::unique_ptr<Policy>> policy = Policy::Create(file.config, io, /*seed=*/0);
-  if (!policy.ok()) return policy.status().WithPrefix(path);
-  RGMT_RETURN_IF_ERROR(LoadNetworks(file, path, policy->get(), nullptr));
-  return policy;
+  return PolicyFromFile(file, path);
 }
 
 }  // namespace rgmt::nn

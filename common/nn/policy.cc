@@ -22,7 +22,7 @@ Index MaxWidth(const ParamLayout& layout) {
 }  // namespace
 
 template <typename S>
-PolicyT<S>::PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed)
+PolicyT<S>::PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed, bool allocate)
     : config_(config), io_(io) {
   const Status status = ValidatePolicyConfig(config, io);
   RGMT_CHECK(status.ok()) << status.ToString();
@@ -58,7 +58,14 @@ PolicyT<S>::PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint
   actor_ = Mlp<S>(actor, act, &layout_, "actor");
   log_std_offset_ = layout_.Add("log_std", io.action_dim, 1);
   if (config.empirical_normalization()) norm_ = InputNorm<S>(io.prop_dim + io.action_dim, &layout_, "actor_input_norm");
-  Init(seed);
+  if (allocate) Init(seed);
+}
+
+template <typename S>
+StatusOr<Index> PolicyT<S>::NumParamsOf(config::PolicyConfig config, const PolicyIo& io) {
+  ApplyPolicyDefaults(&config);
+  RGMT_RETURN_IF_ERROR(ValidatePolicyConfig(config, io));
+  return PolicyT<S>(config, io, /*seed=*/0, /*allocate=*/false).num_params();
 }
 
 template <typename S>

@@ -87,10 +87,14 @@ class PolicyT {
 
   // Builds and initialises the actor. `config` must have defaults applied and pass
   // ValidatePolicyConfig(config, io) (CHECK-fails otherwise; use Create for a Status).
-  PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed);
+  PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed)
+      : PolicyT(config, io, seed, /*allocate=*/true) {}
   // Applies the defaults, validates, builds.
   static StatusOr<std::unique_ptr<PolicyT>> Create(config::PolicyConfig config,
                                                    const PolicyIo& io, uint64_t seed);
+  // The parameter count Create would give, from the layout alone (nothing of that size is
+  // allocated): a reader checks a file's sizes against it before building the network.
+  static StatusOr<Index> NumParamsOf(config::PolicyConfig config, const PolicyIo& io);
 
   const config::PolicyConfig& config() const { return config_; }
   const PolicyIo& io() const { return io_; }
@@ -153,6 +157,9 @@ class PolicyT {
   Index tokens_ = 0;   // history tokens: 2H, or H with the unified encoder
   bool unified_ = false;
   bool use_fsq_ = true;
+  // `allocate` false: the layout only (NumParamsOf).
+  PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed, bool allocate);
+
   ParamLayout layout_;
   Mlp<S> fo_, fa_, fg_, actor_;
   LayerNorm<S> ln_o_, ln_a_, ln_g_;

@@ -1,5 +1,6 @@
 #include "common/nn/weights_io.h"
 
+#include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
 
 #include <array>
@@ -322,8 +323,17 @@ StatusOr<WeightsFile> DecodeWeights(std::string_view bytes, const std::string& s
   WeightsFile file;
   std::string config_text;
   RGMT_RETURN_IF_ERROR(r.Str(&config_text, "the config"));
-  if (!google::protobuf::TextFormat::ParseFromString(config_text, &file.config)) {
-    return InvalidArgumentError(source + ": the embedded policy config does not parse");
+  // Errors go into the Status, not to protobuf's log on stderr.
+  struct FirstError : google::protobuf::io::ErrorCollector {
+    std::string text;
+    void AddError(int line, int column, const std::string& message) override {
+      if (text.empty()) text = std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " + message;
+    }
+  } first_error;
+  google::protobuf::TextFormat::Parser parser;
+  parser.RecordErrorsTo(&first_error);
+  if (!parser.ParseFromString(config_text, &file.config)) {
+    return InvalidArgumentError(source + ": the embedded policy config does not parse (" + first_error.text + ")");
   }
   RGMT_RETURN_IF_ERROR(ParseScalars(&r, source, &file));
   uint32_t blocks = 0;

@@ -217,6 +217,23 @@ Status CheckRunControl(const wire::RunControl& c) {
   return OkStatus();
 }
 
+Status CheckMocapFrame(const wire::MocapFrame& f) {
+  if (f.root_pos_size() != 3 || f.root_quat_size() != 4 || f.joint_pos_size() != sim::kNumJoints) {
+    return InvalidArgumentError("a mocap frame needs 3 + 4 + " + N(sim::kNumJoints) + " values, has " +
+                                N(f.root_pos_size()) + " + " + N(f.root_quat_size()) + " + " + N(f.joint_pos_size()));
+  }
+  if (!std::isfinite(f.timestamp_s())) return InvalidArgumentError("timestamp_s is not finite");
+  double norm2 = 0;
+  for (const auto* field : {&f.root_pos(), &f.root_quat(), &f.joint_pos()}) {
+    for (double v : *field) {
+      if (!std::isfinite(v)) return InvalidArgumentError("a pose value is not finite");
+    }
+  }
+  for (double q : f.root_quat()) norm2 += q * q;
+  if (!(norm2 > 1e-12)) return InvalidArgumentError("root_quat has norm 0");
+  return OkStatus();
+}
+
 uint32_t LibraryCrc(const std::vector<motion::ClipRef>& all) {
   std::vector<int32_t> flat;
   for (const motion::ClipRef& c : all) flat.insert(flat.end(), {c.motion, c.clip, c.start_frame, c.num_frames});

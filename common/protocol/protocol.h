@@ -89,6 +89,9 @@ Status CheckSamplingTable(const wire::SamplingTable& table, int library_clips, u
 Status CheckEpisodeReport(const wire::EpisodeReport& report);
 Status CheckHeartbeat(const wire::Heartbeat& heartbeat);
 Status CheckRunControl(const wire::RunControl& control);
+// 3 + 4 + 29 values, all finite; a root quaternion of norm > 0 and a finite timestamp (a NaN
+// would reach the policy and the robot's joint targets).
+Status CheckMocapFrame(const wire::MocapFrame& frame);
 
 // CRC-32 of a library's clip list (motion, clip, start, frames of each), its fingerprint.
 uint32_t LibraryCrc(const std::vector<motion::ClipRef>& all_clips);

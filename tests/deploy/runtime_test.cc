@@ -342,6 +342,39 @@ TEST_F(RuntimeTest, AnActorWithHeartbeatsButNoChunksDoesNotHoldTheSyncBatch) {
   EXPECT_NE(log->find("learner: stopped at update " + std::to_string(kUpdates)), std::string::npos) << *log;
 }
 
+// A run that makes no update (its only actor frozen with SIGSTOP) is reported by the launcher
+// after runtime.stall_warning_s; thawed, it goes on, and Ctrl-C ends it cleanly.
+TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("stall");
+  const std::string launcher_log = dir.File("launcher_stderr.log");
+  std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir", dir.path(), "--quiet",
+                                   "--set", "runtime.stall_warning_s=2"};
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, args), launcher_log));
+  std::optional<store::ActorRow> actor;
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) {
+    actor = ActorRow(db, 0);
+    return LastIteration(db) >= 2 && actor.has_value() && actor->pid > 0;
+  })) << "no progress";
+  ASSERT_EQ(::kill(static_cast<pid_t>(actor->pid), SIGSTOP), 0);
+  const double deadline = Now() + 60;
+  bool warned = false;
+  while (!warned && Now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    StatusOr<std::string> log = ReadFile(launcher_log);
+    warned = log.ok() && log->find("no new update for 2 s") != std::string::npos;
+  }
+  ::kill(static_cast<pid_t>(actor->pid), SIGCONT);
+  EXPECT_TRUE(warned) << "the launcher did not report the stalled run";
+  int64_t at_thaw = 0;
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 1, [&](store::RunDb& db) { return (at_thaw = LastIteration(db)) > 0; }));
+  EXPECT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) { return LastIteration(db) > at_thaw; }))
+      << "the thawed run made no update";
+  ::kill(train.pid(), SIGINT);
+  EXPECT_EQ(train.Wait(120), 0);
+}
+
 // A STOP the run's learner did not send (another run given the same run id and the same
 // runtime.run_nonce, on purpose here) stops the coordinator and the actors; the learner is
 // left with nobody to feed it. The launcher must not wait forever: it stops the learner

@@ -104,6 +104,16 @@ TEST(ConfigTest, CrossFieldRules) {
             std::string::npos);
 }
 
+// Found by fuzzing (tests/fuzz/regressions/config): zero heads were refused by their bound
+// and then divided the latent size (SIGFPE); huge FSQ sizes overflowed their product.
+TEST(ConfigTest, ZeroHeadsAndHugeFsqSizesAreRefusedNotACrash) {
+  EXPECT_NE(Error("policy { history_heads: 0 }").find("policy.history_heads (0) must be >= 1"), std::string::npos);
+  EXPECT_NE(Error("policy { cross_attention_heads: 0 }").find("policy.cross_attention_heads (0) must be >= 1"),
+            std::string::npos);
+  EXPECT_NE(Error("policy { fsq_tokens: 65536 fsq_token_dim: 65536 }").find("policy.fsq_token_dim (65536) times"),
+            std::string::npos);
+}
+
 TEST(ConfigTest, SetOverrides) {
   StatusOr<RunConfig> c = ParseRunConfig("ppo { gamma: 0.9 }", "f",
                                          {"ppo.gamma=0.98", "policy.actor_hidden_dims=[256,128]",

@@ -117,6 +117,33 @@ TEST(WeightsIoTest, AnotherConfigIsRefused) {
             std::string::npos);
 }
 
+// Found by fuzzing (tests/fuzz/regressions/weights): a file whose config or sizes describe a
+// huge network made PolicyFromFile allocate it (25 GB) before comparing it with the file.
+// Now the sizes are bounded and the layout is checked against the actor block first.
+TEST(WeightsIoTest, AFileAskingForAnotherNetworkSizeIsRefusedBeforeAllocating) {
+  Nets nets(3);
+  const WeightsFile file = MakeWeightsFile(nets.actor, &nets.critic);
+  StatusOr<std::unique_ptr<Policy>> ok = PolicyFromFile(file, "x.rgmtw");
+  ASSERT_TRUE(ok.ok()) << Message(ok.status());
+  EXPECT_TRUE(BitEqual((*ok)->params(), nets.actor.params()));
+  StatusOr<Index> n = Policy::NumParamsOf(SmallConfig(), SmallIo());
+  ASSERT_TRUE(n.ok());
+  EXPECT_EQ(*n, nets.actor.num_params());
+
+  WeightsFile huge = file;
+  huge.config.set_actor_hidden_dims(0, 1 << 20);  // ~10^12 parameters
+  const Status s = PolicyFromFile(huge, "x.rgmtw").status();
+  EXPECT_NE(Message(s).find("x.rgmtw: block 'actor' holds " + std::to_string(nets.actor.num_params()) +
+                            " parameters; the file's config and sizes make a network of"),
+            std::string::npos)
+      << Message(s);
+  WeightsFile long_history = file;
+  long_history.SetInt("io.history_length", int64_t{1} << 33);
+  EXPECT_NE(Message(PolicyFromFile(long_history, "x.rgmtw").status())
+                .find("io.history_length is 8589934592, outside 1..16384"),
+            std::string::npos);
+}
+
 TEST(WeightsIoTest, TruncatedCorruptedAndForeignFilesAreRefused) {
   Nets nets(4);
   const std::string bytes = EncodeWeights(MakeWeightsFile(nets.actor, &nets.critic));

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "common/bus/in_memory_bus.h"
 
 namespace rgmt::protocol {
@@ -106,6 +108,30 @@ TEST(ProtocolTest, WeightsAndTablesFitTheReceiver) {
   t.clear_consolidation_clips();
   t.set_probabilities(0, 0.5);
   EXPECT_EQ(CheckSamplingTable(t, 10, 99).message(), "probabilities sum to 1.250000, not 1");
+}
+
+// A live mocap frame reaches the policy and the robot's joint targets: wrong sizes, a NaN
+// anywhere or a zero quaternion are refused.
+TEST(ProtocolTest, MocapFramesMustBeWholeAndFinite) {
+  wire::MocapFrame f;
+  f.set_timestamp_s(1.5);
+  for (int i = 0; i < 3; ++i) f.add_root_pos(0.1);
+  f.add_root_quat(1);
+  for (int i = 0; i < 3; ++i) f.add_root_quat(0);
+  for (int i = 0; i < sim::kNumJoints; ++i) f.add_joint_pos(0.2);
+  EXPECT_TRUE(CheckMocapFrame(f).ok());
+  wire::MocapFrame short_frame = f;
+  short_frame.mutable_joint_pos()->RemoveLast();
+  EXPECT_NE(CheckMocapFrame(short_frame).message().find("has 3 + 4 + 28"), std::string::npos);
+  wire::MocapFrame nan_joint = f;
+  nan_joint.set_joint_pos(7, std::nan(""));
+  EXPECT_NE(CheckMocapFrame(nan_joint).message().find("not finite"), std::string::npos);
+  wire::MocapFrame inf_time = f;
+  inf_time.set_timestamp_s(INFINITY);
+  EXPECT_NE(CheckMocapFrame(inf_time).message().find("timestamp_s"), std::string::npos);
+  wire::MocapFrame zero_quat = f;
+  zero_quat.set_root_quat(0, 0);
+  EXPECT_NE(CheckMocapFrame(zero_quat).message().find("norm 0"), std::string::npos);
 }
 
 TEST(ProtocolTest, PackUnpackRoundTrips) {
