@@ -306,6 +306,40 @@ Status ActorService::Run() {
   wire::EpisodeReport report;
   const bool sync = cfg.runtime().sync();
   const double table_wait_s = cfg.runtime().actor_timeout_s();
+  double round_trip_s = 0;  // sync: chunk published -> next weights, the last time
+  int64_t resent = 0;
+  // Writers made anew: a reader that dropped this actor's writers (a pause or a cut longer
+  // than the DDS lease) may never match or ack the old ones again.
+  auto renew_writers = [&]() -> Status {
+    using bus::QosKind;
+    RGMT_ASSIGN_OR_RETURN(m.chunk_out, bus::TypedPublisher<wire::TrajectoryChunk>::Create(
+                                           *m.bus, protocol::kTrajectoryTopic, QosKind::kStream));
+    RGMT_ASSIGN_OR_RETURN(m.report_out, bus::TypedPublisher<wire::EpisodeReport>::Create(
+                                            *m.bus, protocol::kEpisodeTopic, QosKind::kStream));
+    return OkStatus();
+  };
+  // Publishes the chunk, then the report. Back-pressure: a full learner queue makes Publish
+  // wait; it is retried until there is room, on new writers after runtime.sync_resend_s.
+  // kCancelled when the actor is stopped meanwhile.
+  auto send = [&]() -> Status {
+    auto publish = [&](auto* out, const auto& msg, const char* what) -> Status {
+      double since = protocol::SteadySeconds();
+      for (;;) {
+        const Status s = (*out)->Publish(msg, Seconds(1.0));
+        if (s.ok()) return OkStatus();
+        if (s.code() != StatusCode::kDeadlineExceeded) return InternalError(me + ": publishing " + what + ": " + s.message());
+        if (m.Stopped()) return CancelledError("stopped");
+        if (protocol::SteadySeconds() - since > cfg.runtime().sync_resend_s()) {
+          RGMT_LOG(WARNING) << me << ": " << what << " not taken for " << cfg.runtime().sync_resend_s()
+                            << " s; sending on new writers";
+          RGMT_RETURN_IF_ERROR(renew_writers());
+          since = protocol::SteadySeconds();
+        }
+      }
+    };
+    RGMT_RETURN_IF_ERROR(publish(&m.chunk_out, chunk, "a chunk"));
+    return publish(&m.report_out, report, "episodes");
+  };
   for (;;) {
     if (m.Stopped()) break;
     m.state.store(wire::Heartbeat::COLLECTING);
@@ -319,20 +353,8 @@ Status ActorService::Run() {
     *report.mutable_episodes() = chunk.episodes();
     m.stamper->Stamp(protocol::kEpisodeTopic, report.mutable_header());
 
-    // Back-pressure: a full learner queue makes Publish wait; retry until it has room.
     m.state.store(wire::Heartbeat::WAITING);
-    for (;;) {
-      const Status s = m.chunk_out->Publish(chunk, Seconds(1.0));
-      if (s.ok()) break;
-      if (s.code() != StatusCode::kDeadlineExceeded) return InternalError(me + ": publishing a chunk: " + s.message());
-      if (m.Stopped()) return OkStatus();
-    }
-    for (;;) {
-      const Status s = m.report_out->Publish(report, Seconds(1.0));
-      if (s.ok()) break;
-      if (s.code() != StatusCode::kDeadlineExceeded) return InternalError(me + ": publishing episodes: " + s.message());
-      if (m.Stopped()) return OkStatus();
-    }
+    if (Status s = send(); !s.ok()) return s.code() == StatusCode::kCancelled ? OkStatus() : s;
     m.chunks.fetch_add(1);
     {
       std::lock_guard<std::mutex> lock(m.mu);
@@ -346,12 +368,30 @@ Status ActorService::Run() {
       const int64_t used = weights.version();
       const std::string used_sender = weights.header().sender();
       bool got = false;
+      // New weights are the learner's receipt for the chunk. A chunk (or report) can be lost
+      // without an error: a peer that was paused or cut off longer than its DDS lease drops
+      // this writer, and data sent before it rediscovers it goes nowhere; sync PPO would then
+      // wait forever. So without new weights after runtime.sync_resend_s (or 4 round trips,
+      // if longer), the chunk and the report are sent again; receivers keep one per actor
+      // and version.
+      const double sent_at = protocol::SteadySeconds();
+      double resend_at = sent_at + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
       while (!got) {
         if (m.Stopped()) return OkStatus();
         if (m.weights_in->Take(Seconds(0.05), &next)) {
           got = next.version() != used || next.header().sender() != used_sender;
         }
+        if (!got && protocol::SteadySeconds() > resend_at) {
+          ++resent;
+          RGMT_LOG(WARNING) << me << ": no new weights " << protocol::SteadySeconds() - sent_at
+                            << " s after the chunk of version " << used << "; sending it again on new writers ("
+                            << resent << " resent so far)";
+          RGMT_RETURN_IF_ERROR(renew_writers());
+          if (Status s = send(); !s.ok()) return s.code() == StatusCode::kCancelled ? OkStatus() : s;
+          resend_at = protocol::SteadySeconds() + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+        }
       }
+      round_trip_s = protocol::SteadySeconds() - sent_at;
       weights = next;
       install_weights(weights);
       if (num_bins > 0) {

@@ -91,12 +91,14 @@ struct CoordinatorService::Impl {
     std::string sender;                             // the incarnation these versions are of
     int64_t joined_at = 0;                          // learner version when it (re)started
     int64_t first_version = -1, last_version = -1;  // of its episode reports
+    uint64_t last_report_sequence = 0;               // header sequence of the last report taken
     store::ActorRow row;
     bool dirty = true;
   };
   std::map<int, ActorInfo> actors;
   std::map<int64_t, std::map<int, wire::EpisodeReport>> pending;  // sync: version -> actor -> report
   int64_t through = -1;
+  int64_t duplicate_reports = 0;  // reports an actor sent again (same header sequence), dropped
   int64_t learner_version = 0;  // from the learner's RunControl
   int64_t acquisition_episodes = 0;
   mutable std::mutex mu;
@@ -204,6 +206,7 @@ struct CoordinatorService::Impl {
     a->sender = sender;
     a->joined_at = learner_version;
     a->first_version = a->last_version = -1;
+    a->last_report_sequence = 0;
   }
 
   ActorInfo& Actor(int id) {
@@ -334,6 +337,13 @@ Status CoordinatorService::Run() {
       m.liveness.Seen(r.actor_id(), now);
       Impl::ActorInfo& a = m.Actor(r.actor_id());
       m.NewIncarnation(&a, r.header().sender());
+      if (r.header().sequence() <= a.last_report_sequence) {
+        // Sent again by the actor (the same message: actor_service.cc, sync_resend_s), or
+        // older than one already taken from this incarnation.
+        ++m.duplicate_reports;
+        continue;
+      }
+      a.last_report_sequence = r.header().sequence();
       if (a.first_version < 0) a.first_version = r.policy_version();
       a.last_version = std::max(a.last_version, r.policy_version());
       if (!sync || r.policy_version() <= m.through) {
@@ -373,7 +383,9 @@ Status CoordinatorService::Run() {
     }
   }
   RGMT_RETURN_IF_ERROR(m.WriteActors());
-  RGMT_LOG(INFO) << "coordinator: stopped; " << m.acquisition_episodes << " acquisition episodes folded in";
+  RGMT_LOG(INFO) << "coordinator: stopped; " << m.acquisition_episodes << " acquisition episodes folded in"
+                 << (m.duplicate_reports > 0 ? ", " + std::to_string(m.duplicate_reports) + " reports sent twice dropped"
+                                             : std::string());
   return OkStatus();
 }
 

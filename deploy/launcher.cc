@@ -31,11 +31,17 @@ using Clock = std::chrono::steady_clock;
 struct Child {
   std::string name;      // "learner", "coordinator", "actor 3"
   std::string log_path;
+  std::string path;      // what was exec'd, and its arguments (to start it again)
+  std::vector<std::string> args;
   pid_t pid = -1;
   bool running = false;
   bool is_actor = false;
   int status = 0;        // waitpid status once exited
+  int restarts = 0;      // times started again after dying
+  double restart_at = -1;  // steady seconds of a pending restart, or -1
 };
+
+double SteadyNow() { return std::chrono::duration<double>(Clock::now().time_since_epoch()).count(); }
 
 std::string Describe(int status) {
   if (WIFEXITED(status)) return "exit " + std::to_string(WEXITSTATUS(status));
@@ -176,6 +182,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
     mpirun.front() = found;
   }
   std::vector<Child> children;
+  std::vector<pid_t> all_pids;  // every process started, restarts included (shm cleanup)
   pid_t pgid = 0;
   // `wrapper` (mpirun ...) runs the binary when given.
   auto start = [&](const std::string& name, const std::string& exe, std::vector<std::string> args, bool is_actor,
@@ -194,7 +201,19 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
     RGMT_ASSIGN_OR_RETURN(c.pid, Spawn(path, args, c.log_path, pgid));
     if (pgid == 0) pgid = c.pid;
     c.running = true;
+    c.path = path;
+    c.args = args;
+    all_pids.push_back(c.pid);
     children.push_back(c);
+    return OkStatus();
+  };
+  // Starts a dead child again with `args` (its own when empty).
+  auto respawn = [&](Child& c, const std::vector<std::string>& args) -> Status {
+    RGMT_ASSIGN_OR_RETURN(c.pid, Spawn(c.path, args.empty() ? c.args : args, c.log_path, pgid));
+    c.running = true;
+    c.restart_at = -1;
+    ++c.restarts;
+    all_pids.push_back(c.pid);
     return OkStatus();
   };
   auto signal_all = [&](int sig, bool actors_and_coordinator_only) {
@@ -221,6 +240,15 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
     }
     return false;
   };
+  auto any_pending = [&]() {
+    for (const Child& c : children) {
+      if (c.restart_at >= 0) return true;
+    }
+    return false;
+  };
+  auto cancel_restarts = [&]() {
+    for (Child& c : children) c.restart_at = -1;
+  };
   // Waits up to `seconds` for every child to exit; then `sig` to those left.
   auto wait_all = [&](double seconds, int sig) {
     const auto deadline = Clock::now() + std::chrono::duration<double>(seconds);
@@ -238,6 +266,19 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   if (options.resume) largs.push_back("--resume");
   if (options.inspect_update >= 0) largs.insert(largs.end(), {"--inspect-update", std::to_string(options.inspect_update)});
   if (started.ok()) started = start("learner", "rgmt-learner", largs, false, "learner", mpirun);
+  // A restarted learner continues from its last checkpoint (or starts as the first did when
+  // it had none) up to the run's target.
+  std::vector<std::string> learner_restart;
+  if (started.ok()) {
+    learner_restart = children.back().args;
+    std::vector<std::string> rest = {"--config", cfg_path, "--run-dir", dir, "--quiet", "--resume", "--until",
+                                     std::to_string(target)};
+    if (!options.from_checkpoint.empty()) rest.insert(rest.end(), {"--from", options.from_checkpoint});
+    // The wrapper's own arguments (mpirun ...) stay; the learner's are replaced.
+    const size_t own = learner_restart.size() - (largs.size() + 2);
+    learner_restart.resize(own);
+    learner_restart.insert(learner_restart.end(), rest.begin(), rest.end());
+  }
   for (int a = 0; started.ok() && a < num_actors; ++a) {
     started = start("actor " + std::to_string(a), "rgmt-actor", {"--actor-id", std::to_string(a)}, true,
                     "actor_" + std::to_string(a));
@@ -285,6 +326,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
       l = "starting";
     }
     l += " | actors " + std::to_string(alive) + "/" + std::to_string(num_actors) + " alive";
+    if (result.restarts > 0) l += " | restarts " + std::to_string(result.restarts);
     const int64_t now_it = last->has_value() ? (**last).iteration : 0;
     if (options.progress && (l != line || final) && (now_it != shown_iteration || final || line.empty())) {
       options.progress(l, final);
@@ -307,15 +349,37 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
     }
     return false;
   };
-  while (any_running()) {
+  const config::RuntimeConfig& rt = cfg.runtime();
+  // A dead child is started again unless the run is stopping, it failed on bad input (exit
+  // 2) or it used up runtime.max_restarts; true when a restart was scheduled.
+  auto schedule_restart = [&](Child& c) {
+    const bool bad_input = WIFEXITED(c.status) && WEXITSTATUS(c.status) == 2;
+    if (stopping || bad_input || c.restarts >= rt.max_restarts()) return false;
+    const double delay = std::min(60.0, rt.restart_backoff_s() * std::pow(2.0, c.restarts));
+    c.restart_at = SteadyNow() + delay;
+    RGMT_LOG(WARNING) << c.name << " died (" << Describe(c.status) << "); starting it again in " << Fmt("%.1f", delay)
+                      << " s (restart " << c.restarts + 1 << " of " << rt.max_restarts() << "; runtime.max_restarts)"
+                      << (c.name == "learner" ? " with --resume from its last checkpoint" : "") << "; see "
+                      << c.log_path;
+    return true;
+  };
+  auto note_failure = [&](const Child& c, bool with_tail) {
+    failed = true;
+    if (first_failure.empty()) {
+      first_failure = "rgmt-" + c.name + " " + Describe(c.status) + "; " + c.log_path +
+                      (with_tail ? ":\n" + Tail(c.log_path, 6) : std::string());
+    }
+  };
+  while (any_running() || any_pending()) {
     const double now_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
     if (coordinator_gone_at >= 0 && !stopping && learner_running() &&
-        now_s - coordinator_gone_at > cfg.runtime().orphaned_learner_timeout_s()) {
+        now_s - coordinator_gone_at > rt.orphaned_learner_timeout_s()) {
       stopping = true;
       failed = true;
-      first_failure = "the coordinator stopped " + Fmt("%.0f", cfg.runtime().orphaned_learner_timeout_s()) +
+      cancel_restarts();
+      first_failure = "the coordinator stopped " + Fmt("%.0f", rt.orphaned_learner_timeout_s()) +
                       " s ago but the learner did not end the run: a STOP on this run's control topic came from "
-                      "elsewhere (another run with bus id '" + bus::BusRunId(cfg.runtime(), cfg.run_id()) +
+                      "elsewhere (another run with bus id '" + bus::BusRunId(rt, cfg.run_id()) +
                       "' on this bus: was runtime.run_nonce given to two runs?); stopped the learner";
       RGMT_LOG(ERROR) << first_failure;
       for (const Child& c : children) {
@@ -324,47 +388,73 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
     }
     if (!stopping && options.stop != nullptr && options.stop->load()) {
       stopping = true;
-      RGMT_LOG(INFO) << "stopping: the learner checkpoints and ends the run";
-      for (const Child& c : children) {
-        if (c.running && c.name == "learner") ::kill(c.pid, SIGTERM);
+      cancel_restarts();
+      if (learner_running()) {
+        RGMT_LOG(INFO) << "stopping: the learner checkpoints and ends the run";
+        for (const Child& c : children) {
+          if (c.running && c.name == "learner") ::kill(c.pid, SIGTERM);
+        }
+      } else {
+        RGMT_LOG(INFO) << "stopping (the learner is down: its last checkpoint stands)";
+        signal_all(SIGTERM, false);
       }
     }
     for (Child* c : reap()) {
       if (c->name == "learner") {
-        if (!Clean(c->status)) {
-          failed = true;
-          const bool bad_input = WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2;
-          if (first_failure.empty()) {
-            first_failure = "rgmt-learner " + Describe(c->status) + "; " + c->log_path + ":\n" + Tail(c->log_path, 6);
-          }
-          if (bad_input && result.last_iteration == 0) result.exit_code = 2;
+        if (Clean(c->status)) {
+          // Done: the others follow its STOP; then they are told.
+          stopping = true;
+          cancel_restarts();
+          wait_all(15, SIGTERM);
+          wait_all(5, SIGKILL);
+        } else if (!schedule_restart(*c)) {
+          note_failure(*c, true);
+          if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2 && result.last_iteration == 0) result.exit_code = 2;
+          stopping = true;
+          cancel_restarts();
           signal_all(SIGTERM, false);
+          wait_all(15, SIGTERM);
+          wait_all(5, SIGKILL);
+        } else {
+          ++result.restarts;
         }
-        // Done (or dead): the others follow its STOP; then they are told.
-        wait_all(15, SIGTERM);
-        wait_all(5, SIGKILL);
       } else if (c->is_actor) {
-        if (!Clean(c->status)) {
-          ++result.actors_died;
-          failed = true;
+        if (Clean(c->status)) continue;
+        ++result.actors_died;
+        if (schedule_restart(*c)) {
+          ++result.restarts;
+        } else if (!stopping) {
+          note_failure(*c, false);
           RGMT_LOG(WARNING) << c->name << " died (" << Describe(c->status) << "); the run goes on without it; see "
                             << c->log_path;
-          if (first_failure.empty()) first_failure = "rgmt-" + c->name + " " + Describe(c->status) + "; see " + c->log_path;
         }
       } else if (Clean(c->status)) {
         if (learner_running()) coordinator_gone_at = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-      } else {
+      } else if (schedule_restart(*c)) {
+        ++result.restarts;
+      } else if (!stopping || !learner_running()) {
         // The coordinator exits cleanly after the learner's STOP (possibly a moment before the
-        // learner itself is gone); any other end stops the run.
-        failed = true;
+        // learner itself is gone); any other end it cannot recover from stops the run.
+        note_failure(*c, true);
         if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2 && result.last_iteration == 0) result.exit_code = 2;
-        if (first_failure.empty()) {
-          first_failure = "rgmt-coordinator " + Describe(c->status) + "; " + c->log_path + ":\n" + Tail(c->log_path, 6);
-        }
+        stopping = true;
+        cancel_restarts();
         signal_all(SIGTERM, false);
         wait_all(60, SIGKILL);
         wait_all(5, SIGKILL);
       }
+    }
+    // Pending restarts that are due.
+    for (Child& c : children) {
+      if (c.restart_at < 0 || SteadyNow() < c.restart_at || stopping) continue;
+      const Status s = respawn(c, c.name == "learner" ? learner_restart : std::vector<std::string>{});
+      if (!s.ok()) {
+        c.restart_at = -1;
+        note_failure(c, false);
+        RGMT_LOG(ERROR) << "could not start " << c.name << " again: " << s.message();
+        continue;
+      }
+      RGMT_LOG(INFO) << "started " << c.name << " again (pid " << c.pid << ", restart " << c.restarts << ")";
     }
     refresh(false);
     // No new update for runtime.stall_warning_s: say so (once per period), with who is alive.
@@ -382,10 +472,8 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   refresh(true);
 
   // Shared-memory files our children left (a killed child leaves its segments behind).
-  std::vector<pid_t> pids;
-  for (const Child& c : children) pids.push_back(c.pid);
   bus::ShmCleanupOptions so;
-  so.only_pids = pids;
+  so.only_pids = all_pids;
   so.min_age_s = 0;
   if (auto r = bus::RemoveLeftoverShmFiles(so); r.ok() && !r->removed.empty()) {
     RGMT_LOG(INFO) << "removed " << r->removed.size() << " shared-memory files of this run's processes";

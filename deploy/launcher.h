@@ -5,10 +5,15 @@
 //
 // Lifetime: the learner ends the run (it publishes STOP; the others exit by themselves). A
 // stop request (Ctrl-C) sends SIGTERM to the learner first, which checkpoints and ends the
-// run. A learner or coordinator that dies stops everything; an actor that dies is reported
-// and the run goes on with the others (the coordinator marks it lost), but the launcher's
-// exit code is then 1. Children are in their own process group, get SIGTERM if the launcher
-// dies (PR_SET_PDEATHSIG), and the shared-memory files they leave are removed at the end.
+// run. Supervision: a process that dies (a signal, or an exit other than 0 and 2) is started
+// again after runtime.restart_backoff_s x 2^k, up to runtime.max_restarts times each: an
+// actor with its id, the learner with --resume from its last checkpoint up to the run's
+// target, the coordinator from run.db; each restart is logged and counted in the progress
+// line. A run that completes after restarts exits 0. A learner or coordinator that cannot be
+// restarted stops everything (exit 1; 2 for bad input at start-up); an actor that cannot is
+// reported and the run goes on with the others (the coordinator marks it lost), exit 1.
+// Children are in their own process group, get SIGTERM if the launcher dies
+// (PR_SET_PDEATHSIG), and the shared-memory files they leave are removed at the end.
 //
 // Identity: unless runtime.run_nonce is set, the launcher draws one for the run, so its bus
 // topics ("rgmt/<run_id>.<nonce>/...") are its own: two runs of one config never meet. A
@@ -46,6 +51,7 @@ struct LaunchResult {
   int exit_code = 0;            // 0 done; 1 a process died or failed; 2 bad input at start-up
   int64_t last_iteration = 0;   // from run.db
   int actors_died = 0;
+  int restarts = 0;             // processes started again after dying
   std::string message;          // what went wrong, for stderr
 };
 

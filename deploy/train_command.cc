@@ -104,6 +104,9 @@ int TrainMain(const std::vector<std::string>& args) {
       std::cerr << "rgmt train: " << r.message << "\n";
       return r.exit_code;
     }
+    if (r.restarts > 0) {
+      std::cout << "recovered from " << r.restarts << " process restart(s) (see " << o.run_dir << "/logs)\n";
+    }
     std::cout << "run folder: " << o.run_dir << "\n";
     return kExitOk;
   }

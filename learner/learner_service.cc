@@ -319,7 +319,9 @@ Status LearnerService::Run() {
   } else if (m.options.resume) {
     RGMT_LOG(INFO) << "learner: no checkpoint in " << dir << ": starting fresh";
   }
-  m.target = m.options.iterations >= 0 ? learner.version() + m.options.iterations : cfg.ppo().max_iterations();
+  m.target = m.options.until >= 0        ? m.options.until
+             : m.options.iterations >= 0 ? learner.version() + m.options.iterations
+                                         : cfg.ppo().max_iterations();
   if (ranks != nullptr) {
     ranks->SendInit(lo, learner);
     RGMT_LOG(INFO) << "learner: " << ranks->size() << " MPI ranks share each update's gradient slots";

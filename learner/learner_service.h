@@ -35,6 +35,7 @@ struct LearnerServiceOptions {
   config::RunConfig config;     // the run (validated)
   std::string run_dir;          // created if missing
   int64_t iterations = -1;      // updates to run now; -1 = up to ppo.max_iterations
+  int64_t until = -1;           // >= 0: run up to this update (wins over iterations)
   std::string from_checkpoint;  // Stage II: pi_base (a Stage I checkpoint)
   bool resume = false;          // continue from run_dir/checkpoints/latest.rgmtw if present
   int64_t inspect_update = -1;  // write update N's internals to run_dir/inspect_N.json

@@ -27,7 +27,7 @@ int main(int argc, char** argv) {
     }
   }
   std::string run_dir, from;
-  int64_t iterations = -1, inspect = -1;
+  int64_t iterations = -1, until = -1, inspect = -1;
   bool resume = false, quiet = false;
   double ingest_seconds = 0;
   rgmt::FlagParser flags("rgmt-learner --config FILE --run-dir RUN [--from CKPT] [--resume] [--set path=value]...",
@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   flags.AddString("run-dir", &run_dir, "run folder (default runs/<run_id>)");
   flags.AddString("from", &from, "Stage II: the Stage I checkpoint pi_base");
   flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
+  flags.AddInt("until", &until, "run up to update N (absolute; wins over --iterations): a supervisor's restart");
   flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw when it exists");
   flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
   flags.AddBool("quiet", &quiet, "no progress lines");
@@ -52,6 +53,7 @@ int main(int argc, char** argv) {
         o.config = cfg;
         o.run_dir = run_dir.empty() ? "runs/" + cfg.run_id() : run_dir;
         o.iterations = iterations;
+        o.until = until;
         o.from_checkpoint = from;
         o.resume = resume;
         o.inspect_update = inspect;

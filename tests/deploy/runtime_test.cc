@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cctype>
+#include <cstdio>
 #include <chrono>
 #include <filesystem>
 #include <functional>
@@ -101,6 +103,27 @@ void ExpectSameLatestActor(const testing::TempDir& a_dir, const testing::TempDir
   ASSERT_GT(a.size(), 0);
   ASSERT_EQ(a.size(), b.size());
   EXPECT_EQ((a - b).cwiseAbs().maxCoeff(), 0.0f) << what << ": the weights differ";
+}
+
+// The processes whose parent is `parent`, with the basename of their argv[0].
+std::vector<std::pair<pid_t, std::string>> ChildrenOf(pid_t parent) {
+  std::vector<std::pair<pid_t, std::string>> out;
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename().string();
+    if (name.empty() || !std::isdigit(static_cast<unsigned char>(name[0]))) continue;
+    StatusOr<std::string> stat = ReadFile(e.path().string() + "/stat");
+    if (!stat.ok()) continue;
+    const size_t close = stat->rfind(')');
+    if (close == std::string::npos) continue;
+    int ppid = -1;
+    char state = 0;
+    if (std::sscanf(stat->c_str() + close + 1, " %c %d", &state, &ppid) != 2 || ppid != parent || state == 'Z') continue;
+    StatusOr<std::string> cmdline = ReadFile(e.path().string() + "/cmdline");
+    if (!cmdline.ok() || cmdline->empty()) continue;
+    const std::string argv0 = cmdline->substr(0, cmdline->find('\0'));
+    out.emplace_back(static_cast<pid_t>(std::stoi(name)), std::filesystem::path(argv0).filename().string());
+  }
+  return out;
 }
 
 class RuntimeTest : public ::testing::Test {
@@ -343,13 +366,15 @@ TEST_F(RuntimeTest, AnActorWithHeartbeatsButNoChunksDoesNotHoldTheSyncBatch) {
 }
 
 // A run that makes no update (its only actor frozen with SIGSTOP) is reported by the launcher
-// after runtime.stall_warning_s; thawed, it goes on, and Ctrl-C ends it cleanly.
+// after runtime.stall_warning_s; thawed, it goes on (a frozen peer outlives its DDS lease,
+// and what it sends right after it thaws can be lost: the actor sends its chunk again after
+// runtime.sync_resend_s without new weights), and Ctrl-C ends it cleanly.
 TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("stall");
   const std::string launcher_log = dir.File("launcher_stderr.log");
   std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir", dir.path(), "--quiet",
-                                   "--set", "runtime.stall_warning_s=2"};
+                                   "--set", "runtime.stall_warning_s=2", "--set", "runtime.sync_resend_s=2"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args), launcher_log));
   std::optional<store::ActorRow> actor;
@@ -370,9 +395,94 @@ TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
   int64_t at_thaw = 0;
   ASSERT_TRUE(WaitForDb(dir.File("run.db"), 1, [&](store::RunDb& db) { return (at_thaw = LastIteration(db)) > 0; }));
   EXPECT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) { return LastIteration(db) > at_thaw; }))
-      << "the thawed run made no update";
+      << "the thawed run made no update; learner: " << ReadFile(dir.File("logs/learner.log")).value()
+      << "\nactor: " << ReadFile(dir.File("logs/actor_0.log")).value()
+      << "\ncoordinator: " << ReadFile(dir.File("logs/coordinator.log")).value();
   ::kill(train.pid(), SIGINT);
   EXPECT_EQ(train.Wait(120), 0);
+  // Whether the thawed actor's first chunk was lost this time (and sent again).
+  StatusOr<std::string> actor_log = ReadFile(dir.File("logs/actor_0.log"));
+  if (actor_log.ok() && actor_log->find("new writers") != std::string::npos) {
+    std::cerr << "stall: the actor sent its chunk again after the thaw\n";
+  }
+}
+
+// Chaos at small scale: while `rgmt train` runs N updates, SIGKILL hits an actor, the
+// learner, the coordinator, an actor, the learner and the coordinator again, each once the run
+// has made progress since the last. The launcher restarts each (the learner with --resume):
+// the run reaches N updates and exits 0; every update 1..N is in run.db, which passes
+// PRAGMA integrity_check; every checkpoint loads and the last is update N; no process of the
+// run is left, nor a shared-memory pool of one. (tests/bench/chaos_bench.sh runs it longer,
+// at random.)
+TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdates) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("chaos");
+  constexpr int kUpdates = 40;
+  const std::string db_path = dir.File("run.db");
+  std::vector<std::string> args = {"--actors", "2", "--iterations", std::to_string(kUpdates), "--run-dir", dir.path(),
+                                   "--quiet", "--set", "runtime.max_restarts=10", "--set",
+                                   "runtime.restart_backoff_s=0.2"};
+  ChildProcess train;
+  const std::string launcher_log = dir.File("launcher_stderr.log");
+  ASSERT_TRUE(train.Start(Command("rgmt", run, args), launcher_log));
+  auto launcher_says = [&] {
+    StatusOr<std::string> text = ReadFile(launcher_log);
+    return text.ok() ? *text : std::string();
+  };
+  const std::vector<std::string> victims = {"rgmt-actor", "rgmt-learner", "rgmt-coordinator",
+                                            "rgmt-actor", "rgmt-learner", "rgmt-coordinator"};
+  std::vector<pid_t> seen;
+  int64_t last = 0;
+  for (size_t k = 0; k < victims.size(); ++k) {
+    const int64_t after = last + 3;
+    ASSERT_TRUE(WaitForDb(db_path, 180, [&](store::RunDb& db) { return (last = LastIteration(db)) >= after; }))
+        << "no progress after kill " << k << "; " << launcher_says();
+    pid_t victim = -1;
+    for (const auto& [pid, name] : ChildrenOf(train.pid())) {
+      seen.push_back(pid);
+      if (name == victims[k] && victim < 0) victim = pid;
+    }
+    ASSERT_GT(victim, 0) << "no " << victims[k] << " to kill";
+    ASSERT_EQ(::kill(victim, SIGKILL), 0);
+    const double killed_at = Now();
+    std::cerr << "chaos: killed " << victims[k] << " (pid " << victim << ") at update " << last << "\n";
+    const int64_t at_kill = last;
+    ASSERT_TRUE(WaitForDb(db_path, 180, [&](store::RunDb& db) { return LastIteration(db) > at_kill; }))
+        << "the run did not recover from killing " << victims[k];
+    std::cerr << "chaos: update " << at_kill + 1 << " came " << Now() - killed_at << " s after the kill\n";
+  }
+  ASSERT_EQ(train.Wait(300), 0) << launcher_says();
+  StatusOr<std::string> log = ReadFile(launcher_log);
+  ASSERT_TRUE(log.ok());
+  EXPECT_NE(log->find("learner died (killed by"), std::string::npos) << *log;
+  EXPECT_NE(log->find("starting it again"), std::string::npos) << *log;
+
+  auto db = store::RunDb::Open(db_path, store::Mode::kReadOnly).value();
+  const std::vector<store::IterationRow> its = db->ListIterations().value();
+  ASSERT_EQ(its.size(), static_cast<size_t>(kUpdates)) << "updates missing from run.db";
+  for (int i = 0; i < kUpdates; ++i) EXPECT_EQ(its[i].iteration, i + 1);
+  const StatusOr<store::Table> check = db->Query("PRAGMA integrity_check");
+  ASSERT_TRUE(check.ok()) << check.status().message();
+  ASSERT_EQ(check->rows.size(), 1u);
+  EXPECT_EQ(check->rows[0][0], "ok");
+  int checkpoints = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.File("checkpoints"))) {
+    StatusOr<nn::WeightsFile> f = nn::ReadWeightsFile(e.path().string());
+    EXPECT_TRUE(f.ok()) << e.path() << ": " << f.status().message();
+    ++checkpoints;
+  }
+  EXPECT_GE(checkpoints, kUpdates / 2);
+  const nn::WeightsFile latest = nn::ReadWeightsFile(dir.File("checkpoints/latest.rgmtw")).value();
+  EXPECT_EQ(latest.GetInt("learner.version").value_or(-1), kUpdates);
+  for (pid_t pid : seen) EXPECT_NE(::kill(pid, 0), 0) << "pid " << pid << " of the run outlived it";
+  bus::ShmCleanupOptions leftover;
+  leftover.only_pids = seen;
+  leftover.min_age_s = 0;
+  leftover.dry_run = true;
+  leftover.name_prefix = "fast_datasharing_";
+  StatusOr<bus::ShmCleanupReport> r = bus::RemoveLeftoverShmFiles(leftover);
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(r->removed.empty()) << r->removed.size() << " shared-memory pools of the run left, e.g. " << r->removed[0];
 }
 
 // A STOP the run's learner did not send (another run given the same run id and the same
