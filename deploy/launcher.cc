@@ -353,8 +353,9 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   // A dead child is started again unless the run is stopping, it failed on bad input (exit
   // 2) or it used up runtime.max_restarts; true when a restart was scheduled.
   auto schedule_restart = [&](Child& c) {
-    const bool bad_input = WIFEXITED(c.status) && WEXITSTATUS(c.status) == 2;
-    if (stopping || bad_input || c.restarts >= rt.max_restarts()) return false;
+    // Exit 2 (bad input) and 3 (a full disk) would fail again.
+    const bool final = WIFEXITED(c.status) && (WEXITSTATUS(c.status) == 2 || WEXITSTATUS(c.status) == 3);
+    if (stopping || final || c.restarts >= rt.max_restarts()) return false;
     const double delay = std::min(60.0, rt.restart_backoff_s() * std::pow(2.0, c.restarts));
     c.restart_at = SteadyNow() + delay;
     RGMT_LOG(WARNING) << c.name << " died (" << Describe(c.status) << "); starting it again in " << Fmt("%.1f", delay)
@@ -410,6 +411,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
         } else if (!schedule_restart(*c)) {
           note_failure(*c, true);
           if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2 && result.last_iteration == 0) result.exit_code = 2;
+          if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 3) result.exit_code = 3;
           stopping = true;
           cancel_restarts();
           signal_all(SIGTERM, false);

@@ -9,7 +9,8 @@
 // again after runtime.restart_backoff_s x 2^k, up to runtime.max_restarts times each: an
 // actor with its id, the learner with --resume from its last checkpoint up to the run's
 // target, the coordinator from run.db; each restart is logged and counted in the progress
-// line. A run that completes after restarts exits 0. A learner or coordinator that cannot be
+// line. Exits 2 (bad input) and 3 (a full disk: the learner stopped the run, its last
+// checkpoint and run.db intact) are not retried. A run that completes after restarts exits 0. A learner or coordinator that cannot be
 // restarted stops everything (exit 1; 2 for bad input at start-up); an actor that cannot is
 // reported and the run goes on with the others (the coordinator marks it lost), exit 1.
 // Children are in their own process group, get SIGTERM if the launcher dies
@@ -48,7 +49,7 @@ struct LaunchOptions {
 };
 
 struct LaunchResult {
-  int exit_code = 0;            // 0 done; 1 a process died or failed; 2 bad input at start-up
+  int exit_code = 0;            // 0 done; 1 a process died or failed; 2 bad input at start-up; 3 disk full
   int64_t last_iteration = 0;   // from run.db
   int actors_died = 0;
   int restarts = 0;             // processes started again after dying

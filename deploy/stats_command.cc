@@ -117,7 +117,7 @@ int StatsMain(const std::vector<std::string>& args) {
   else if (what[0] == "iterations") table = IterationsTable(db->get(), from, limit);
   if (!table.ok()) {
     std::cerr << "rgmt stats: " << table.status().message() << "\n";
-    return table.status().code() == StatusCode::kInvalidArgument ? kExitBadInput : kExitFailure;
+    return ExitCodeFor(table.status());  // 2 for a damaged database (kDataLoss), as for bad input
   }
   std::cout << store::FormatTable(*table, *fmt);
   return kExitOk;

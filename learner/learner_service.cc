@@ -361,10 +361,29 @@ Status LearnerService::Run() {
     p.mpjpe = sum.mpjpe_mm;
     return p;
   };
+  int64_t last_checkpoint = std::filesystem::exists(latest) ? learner.version() : -1;
   auto write_checkpoint = [&]() -> Status {
     const nn::WeightsFile ckpt = learner.Checkpoint();
-    RGMT_RETURN_IF_ERROR(nn::WriteWeightsFile(CheckpointPath(dir, learner.version()), ckpt));
-    return nn::WriteWeightsFile(latest, ckpt);
+    Status s = nn::WriteWeightsFile(CheckpointPath(dir, learner.version()), ckpt);
+    if (s.ok()) s = nn::WriteWeightsFile(latest, ckpt);
+    if (!s.ok()) {
+      return Status(s.code(), "the checkpoint of update " + std::to_string(learner.version()) +
+                                  " was not written (" +
+                                  (last_checkpoint >= 0 ? "latest.rgmtw is still update " + std::to_string(last_checkpoint)
+                                                        : std::string("there is no earlier one")) +
+                                  "): " + s.message());
+    }
+    last_checkpoint = learner.version();
+    return OkStatus();
+  };
+  // A write that failed (a full disk): the run is told to stop, so the actors and the
+  // coordinator end cleanly; the error names what was kept.
+  auto stop_on = [&](Status s) -> Status {
+    if (s.ok()) return s;
+    RGMT_LOG(ERROR) << "learner: " << s.message() << "; ending the run";
+    (void)m.PublishControl(wire::RunControl::STOP);
+    (void)m.control_out->raw().Flush(Seconds(2));
+    return s;
   };
 
   RGMT_LOG(INFO) << "learner: " << config::Variant_Name(cfg.variant()) << ", " << learner.policy().num_params()
@@ -552,7 +571,9 @@ Status LearnerService::Run() {
       row.specialist_success = spec.success;
       row.specialist_mpjpe = spec.mpjpe;
     }
-    RGMT_RETURN_IF_ERROR(m.db->UpsertIteration(row));
+    if (Status w = m.db->UpsertIteration(row); !w.ok()) {
+      return stop_on(Status(w.code(), "run.db: update " + std::to_string(st.update) + " not recorded: " + w.message()));
+    }
 
     if (m.options.progress) {
       m.options.progress("update " + std::to_string(st.update) + "/" + std::to_string(m.target) + " | " +
@@ -563,9 +584,9 @@ Status LearnerService::Run() {
                          Fmt("%.3f", st.action_std) + " | actors " +
                          std::to_string(batch.size()));
     }
-    if (st.update % cfg.runtime().checkpoint_every() == 0) RGMT_RETURN_IF_ERROR(write_checkpoint());
+    if (st.update % cfg.runtime().checkpoint_every() == 0) RGMT_RETURN_IF_ERROR(stop_on(write_checkpoint()));
   }
-  RGMT_RETURN_IF_ERROR(write_checkpoint());
+  RGMT_RETURN_IF_ERROR(stop_on(write_checkpoint()));
   RGMT_RETURN_IF_ERROR(m.PublishControl(wire::RunControl::STOP));
   (void)m.control_out->raw().Flush(Seconds(2));
   RGMT_LOG(INFO) << "learner: stopped at update " << learner.version();

@@ -38,12 +38,15 @@ int ExitCodeFor(const Status& s) {
     case StatusCode::kFailedPrecondition:
     case StatusCode::kDataLoss:
       return 2;
+    case StatusCode::kResourceExhausted:
+      return 3;
     default:
       return 1;
   }
 }
 
 int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flags, const ProcessBody& body) {
+  std::signal(SIGXFSZ, SIG_IGN);  // a file size limit: the write fails (kResourceExhausted)
   std::string config_path;
   std::vector<std::string> sets;
   flags.AddString("config", &config_path, "run config (text format); default: the embedded defaults");

@@ -1,7 +1,8 @@
 // The shared front of the run's process mains (rgmt-actor, rgmt-learner, rgmt-coordinator):
 // --config FILE and --set path=value (plus the process's own flags), RGMT_* environment
 // overrides for cluster scripts, the bus of the run, SIGINT / SIGTERM as a stop request,
-// and exit codes: 0 done, 1 runtime failure, 2 bad input (config, flags, files).
+// and exit codes: 0 done, 1 runtime failure, 2 bad input (config, flags, files), 3 a full
+// disk. SIGXFSZ is ignored: a file size limit is a write error (kResourceExhausted), not a kill.
 //
 // Environment (applied before --set, so flags win): RGMT_RUN_ID -> run_id,
 // RGMT_TRANSPORT -> runtime.transport (SHM | UDP), RGMT_DISCOVERY_SERVER ->
@@ -25,7 +26,8 @@ namespace rgmt::protocol {
 // --set overrides from the RGMT_* variables above that are set.
 std::vector<std::string> EnvironmentOverrides();
 
-// 2 for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss), else 1.
+// 2 for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss), 3 for a
+// full disk (kResourceExhausted: a supervisor does not retry it), else 1.
 int ExitCodeFor(const Status& status);
 
 using ProcessBody = std::function<Status(const config::RunConfig& config, bus::Bus* bus,

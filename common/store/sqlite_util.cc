@@ -21,6 +21,8 @@ StatusCode CodeFor(int rc) {
       return StatusCode::kInvalidArgument;
     case SQLITE_CANTOPEN:
       return StatusCode::kNotFound;
+    case SQLITE_FULL:
+      return StatusCode::kResourceExhausted;
     default:
       return StatusCode::kInternal;
   }

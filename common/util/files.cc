@@ -26,13 +26,24 @@ StatusOr<std::string> ReadFile(const std::string& path) {
   return buf.str();
 }
 
+namespace {
+// A write error: kResourceExhausted when the disk (or the file size limit) is full.
+Status WriteError(const std::string& what, int err) {
+  const std::string m = what + std::strerror(err);
+  return err == ENOSPC || err == EDQUOT || err == EFBIG ? ResourceExhaustedError(m) : InternalError(m);
+}
+}  // namespace
+
 Status WriteFileAtomic(const std::string& path, std::string_view bytes) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::random_device rd;
-  const std::string tmp =
-      (dir / ("." + target.filename().string() + ".tmp" + std::to_string(rd() % 1000000))).string();
+  std::string tmp_name = ".";  // appended piecewise: GCC 12 warns (-Wrestrict) on "." + ...
+  tmp_name += target.filename().string();
+  tmp_name += ".tmp";
+  tmp_name += std::to_string(rd() % 1000000);
+  const std::string tmp = (dir / tmp_name).string();
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) return InternalError(path + ": cannot create temp file: " + std::strerror(errno));
   size_t done = 0;
@@ -40,17 +51,17 @@ Status WriteFileAtomic(const std::string& path, std::string_view bytes) {
     const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      const std::string err = std::strerror(errno);
+      const int err = errno;
       ::close(fd);
       ::unlink(tmp.c_str());
-      return InternalError(path + ": write failed: " + err);
+      return WriteError(path + ": write failed (the file is as it was): ", err);
     }
     done += static_cast<size_t>(n);
   }
   if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const std::string err = std::strerror(errno);
+    const int err = errno;
     ::unlink(tmp.c_str());
-    return InternalError(path + ": fsync/close failed: " + err);
+    return WriteError(path + ": fsync/close failed (the file is as it was): ", err);
   }
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const std::string err = std::strerror(errno);

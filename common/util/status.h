@@ -24,6 +24,7 @@ enum class StatusCode {
   kDeadlineExceeded,    // a wait ran out
   kInternal,            // a library (MuJoCo, Fast DDS, SQLite) failed
   kCancelled,           // a stop was requested
+  kResourceExhausted,   // no space left on a disk (ENOSPC, EDQUOT, EFBIG, SQLITE_FULL)
 };
 
 // Returns the lowercase name of `code` ("invalid argument").
@@ -56,6 +57,7 @@ inline Status UnavailableError(std::string m) { return {StatusCode::kUnavailable
 inline Status DeadlineExceededError(std::string m) { return {StatusCode::kDeadlineExceeded, std::move(m)}; }
 inline Status InternalError(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
 inline Status CancelledError(std::string m) { return {StatusCode::kCancelled, std::move(m)}; }
+inline Status ResourceExhaustedError(std::string m) { return {StatusCode::kResourceExhausted, std::move(m)}; }
 
 // A value or the Status saying why there is none. Accessing the value of an error aborts.
 template <typename T>

@@ -485,6 +485,49 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
   EXPECT_TRUE(r->removed.empty()) << r->removed.size() << " shared-memory pools of the run left, e.g. " << r->removed[0];
 }
 
+// A full disk at a checkpoint (here a file size limit, RLIMIT_FSIZE, below the ~2.3 MB
+// checkpoint of this config; the bus's shared-memory segments, logs and run.db stay under it): the checkpoint is not
+// written, latest.rgmtw stays the previous one byte for byte, no temp file is left, run.db
+// holds every update and passes PRAGMA integrity_check; the learner names what was kept and
+// ends the run, the launcher does not retry it and exits 3.
+TEST_F(RuntimeTest, AFullDiskAtACheckpointKeepsTheLastOneAndTheDatabaseAndEndsTheRun) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("fulldisk");
+  ChildProcess first;
+  ASSERT_TRUE(first.Start(Command("rgmt", run, {"--actors", "1", "--iterations", "2", "--run-dir", dir.path(), "--quiet",
+                                                 "--set", "runtime.shm_segment_mb=1"})));
+  ASSERT_EQ(first.Wait(240), 0);
+  const std::string latest = dir.File("checkpoints/latest.rgmtw");
+  const std::string before = ReadFile(latest).value();
+  ASSERT_GT(before.size(), size_t{1} << 20) << "the checkpoint must be larger than the limit below";
+
+  // 1.5 MiB: above the 1 MiB shared-memory segments of the bus, below the checkpoint.
+  std::vector<std::string> argv = {"/bin/bash", "-c", "ulimit -f 1536 && exec \"$@\"", "bash"};
+  for (const std::string& a : Command("rgmt", run, {"--actors", "1", "--iterations", "2", "--resume", "--run-dir",
+                                                    dir.path(), "--quiet", "--set", "runtime.shm_segment_mb=1"})) {
+    argv.push_back(a);
+  }
+  const std::string err_path = dir.File("launcher_stderr.log");
+  ChildProcess second;
+  ASSERT_TRUE(second.Start(argv, err_path));
+  EXPECT_EQ(second.Wait(240), 3) << ReadFile(err_path).value();
+  const std::string err = ReadFile(err_path).value();
+  EXPECT_NE(err.find("the checkpoint of update 4 was not written (latest.rgmtw is still update 2)"), std::string::npos)
+      << err;
+  EXPECT_NE(err.find("File too large"), std::string::npos) << err;
+  EXPECT_EQ(err.find("starting it again"), std::string::npos) << "a full disk was retried: " << err;
+  EXPECT_EQ(ReadFile(latest).value(), before) << "latest.rgmtw changed";
+  EXPECT_FALSE(std::filesystem::exists(dir.File("checkpoints/ckpt_000004.rgmtw")));
+  for (const auto& e : std::filesystem::directory_iterator(dir.File("checkpoints"))) {
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << "left behind: " << e.path();
+  }
+  auto db = store::RunDb::Open(dir.File("run.db"), store::Mode::kReadOnly).value();
+  EXPECT_EQ(LastIteration(*db), 4);
+  const StatusOr<store::Table> check = db->Query("PRAGMA integrity_check");
+  ASSERT_TRUE(check.ok()) << check.status().message();
+  EXPECT_EQ(check->rows.at(0).at(0), "ok");
+}
+
 // A STOP the run's learner did not send (another run given the same run id and the same
 // runtime.run_nonce, on purpose here) stops the coordinator and the actors; the learner is
 // left with nobody to feed it. The launcher must not wait forever: it stops the learner

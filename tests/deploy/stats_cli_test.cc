@@ -6,9 +6,11 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 
 #include "common/config/config.h"
+#include "common/util/files.h"
 #include "deploy/trainer.h"
 #include "tests/testing/testing.h"
 
@@ -55,6 +57,28 @@ TEST(StatsCliTest, QueriesARunDatabase) {
   EXPECT_EQ(rc, 2);
   RunCommand(rgmt + "bins --db " + dir.File("missing.db"), &rc);
   EXPECT_EQ(rc, 2);
+
+  // A truncated copy of the database (a disk that filled, a copy cut short) and one with its
+  // pages overwritten: refused with exit 2 and a message, never a crash.
+  const std::string whole = ReadFile(dir.File("run.db")).value();
+  ASSERT_GT(whole.size(), 8192u);
+  ASSERT_TRUE(WriteFileAtomic(dir.File("truncated.db"), whole.substr(0, whole.size() / 2)).ok());
+  std::string damaged = whole;
+  for (size_t i = 4096; i < damaged.size(); i += 97) damaged[i] = static_cast<char>(damaged[i] ^ 0x5a);
+  ASSERT_TRUE(WriteFileAtomic(dir.File("damaged.db"), damaged).ok());
+  for (const char* name : {"truncated.db", "damaged.db"}) {
+    for (const char* what : {"iterations", "bins", "clips", "actors"}) {
+      const int status = std::system((rgmt + what + " --db " + dir.File(name) + " >/dev/null 2>" +
+                                      dir.File("err.txt")).c_str());
+      ASSERT_TRUE(WIFEXITED(status)) << name << " " << what << ": killed by a signal";
+      const int code = WEXITSTATUS(status);
+      const std::string err = ReadFile(dir.File("err.txt")).value();
+      if (code != 0) {
+        EXPECT_EQ(code, 2) << name << " " << what << ": " << err;
+        EXPECT_NE(err.find(dir.File(name)), std::string::npos) << name << " " << what << ": " << err;
+      }
+    }
+  }
 }
 
 }  // namespace
