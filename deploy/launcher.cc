@@ -372,7 +372,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
     }
   };
   while (any_running() || any_pending()) {
-    const double now_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+    const double now_s = SteadyNow();
     if (coordinator_gone_at >= 0 && !stopping && learner_running() &&
         now_s - coordinator_gone_at > rt.orphaned_learner_timeout_s()) {
       stopping = true;
@@ -431,7 +431,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
                             << c->log_path;
         }
       } else if (Clean(c->status)) {
-        if (learner_running()) coordinator_gone_at = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+        if (learner_running()) coordinator_gone_at = SteadyNow();
       } else if (schedule_restart(*c)) {
         ++result.restarts;
       } else if (!stopping || !learner_running()) {

@@ -126,6 +126,17 @@ std::vector<std::pair<pid_t, std::string>> ChildrenOf(pid_t parent) {
   return out;
 }
 
+// The reference: `updates` updates of `config` by the in-process trainer into `dir`.
+bool TrainAlone(const config::RunConfig& config, const testing::TempDir& dir, int updates) {
+  TrainOptions o;
+  o.config = config;
+  o.run_dir = dir.path();
+  o.iterations = updates;
+  const Status s = TrainInProcess(o);
+  EXPECT_TRUE(s.ok()) << s.message();
+  return s.ok();
+}
+
 class RuntimeTest : public ::testing::Test {
  protected:
   void TearDown() override {
@@ -241,11 +252,7 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   EXPECT_GE(refused->values.back(), 1.0) << "the stranger's chunks were not refused";
 
   cfg.mutable_runtime()->set_num_actors(1);
-  TrainOptions o;
-  o.config = cfg;
-  o.run_dir = local_dir.path();
-  o.iterations = kUpdates;
-  ASSERT_TRUE(TrainInProcess(o).ok());
+  ASSERT_TRUE(TrainAlone(cfg, local_dir, kUpdates));
   ExpectSameLatestActor(dds_dir, local_dir, "DDS processes and the in-process trainer");
   if (HasFatalFailure()) return;
   const Eigen::VectorXf a = ActorParams(dds_dir.File("checkpoints/latest.rgmtw"));
@@ -275,11 +282,7 @@ TEST_F(RuntimeTest, TwoLearnerRanksGiveTheInProcessTrainersWeights) {
   EXPECT_NE(log->find("learner rank 1 of 2: following rank 0"), std::string::npos) << *log;
   EXPECT_NE(log->find("learner rank 1: stopped at update " + std::to_string(kUpdates)), std::string::npos) << *log;
 
-  TrainOptions o;
-  o.config = config::LoadRunConfig(kConfig, sets).value();
-  o.run_dir = local_dir.path();
-  o.iterations = kUpdates;
-  ASSERT_TRUE(TrainInProcess(o).ok());
+  ASSERT_TRUE(TrainAlone(config::LoadRunConfig(kConfig, sets).value(), local_dir, kUpdates));
   ExpectSameLatestActor(mpi_dir, local_dir, "2 learner ranks and one process");
 }
 
@@ -308,11 +311,7 @@ TEST_F(RuntimeTest, TwoRunsOfOneConfigAtOnceNeverMeetAndEachGivesItsResultAlone)
   EXPECT_FALSE(a_cfg.runtime().run_nonce().empty());
   EXPECT_NE(a_cfg.runtime().run_nonce(), b_cfg.runtime().run_nonce());
 
-  TrainOptions o;
-  o.config = config::LoadRunConfig(kConfig, sets).value();
-  o.run_dir = local_dir.path();
-  o.iterations = kUpdates;
-  ASSERT_TRUE(TrainInProcess(o).ok());
+  ASSERT_TRUE(TrainAlone(config::LoadRunConfig(kConfig, sets).value(), local_dir, kUpdates));
   ExpectSameLatestActor(a_dir, local_dir, "the first of two runs at once and the run alone");
   ExpectSameLatestActor(b_dir, local_dir, "the second of two runs at once and the run alone");
 }

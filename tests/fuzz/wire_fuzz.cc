@@ -72,6 +72,14 @@ void Unpack(const std::string& bytes, int64_t n) {
   fuzz::Require(protocol::UnpackArray(bytes, v.data(), v.size()), "an accepted array has the size its dims give");
 }
 
+// Takes every queued message (the checks run inside Take).
+template <typename Msg>
+void Drain(protocol::Inbox<Msg>& inbox) {
+  Msg m;
+  while (inbox.Take(bus::Duration(0), &m)) {
+  }
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -100,36 +108,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       while (w->weights->Take(now, &m)) Unpack<float>(m.params(), m.num_params());
       break;
     }
-    case 2: {
-      wire::SamplingTable t;
-      while (w->tables->Take(now, &t)) {
-      }
-      break;
-    }
-    case 3: {
-      wire::EpisodeReport r;
-      while (w->reports->Take(now, &r)) {
-      }
-      break;
-    }
-    case 4: {
-      wire::Heartbeat h;
-      while (w->heartbeats->Take(now, &h)) {
-      }
-      break;
-    }
-    case 5: {
-      wire::RunControl c;
-      while (w->control->Take(now, &c)) {
-      }
-      break;
-    }
-    default: {
-      wire::MocapFrame f;
-      while (w->mocap->Take(now, &f)) {
-      }
-      break;
-    }
+    case 2: Drain<wire::SamplingTable>(*w->tables); break;
+    case 3: Drain<wire::EpisodeReport>(*w->reports); break;
+    case 4: Drain<wire::Heartbeat>(*w->heartbeats); break;
+    case 5: Drain<wire::RunControl>(*w->control); break;
+    default: Drain<wire::MocapFrame>(*w->mocap); break;
   }
   return 0;
 }
