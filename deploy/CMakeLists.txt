@@ -12,6 +12,7 @@ add_library(rgmt_deploy
   render_command.cc
   report.cc
   report_command.cc
+  security_command.cc
   stats_command.cc
   stratify.cc
   stream_source.cc

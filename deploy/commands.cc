@@ -33,6 +33,7 @@ const Subcommand kSubcommands[] = {
     {"stats", StatsMain, "query a run's database (bins, clips, actors, iterations), live-safe"},
     {"motion", MotionMain, "import, inspect and generate G1 reference motions"},
     {"config", ConfigMain, "show the effective run config or check a config file"},
+    {"security", SecurityMain, "make a run's CA and role certificates for an authenticated, encrypted bus"},
 };
 
 void PrintHelp(std::ostream& out) {

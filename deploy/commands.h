@@ -62,6 +62,9 @@ int ReportMain(const std::vector<std::string>& args);
 // `rgmt stats bins|clips|actors|iterations ...` (deploy/stats_command.cc).
 int StatsMain(const std::vector<std::string>& args);
 
+// `rgmt security init|verify DIR` (deploy/security_command.cc).
+int SecurityMain(const std::vector<std::string>& args);
+
 // `rgmt config show|check ...` (deploy/config_command.cc).
 int ConfigMain(const std::vector<std::string>& args);
 

@@ -113,7 +113,7 @@ int DeployMain(const std::vector<std::string>& args) {
   std::unique_ptr<protocol::Inbox<wire::MocapFrame>> inbox;
   PollFn poll = [](ReferenceBuffer*, double) {};
   if (stream) {
-    StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id());
+    StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id(), "deploy");
     if (!b.ok()) {
       std::cerr << "rgmt deploy: bus: " << b.status().message() << "\n";
       return ExitCodeFor(b.status());
@@ -220,7 +220,7 @@ int StreamMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt stream: " << csv.status().message() << "\n";
     return kExitBadInput;
   }
-  StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id());
+  StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id(), "deploy");
   if (!b.ok()) {
     std::cerr << "rgmt stream: bus: " << b.status().message() << "\n";
     return ExitCodeFor(b.status());

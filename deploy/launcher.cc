@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "common/bus/make_bus.h"
+#include "common/bus/security.h"
 #include "common/bus/shm_cleanup.h"
 #include "common/store/run_db.h"
 #include "common/util/files.h"
@@ -147,6 +148,14 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   // The run's own identity on the bus: another run of this config (on this machine or this
   // DDS domain) never meets it. A nonce given with --set is kept (to join a run on purpose).
   if (cfg.runtime().run_nonce().empty()) cfg.mutable_runtime()->set_run_nonce(bus::NewRunNonce());
+  // A secured run: every role's files are there (exit 2 at once, not a child's failure), and
+  // the children (another working folder under mpirun) get the folder as an absolute path.
+  if (const std::string& sec = cfg.runtime().security_dir(); !sec.empty()) {
+    for (const char* role : {"coordinator", "learner", "actor"}) {
+      if (auto f = bus::FindSecurityFiles(sec, role); !f.ok()) return fail(2, "runtime.security_dir: " + f.status().message());
+    }
+    cfg.mutable_runtime()->set_security_dir(std::filesystem::absolute(sec).lexically_normal().string());
+  }
   const std::string& dir = options.run_dir;
   if (Status s = MakeDirs(dir + "/logs"); !s.ok()) return fail(2, s.message());
   std::string text;

@@ -12,6 +12,8 @@
 #include <fastdds/dds/core/status/StatusMask.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <set>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -25,7 +27,9 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/dds/topic/qos/TopicQos.hpp>
+#include <algorithm>
 #include <map>
+#include <sstream>
 #include <mutex>
 #include <thread>
 #include <utility>
@@ -33,6 +37,7 @@
 
 #include "common/bus/bytes_type.h"
 #include "common/bus/dds_qos.h"
+#include "common/bus/security.h"
 #include "common/util/log.h"
 
 namespace rgmt::bus {
@@ -90,6 +95,56 @@ Clock::time_point DeadlineAfter(Duration timeout) {
 
 // The participant, its one DDS publisher and subscriber, the registered type and the
 // topics, each deleted in order when the last bus endpoint lets go.
+// A secured participant's watch on strangers: a remote participant without an identity token
+// (no certificate) or whose authentication failed (a certificate of another CA, a bad
+// handshake) is refused by Fast DDS before any of its data is read; this counts and logs it,
+// once per participant. Fast DDS calls it from its own threads.
+class RefusalListener final : public dds::DomainParticipantListener {
+ public:
+  RefusalListener(std::string where, std::string ca_subject)
+      : where_(std::move(where)), ca_subject_(std::move(ca_subject)) {}
+  // Fast DDS drops both kinds silently on one side (an open participant's security mask does
+  // not match; a handshake this side starts with another CA's participant is never answered).
+  void on_participant_discovery(dds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
+    if (info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
+    const std::string name = info.info.m_participantName.to_string();
+    const rtps::IdentityToken& token = info.info.identity_token_;
+    if (token.is_nil()) {
+      Refuse(info.info.m_guid, "it has no certificate (an open bus participant)", name);
+      return;
+    }
+    for (const rtps::Property& p : token.properties()) {
+      if (p.name() == "dds.ca.sn" && p.value() != ca_subject_) {
+        Refuse(info.info.m_guid, ("its certificate is of another CA (" + p.value() + ")").c_str(), name);
+      }
+    }
+  }
+  void onParticipantAuthentication(dds::DomainParticipant*, rtps::ParticipantAuthenticationInfo&& info) override {
+    if (info.status == rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) {
+      Refuse(info.guid, "its authentication failed (a certificate of another CA, or a bad handshake)", "");
+    }
+  }
+  uint64_t refused() const { return refused_.load(); }
+
+ private:
+  void Refuse(const rtps::GUID_t& guid, const char* why, const std::string& name) {
+    std::ostringstream id;
+    id << guid.guidPrefix;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      if (!seen_.insert(id.str()).second) return;
+    }
+    const uint64_t n = refused_.fetch_add(1) + 1;
+    RGMT_LOG(WARNING) << where_ << ": refused participant " << id.str() << (name.empty() ? "" : " '" + name + "'")
+                      << ": " << why << "; nothing it sends is read (" << n << " refused so far)";
+  }
+  const std::string where_;
+  const std::string ca_subject_;
+  std::atomic<uint64_t> refused_{0};
+  std::mutex mu_;
+  std::set<std::string> seen_;
+};
+
 class DdsBus::Participant {
  public:
   static StatusOr<std::shared_ptr<Participant>> Create(const DdsBusOptions& options) {
@@ -98,10 +153,26 @@ class DdsBus::Participant {
     RGMT_RETURN_IF_ERROR(MakeParticipantQos(options, &pq));
     auto* factory = dds::DomainParticipantFactory::get_instance();
     DisableIntraprocessDelivery();
-    p->participant_ =
-        factory->create_participant(options.domain_id, pq, nullptr, dds::StatusMask::none());
     const std::string where = "dds bus (domain " + std::to_string(options.domain_id) + ")";
+    if (!options.security_dir.empty()) {
+      // Fast DDS says only "initialization error" for a bad file; this names it.
+      if (Status s = VerifySecurityRole(options.security_dir, options.security_role); !s.ok()) {
+        return s.WithPrefix(where + ": security folder");
+      }
+      RGMT_ASSIGN_OR_RETURN(std::string ca_subject, IdentityCaSubject(options.security_dir));
+      p->refusals_ = std::make_unique<RefusalListener>(where + ", secured as " + options.security_role,
+                                                       std::move(ca_subject));
+    }
+    p->participant_ =
+        factory->create_participant(options.domain_id, pq, p->refusals_.get(), dds::StatusMask::none());
     if (p->participant_ == nullptr) {
+      // Fast DDS 2.9.1 keeps a participant that failed to start registered under its id:
+      // another participant of this process on that id would fail too.
+      MarkShmParticipantIdUnusable(pq.wire_protocol().participant_id);
+      if (!options.security_dir.empty()) {
+        return InvalidArgumentError(where + ": Fast DDS refused the secured participant (security folder '" +
+                                    options.security_dir + "', role " + options.security_role + "; see its log above)");
+      }
       return InternalError(where + ": Fast DDS refused the participant (see its log above)");
     }
     p->type_ = dds::TypeSupport(new BytesType(options.max_message_bytes));
@@ -169,6 +240,7 @@ class DdsBus::Participant {
   }
 
   const DdsBusOptions& options() const { return options_; }
+  uint64_t refused() const { return refusals_ ? refusals_->refused() : 0; }
 
  private:
   explicit Participant(const DdsBusOptions& options) : options_(options) {}
@@ -198,6 +270,7 @@ class DdsBus::Participant {
   }
 
   const DdsBusOptions options_;
+  std::unique_ptr<RefusalListener> refusals_;  // secured only; outlives participant_ (declared first)
   dds::DomainParticipant* participant_ = nullptr;
   dds::Publisher* publisher_ = nullptr;
   dds::Subscriber* subscriber_ = nullptr;
@@ -502,6 +575,12 @@ Status DdsBusOptions::Validate() const {
     return bad("discovery_server", discovery_server,
                "is for the UDP transport; shared memory discovers by itself");
   }
+  if (!security_dir.empty()) {
+    if (security_role.empty()) {
+      return InvalidArgumentError("dds bus security_dir (" + security_dir + ") is set but this process has no role");
+    }
+    RGMT_RETURN_IF_ERROR(FindSecurityFiles(security_dir, security_role).status());
+  }
   return OkStatus();
 }
 
@@ -509,6 +588,8 @@ DdsBus::DdsBus(DdsBusOptions options, std::shared_ptr<Participant> participant)
     : Bus(options.run_id), options_(std::move(options)), participant_(std::move(participant)) {}
 
 DdsBus::~DdsBus() = default;
+
+uint64_t DdsBus::refused_participants() const { return participant_->refused(); }
 
 StatusOr<std::unique_ptr<DdsBus>> DdsBus::Create(DdsBusOptions options) {
   RGMT_RETURN_IF_ERROR(options.Validate());
@@ -526,6 +607,14 @@ StatusOr<std::unique_ptr<DdsBus>> DdsBus::Create(DdsBusOptions options) {
 StatusOr<std::unique_ptr<Publisher>> DdsBus::CreatePublisher(const std::string& topic,
                                                              QosKind qos) {
   RGMT_RETURN_IF_ERROR(ValidateTopicName(topic));
+  if (!options_.security_dir.empty()) {
+    // Fast DDS would refuse the writer too (permissions.p7s); this names why.
+    RGMT_ASSIGN_OR_RETURN(std::vector<std::string> allowed, RolePublishTopics(options_.security_role));
+    if (std::find(allowed.begin(), allowed.end(), topic) == allowed.end()) {
+      return FailedPreconditionError("bus topic '" + topic + "': the " + options_.security_role +
+                                     " role may not publish it (security permissions)");
+    }
+  }
   const std::string name = FullTopicName(run_id(), topic);
   RGMT_ASSIGN_OR_RETURN(dds::DataWriter * writer, participant_->CreateWriter(name, qos));
   return std::unique_ptr<Publisher>(new DdsPublisher(participant_, name, qos, writer));

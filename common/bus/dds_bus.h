@@ -14,6 +14,7 @@
 #define RGMT_COMMON_BUS_DDS_BUS_H_
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -58,6 +59,13 @@ struct DdsBusOptions {
   // it preallocates depth x max_message_bytes per endpoint and leaves
   // /dev/shm/fast_datasharing_* files behind a killed process.
   bool data_sharing = false;
+  // DDS-Security (common/bus/security.h): a folder of `rgmt security init` and this
+  // process's role in it (coordinator, learner, actor, deploy). Set, the participant
+  // authenticates with DIR/<role>/cert.pem, encrypts and signs what it sends, refuses
+  // participants that do not authenticate with DIR/ca.pem, and may publish only its role's
+  // topics; data_sharing is then off (it would bypass the encryption).
+  std::string security_dir;
+  std::string security_role;
 
   Status Validate() const;
 };
@@ -75,6 +83,9 @@ class DdsBus final : public Bus {
                                                          int queue_capacity) override;
   size_t max_message_bytes() const override { return options_.max_message_bytes; }
   const DdsBusOptions& options() const { return options_; }
+  // Secured bus: remote participants refused so far (no certificate, a certificate of
+  // another CA, or a failed handshake); each is logged once as a warning. 0 on an open bus.
+  uint64_t refused_participants() const;
 
   class Participant;  // the DDS entities, shared with the endpoints
 

@@ -11,6 +11,10 @@
 #include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <memory>
+#include <mutex>
+#include <set>
+
+#include "common/bus/security.h"
 
 namespace rgmt::bus {
 
@@ -26,8 +30,10 @@ void SetCommonEndpointQos(const DdsBusOptions& o, rtps::MemoryManagementPolicy_t
                           dds::DataSharingQosPolicy* sharing) {
   // A bounded type makes PREALLOCATED(_WITH_REALLOC) reserve every history slot at the
   // type's maximum size; only data-sharing needs that.
-  *policy = o.data_sharing ? rtps::PREALLOCATED_MEMORY_MODE : rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
-  if (o.data_sharing) {
+  // Data-sharing hands the writer's history to readers directly: no encryption (off when secured).
+  const bool sharing_on = o.data_sharing && o.security_dir.empty();
+  *policy = sharing_on ? rtps::PREALLOCATED_MEMORY_MODE : rtps::DYNAMIC_REUSABLE_MEMORY_MODE;
+  if (sharing_on) {
     sharing->automatic();
   } else {
     sharing->off();
@@ -121,6 +127,20 @@ dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& o) {
   return q;
 }
 
+namespace {
+std::mutex g_unusable_mu;
+std::set<int>& UnusableIds() {
+  static std::set<int> ids;
+  return ids;
+}
+}  // namespace
+
+void MarkShmParticipantIdUnusable(int id) {
+  if (id < 0) return;
+  std::lock_guard<std::mutex> lock(g_unusable_mu);
+  UnusableIds().insert(id);
+}
+
 int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
   // RTPS well-known ports: PB 7400, DG 250, PG 2, d1 10 (metatraffic unicast), d3 11 (user
   // unicast); SHM names its port files after them.
@@ -128,6 +148,10 @@ int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
   for (int id = 0; id < kMaxIds; ++id) {
     const int meta = 7400 + 250 * domain_id + 10 + 2 * id;
     bool used = false;
+    {
+      std::lock_guard<std::mutex> lock(g_unusable_mu);
+      used = UnusableIds().count(id) > 0;
+    }
     for (int port : {meta, meta + 1}) {
       struct stat st;
       used = used || ::stat((shm_dir + "/fastrtps_port" + std::to_string(port)).c_str(), &st) == 0;
@@ -137,8 +161,29 @@ int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
   return -1;
 }
 
+// The DDS-Security builtin plugins (PKI-DH, Access-Permissions, AES-GCM-GMAC) on the files
+// of `o.security_role` in `o.security_dir`.
+Status AddSecurityProperties(const DdsBusOptions& o, dds::DomainParticipantQos* pq) {
+  RGMT_ASSIGN_OR_RETURN(SecurityFiles f, FindSecurityFiles(o.security_dir, o.security_role));
+  auto& props = pq->properties().properties();
+  const auto add = [&](const char* name, const std::string& value) { props.emplace_back(name, value); };
+  add("dds.sec.auth.plugin", "builtin.PKI-DH");
+  add("dds.sec.auth.builtin.PKI-DH.identity_ca", "file://" + f.identity_ca);
+  add("dds.sec.auth.builtin.PKI-DH.identity_certificate", "file://" + f.certificate);
+  add("dds.sec.auth.builtin.PKI-DH.private_key", "file://" + f.private_key);
+  add("dds.sec.access.plugin", "builtin.Access-Permissions");
+  add("dds.sec.access.builtin.Access-Permissions.permissions_ca", "file://" + f.identity_ca);
+  add("dds.sec.access.builtin.Access-Permissions.governance", "file://" + f.governance);
+  add("dds.sec.access.builtin.Access-Permissions.permissions", "file://" + f.permissions);
+  add("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+  return OkStatus();
+}
+
 Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq) {
-  pq->name("rgmt/" + o.run_id + "/pid" + std::to_string(::getpid()));
+  // Participant announcements (SPDP) are plaintext even on a secured bus: no run id there.
+  pq->name((o.security_dir.empty() ? "rgmt/" + o.run_id : "rgmt/secured/" + o.security_role) + "/pid" +
+           std::to_string(::getpid()));
+  if (!o.security_dir.empty()) RGMT_RETURN_IF_ERROR(AddSecurityProperties(o, pq));
   auto& discovery = pq->wire_protocol().builtin.discovery_config;
   discovery.leaseDuration = Duration_t(o.lease_duration_s);
   discovery.leaseDuration_announcementperiod = Duration_t(o.lease_duration_s / 3.0);

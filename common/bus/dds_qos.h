@@ -36,7 +36,12 @@ Status ParseDiscoveryServer(const std::string& address,
 // they are mapped (the cleanup keeps them), so an id without files is one nobody remembers.
 // A race with a participant starting at the same moment is harmless: Fast DDS moves an
 // explicit id's ports on when they are taken.
+// Ids given to MarkShmParticipantIdUnusable are skipped too.
 int FreshShmParticipantId(int domain_id, const std::string& shm_dir);
+
+// Makes FreshShmParticipantId skip `id` for the rest of this process (a participant that
+// failed to start on it; Fast DDS keeps it registered). Negative ids are ignored.
+void MarkShmParticipantIdUnusable(int id);
 
 // The participant QoS of `options` (validated): exactly one transport, the lease, and the
 // discovery server client settings for UDP.

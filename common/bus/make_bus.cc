@@ -49,7 +49,7 @@ std::string NewRunNonce() {
 }
 
 StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& runtime,
-                                                const std::string& run_id) {
+                                                const std::string& run_id, const std::string& role) {
   RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   DdsBusOptions o;
   o.run_id = BusRunId(runtime, run_id);
@@ -73,20 +73,29 @@ StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& run
   if (const char* env = std::getenv("RGMT_DDS_LOCALHOST_ONLY"); env && std::string(env) == "1") {
     o.localhost_only = true;
   }
+  o.security_dir = runtime.security_dir();
+  o.security_role = role;
+  if (!o.security_dir.empty() && role.empty()) {
+    return InvalidArgumentError("runtime.security_dir (" + o.security_dir +
+                                ") is set, but this bus has no security role");
+  }
   if (Status s = o.Validate(); !s.ok()) return s.WithPrefix("runtime");
   return o;
 }
 
 StatusOr<std::unique_ptr<Bus>> MakeBus(const config::RuntimeConfig& runtime,
-                                       const std::string& run_id) {
+                                       const std::string& run_id, const std::string& role) {
   RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   if (runtime.transport() == config::INPROCESS) {
+    if (!runtime.security_dir().empty()) {
+      return InvalidArgumentError("runtime.security_dir secures the DDS bus; transport INPROCESS has none");
+    }
     InMemoryBusOptions o;
     o.run_id = BusRunId(runtime, run_id);
     RGMT_ASSIGN_OR_RETURN(std::unique_ptr<InMemoryBus> bus, InMemoryBus::Create(std::move(o)));
     return std::unique_ptr<Bus>(std::move(bus));
   }
-  RGMT_ASSIGN_OR_RETURN(DdsBusOptions options, DdsBusOptionsFromConfig(runtime, run_id));
+  RGMT_ASSIGN_OR_RETURN(DdsBusOptions options, DdsBusOptionsFromConfig(runtime, run_id, role));
   RGMT_ASSIGN_OR_RETURN(std::unique_ptr<DdsBus> bus, DdsBus::Create(std::move(options)));
   return std::unique_ptr<Bus>(std::move(bus));
 }

@@ -24,14 +24,16 @@ std::string NewRunNonce();
 // is SHM), discovery_server (UDP), shm_segment_mb, lease_duration_s. The environment can
 // narrow it for tests: RGMT_DDS_LOCALHOST_ONLY=1 pins UDP to 127.0.0.1.
 // kInvalidArgument for INPROCESS (no DDS) or options that do not validate.
+// With runtime.security_dir set, the bus is secured as `role` (coordinator, learner, actor,
+// deploy; common/bus/security.h); kInvalidArgument without a role, kNotFound for a missing file.
 StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& runtime,
-                                                const std::string& run_id);
+                                                const std::string& run_id, const std::string& role = "");
 
 // transport INPROCESS: an InMemoryBus on the process-wide default domain (every MakeBus of
 // the process talks to every other); SHM / UDP (or unset: SHM): a DdsBus. Errors as
 // DdsBusOptionsFromConfig and DdsBus::Create.
 StatusOr<std::unique_ptr<Bus>> MakeBus(const config::RuntimeConfig& runtime,
-                                       const std::string& run_id);
+                                       const std::string& run_id, const std::string& role = "");
 
 }  // namespace rgmt::bus
 

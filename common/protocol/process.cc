@@ -22,7 +22,8 @@ std::vector<std::string> EnvironmentOverrides() {
                                                       {"RGMT_TRANSPORT", "runtime.transport"},
                                                       {"RGMT_DISCOVERY_SERVER", "runtime.discovery_server"},
                                                       {"RGMT_DDS_DOMAIN", "runtime.dds_domain_id"},
-                                                      {"RGMT_RUN_NONCE", "runtime.run_nonce"}};
+                                                      {"RGMT_RUN_NONCE", "runtime.run_nonce"},
+                                                      {"RGMT_SECURITY_DIR", "runtime.security_dir"}};
   for (const auto& [var, path] : vars) {
     const char* v = std::getenv(var);
     if (v != nullptr && *v != '\0') sets.push_back(std::string(path) + "=" + v);
@@ -67,10 +68,12 @@ int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flag
     std::cerr << name << ": " << cfg.status().message() << "\n";
     return 2;
   }
-  StatusOr<std::unique_ptr<bus::Bus>> bus = bus::MakeBus(cfg->runtime(), cfg->run_id());
+  // The security role is the process's name: rgmt-actor -> actor (runtime.security_dir).
+  const std::string role = name.rfind("rgmt-", 0) == 0 ? name.substr(5) : name;
+  StatusOr<std::unique_ptr<bus::Bus>> bus = bus::MakeBus(cfg->runtime(), cfg->run_id(), role);
   if (!bus.ok()) {
     std::cerr << name << ": bus: " << bus.status().message() << "\n";
-    return bus.status().code() == StatusCode::kInvalidArgument ? 2 : 1;
+    return bus.status().code() == StatusCode::kInternal ? 1 : ExitCodeFor(bus.status());
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

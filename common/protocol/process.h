@@ -7,7 +7,9 @@
 // Environment (applied before --set, so flags win): RGMT_RUN_ID -> run_id,
 // RGMT_TRANSPORT -> runtime.transport (SHM | UDP), RGMT_DISCOVERY_SERVER ->
 // runtime.discovery_server (host:port), RGMT_DDS_DOMAIN -> runtime.dds_domain_id,
-// RGMT_RUN_NONCE -> runtime.run_nonce (the run's identity on the bus; rgmt.sbatch draws it).
+// RGMT_RUN_NONCE -> runtime.run_nonce (the run's identity on the bus; rgmt.sbatch draws it),
+// RGMT_SECURITY_DIR -> runtime.security_dir (the run's certificates; the bus role is the
+// process name without "rgmt-").
 #ifndef RGMT_COMMON_PROTOCOL_PROCESS_H_
 #define RGMT_COMMON_PROTOCOL_PROCESS_H_
 

@@ -10,3 +10,4 @@ target_compile_definitions(dds_multiprocess_test PRIVATE
   RGMT_BUS_PEER="$<TARGET_FILE:bus_test_peer>")
 add_dependencies(dds_multiprocess_test bus_test_peer)
 rgmt_test(make_bus_test SOURCES make_bus_test.cc bus_test_util.cc LIBS rgmt::bus SERIAL)
+rgmt_test(security_test SOURCES security_test.cc bus_test_util.cc LIBS rgmt::bus SERIAL)

@@ -1,0 +1,66 @@
+// DDS-Security for a run's bus (docs/security.md): the files `rgmt security init DIR` makes,
+// and where a process of a role finds its own.
+//
+//   DIR/ca.pem, ca.key            the run's CA (identity and permissions CA), EC P-256
+//   DIR/<role>/cert.pem, key.pem  one certificate per role, signed by the CA
+//   DIR/governance.xml, .p7s      what is protected (S/MIME signed by the CA)
+//   DIR/permissions.xml, .p7s     what each role may publish and subscribe (signed)
+//
+// Roles: coordinator, learner, actor, deploy (rgmt deploy and rgmt stream). Governance (as
+// ROS 2's SROS2 default): unauthenticated participants refused, discovery, liveliness and
+// every topic's data and metadata encrypted, RTPS messages signed, read and write access
+// control on every topic. Permissions: each role publishes only its own topics (an actor
+// cannot publish weights; only the learner can), run roles subscribe to the run's topics.
+#ifndef RGMT_COMMON_BUS_SECURITY_H_
+#define RGMT_COMMON_BUS_SECURITY_H_
+
+#include <string>
+#include <vector>
+
+#include "common/util/status.h"
+
+namespace rgmt::bus {
+
+// The roles, in the order their certificates are made.
+const std::vector<std::string>& SecurityRoles();
+
+// The bus topics (relative names) `role` may publish; kInvalidArgument for an unknown role.
+StatusOr<std::vector<std::string>> RolePublishTopics(const std::string& role);
+
+struct SecurityInitOptions {
+  int valid_days = 365;        // certificates and permission grants, from now
+  std::string organization = "rgmt";  // O= of every subject
+  bool force = false;          // replace a DIR that exists and is not empty
+};
+
+// Makes DIR (see above) with a fresh CA. Written beside DIR and renamed into place: on any
+// error nothing is left. kAlreadyExists if DIR has files and !force; kInvalidArgument for
+// valid_days < 1; kInternal if OpenSSL fails (its error named).
+Status InitSecurityDir(const std::string& dir, const SecurityInitOptions& options);
+
+// The absolute paths a participant of `role` loads from DIR.
+struct SecurityFiles {
+  std::string identity_ca;   // DIR/ca.pem (identity and permissions CA)
+  std::string certificate;   // DIR/<role>/cert.pem
+  std::string private_key;   // DIR/<role>/key.pem
+  std::string governance;    // DIR/governance.p7s
+  std::string permissions;   // DIR/permissions.p7s
+};
+
+// kInvalidArgument for an unknown role; kNotFound naming the first missing file ("run
+// `rgmt security init DIR`").
+StatusOr<SecurityFiles> FindSecurityFiles(const std::string& dir, const std::string& role);
+
+// Checks DIR as a participant would, without DDS: each role's certificate verifies against
+// DIR/ca.pem and matches its key, and governance.p7s / permissions.p7s verify against the CA.
+// kInvalidArgument naming the file that does not.
+Status VerifySecurityDir(const std::string& dir);
+// DIR/ca.pem's subject as Fast DDS's PKI-DH announces it ("/O=rgmt/CN=rgmt run CA 1a2b3c4d",
+// the dds.ca.sn of every identity token of this folder's participants).
+StatusOr<std::string> IdentityCaSubject(const std::string& dir);
+// The same for one role's files (what a secured DdsBus checks before Fast DDS sees them).
+Status VerifySecurityRole(const std::string& dir, const std::string& role);
+
+}  // namespace rgmt::bus
+
+#endif  // RGMT_COMMON_BUS_SECURITY_H_

@@ -1,0 +1,315 @@
+// DDS-Security on the bus (common/bus/security.h): the folder `rgmt security init` makes,
+// secured participants that talk, strangers (no certificate, another CA's certificate)
+// whose messages are never read, roles that may publish only their own topics, and UDP
+// traffic without plaintext (read off the loopback interface with a packet socket).
+#include "common/bus/security.h"
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <linux/if_packet.h>
+#include <net/ethernet.h>
+#include <net/if.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <mutex>
+#include <thread>
+
+#include "common/bus/dds_bus.h"
+#include "common/util/files.h"
+#include "tests/common/bus/bus_test_util.h"
+#include "tests/testing/testing.h"
+
+#include <filesystem>
+
+namespace rgmt::bus {
+namespace {
+
+bool WaitUntil(const std::function<bool()>& done, double timeout_s) {
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(Duration(timeout_s));
+  while (!done()) {
+    if (Clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+DdsBusOptions Options(const std::string& run_id, DdsTransport transport, const std::string& dir,
+                      const std::string& role) {
+  DdsBusOptions o;
+  o.run_id = run_id;
+  o.domain_id = testing::TestDomainId();
+  o.transport = transport;
+  o.localhost_only = true;
+  o.shm_segment_bytes = size_t{8} << 20;
+  o.max_message_bytes = size_t{1} << 20;
+  o.security_dir = dir;
+  o.security_role = role;
+  return o;
+}
+
+std::unique_ptr<DdsBus> NewBus(const DdsBusOptions& o) {
+  StatusOr<std::unique_ptr<DdsBus>> bus = DdsBus::Create(o);
+  EXPECT_TRUE(bus.ok()) << bus.status().ToString();
+  return bus.ok() ? std::move(bus).value() : nullptr;
+}
+
+class SecurityTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = tmp_.File("sec");
+    other_ca_ = tmp_.File("other");
+    ASSERT_TRUE(InitSecurityDir(dir_, {}).ok());
+    ASSERT_TRUE(InitSecurityDir(other_ca_, {}).ok());
+  }
+  rgmt::testing::TempDir tmp_;
+  std::string dir_, other_ca_;
+};
+
+TEST_F(SecurityTest, InitMakesAFolderThatVerifiesAndKeepsKeysPrivate) {
+  EXPECT_TRUE(VerifySecurityDir(dir_).ok());
+  for (const std::string& role : SecurityRoles()) {
+    StatusOr<SecurityFiles> f = FindSecurityFiles(dir_, role);
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    struct stat st;
+    ASSERT_EQ(::stat(f->private_key.c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 0777, 0600u) << f->private_key;
+  }
+  // Each role's grant names its certificate's subject and its own topics only.
+  const std::string permissions = ReadFile(dir_ + "/permissions.xml").value();
+  EXPECT_NE(permissions.find("<subject_name>CN=actor,O=rgmt</subject_name>"), std::string::npos);
+  EXPECT_NE(permissions.find("<topic>rgmt/*/weights</topic>"), std::string::npos);
+  const size_t actor = permissions.find("<grant name=\"actor\">");
+  const size_t actor_end = permissions.find("</grant>", actor);
+  ASSERT_NE(actor, std::string::npos);
+  EXPECT_EQ(permissions.substr(actor, actor_end - actor).find("weights"), std::string::npos);
+
+  // A folder is never replaced by accident; --force makes a new CA; nothing is left beside it.
+  const std::string ca = ReadFile(dir_ + "/ca.pem").value();
+  const Status again = InitSecurityDir(dir_, {});
+  EXPECT_EQ(again.code(), StatusCode::kFailedPrecondition) << again.ToString();
+  EXPECT_EQ(ReadFile(dir_ + "/ca.pem").value(), ca);
+  SecurityInitOptions force;
+  force.force = true;
+  ASSERT_TRUE(InitSecurityDir(dir_, force).ok());
+  EXPECT_NE(ReadFile(dir_ + "/ca.pem").value(), ca);
+  EXPECT_TRUE(VerifySecurityDir(dir_).ok());
+  int entries = 0;
+  for (const auto& e : std::filesystem::directory_iterator(tmp_.path())) entries += e.path().filename() != "" ? 1 : 0;
+  EXPECT_EQ(entries, 2) << "only sec/ and other/ in the parent folder";
+  EXPECT_EQ(InitSecurityDir(tmp_.File("bad"), [] { SecurityInitOptions o; o.valid_days = 0; return o; }()).code(),
+            StatusCode::kInvalidArgument);
+}
+
+TEST_F(SecurityTest, VerifyNamesTheFileThatDoesNotVerify) {
+  // Another CA's certificate for the actor.
+  ASSERT_TRUE(WriteFileAtomic(dir_ + "/actor/cert.pem", ReadFile(other_ca_ + "/actor/cert.pem").value()).ok());
+  Status s = VerifySecurityDir(dir_);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("actor/cert.pem"), std::string::npos) << s.message();
+  ASSERT_TRUE(InitSecurityDir(dir_, [] { SecurityInitOptions o; o.force = true; return o; }()).ok());
+  // A permissions document changed after signing (the actor may now publish weights).
+  std::string p7s = ReadFile(dir_ + "/permissions.p7s").value();
+  const size_t at = p7s.find("rgmt/*/trajectories");
+  ASSERT_NE(at, std::string::npos);
+  p7s.replace(at, 19, "rgmt/*/weights*****");
+  ASSERT_TRUE(WriteFileAtomic(dir_ + "/permissions.p7s", p7s).ok());
+  s = VerifySecurityDir(dir_);
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("permissions.p7s"), std::string::npos) << s.message();
+  // A secured participant refuses the tampered document too (Fast DDS verifies it).
+  const std::string run = testing::UniqueRunId("tampered");
+  StatusOr<std::unique_ptr<DdsBus>> bus = DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "actor"));
+  EXPECT_FALSE(bus.ok());
+  // Missing files and unknown roles are named.
+  ASSERT_TRUE(std::filesystem::remove(dir_ + "/learner/key.pem"));
+  StatusOr<SecurityFiles> missing = FindSecurityFiles(dir_, "learner");
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(missing.status().message().find("learner/key.pem"), std::string::npos) << missing.status().message();
+  EXPECT_EQ(FindSecurityFiles(dir_, "root").status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "")).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST_F(SecurityTest, EachRolePublishesOnlyItsOwnTopics) {
+  const std::string run = testing::UniqueRunId("roles");
+  auto actor = NewBus(Options(run, DdsTransport::kShm, dir_, "actor"));
+  ASSERT_TRUE(actor);
+  const auto weights = actor->CreatePublisher("weights", QosKind::kLatestState);
+  EXPECT_EQ(weights.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(weights.status().message().find("actor role may not publish"), std::string::npos);
+  EXPECT_TRUE(actor->CreatePublisher("trajectories", QosKind::kStream).ok());
+  EXPECT_TRUE(actor->CreateSubscriber("weights", QosKind::kLatestState, 1).ok());
+  auto deploy = NewBus(Options(run, DdsTransport::kShm, dir_, "deploy"));
+  ASSERT_TRUE(deploy);
+  EXPECT_FALSE(deploy->CreatePublisher("control", QosKind::kLatestState).ok());
+  EXPECT_TRUE(deploy->CreatePublisher("mocap", QosKind::kStream).ok());
+}
+
+// The learner's weights reach a secured actor; an open participant and one with another
+// CA's learner certificate publish on the same topic all along, and none of theirs is read.
+TEST_F(SecurityTest, SecuredParticipantsTalkAndStrangersAreRefusedAndCounted) {
+  const std::string run = testing::UniqueRunId("strangers");
+  auto learner = NewBus(Options(run, DdsTransport::kShm, dir_, "learner"));
+  auto actor = NewBus(Options(run, DdsTransport::kShm, dir_, "actor"));
+  auto open = NewBus(Options(run, DdsTransport::kShm, "", ""));
+  auto foreign = NewBus(Options(run, DdsTransport::kShm, other_ca_, "learner"));
+  ASSERT_TRUE(learner && actor && open && foreign);
+  auto sub = actor->CreateSubscriber("weights", QosKind::kStream, 64).value();
+  auto pub = learner->CreatePublisher("weights", QosKind::kStream).value();
+  auto open_pub = open->CreatePublisher("weights", QosKind::kStream).value();
+  auto foreign_pub = foreign->CreatePublisher("weights", QosKind::kStream).value();
+  auto open_sub = open->CreateSubscriber("weights", QosKind::kStream, 64).value();
+  ASSERT_TRUE(WaitUntil([&] { return pub->NumMatched() == 1 && sub->NumMatched() == 1; }, 30));
+  std::atomic<bool> done{false};
+  std::thread strangers([&] {
+    for (uint64_t seq = 1000; !done.load(); ++seq) {
+      (void)open_pub->Publish(testing::PatternMessage(seq, 256), Duration(0));
+      (void)foreign_pub->Publish(testing::PatternMessage(seq + 500000, 256), Duration(0));
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  std::vector<uint64_t> got;
+  for (uint64_t seq = 1; seq <= 20; ++seq) {
+    ASSERT_TRUE(pub->Publish(testing::PatternMessage(seq, 256), Duration(10)).ok());
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    for (const std::string& m : sub->TakeAll()) {
+      uint64_t s = 0;
+      EXPECT_TRUE(testing::CheckPattern(m, &s));
+      got.push_back(s);
+    }
+  }
+  ASSERT_TRUE(WaitUntil([&] {
+    for (const std::string& m : sub->TakeAll()) {
+      uint64_t s = 0;
+      EXPECT_TRUE(testing::CheckPattern(m, &s));
+      got.push_back(s);
+    }
+    return got.size() >= 20 && actor->refused_participants() >= 2 && learner->refused_participants() >= 2;
+  }, 30)) << got.size() << " messages, " << actor->refused_participants() << " refused";
+  done.store(true);
+  strangers.join();
+  for (const std::string& m : sub->TakeAll()) {
+    uint64_t s = 0;
+    EXPECT_TRUE(testing::CheckPattern(m, &s));
+    got.push_back(s);
+  }
+  ASSERT_EQ(got.size(), 20u) << "only the learner's 20 messages";
+  for (size_t i = 0; i < got.size(); ++i) EXPECT_EQ(got[i], i + 1);
+  // The secured learner's weights never reached the open participant either.
+  EXPECT_EQ(pub->NumMatched(), 1);
+  for (const std::string& m : open_sub->TakeAll()) {
+    uint64_t s = 0;
+    ASSERT_TRUE(testing::CheckPattern(m, &s));
+    EXPECT_GE(s, 1000u) << "the open participant read a secured message";
+  }
+  EXPECT_EQ(actor->refused_participants(), 2u) << "each stranger counted once";
+}
+
+// Every packet on the loopback interface while `body` runs (a packet socket: root or
+// CAP_NET_RAW; the test machines run as root).
+class LoopbackCapture {
+ public:
+  LoopbackCapture() {
+    fd_ = ::socket(AF_PACKET, SOCK_RAW, htons(ETH_P_ALL));
+    if (fd_ < 0) return;
+    sockaddr_ll addr{};
+    addr.sll_family = AF_PACKET;
+    addr.sll_protocol = htons(ETH_P_ALL);
+    addr.sll_ifindex = static_cast<int>(::if_nametoindex("lo"));
+    timeval tv{0, 100000};
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    int buf = 16 << 20;
+    ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &buf, sizeof buf);
+    if (::bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0) {
+      ::close(fd_);
+      fd_ = -1;
+      return;
+    }
+    thread_ = std::thread([this] {
+      std::vector<char> packet(1 << 17);
+      while (!stop_.load()) {
+        const ssize_t n = ::recv(fd_, packet.data(), packet.size(), 0);
+        if (n <= 0) continue;
+        std::lock_guard<std::mutex> lock(mu_);
+        bytes_.append(packet.data(), static_cast<size_t>(n));
+        ++packets_;
+      }
+    });
+  }
+  ~LoopbackCapture() { Stop(); }
+  bool ok() const { return fd_ >= 0; }
+  void Stop() {
+    stop_.store(true);
+    if (thread_.joinable()) thread_.join();
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+  }
+  std::string bytes() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return bytes_;
+  }
+  int packets() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return packets_;
+  }
+
+ private:
+  int fd_ = -1;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  std::mutex mu_;
+  std::string bytes_;
+  int packets_ = 0;
+};
+
+// What crosses 127.0.0.1 when a learner sends 10 messages (each 64 KiB, fragmented) to an
+// actor over UDP; true if the actor got them all.
+bool SendOverUdp(const std::string& run, const std::string& dir, const std::string& payload, LoopbackCapture* cap) {
+  auto learner = NewBus(Options(run, DdsTransport::kUdp, dir, dir.empty() ? "" : "learner"));
+  auto actor = NewBus(Options(run, DdsTransport::kUdp, dir, dir.empty() ? "" : "actor"));
+  if (!learner || !actor) return false;
+  auto sub = actor->CreateSubscriber("weights", QosKind::kStream, 16).value();
+  auto pub = learner->CreatePublisher("weights", QosKind::kStream).value();
+  if (!WaitUntil([&] { return pub->NumMatched() == 1 && sub->NumMatched() == 1; }, 30)) return false;
+  int got = 0;
+  for (int i = 0; i < 10; ++i) {
+    if (!pub->Publish(payload, Duration(10)).ok()) return false;
+    std::optional<std::string> m = sub->Take(Duration(10));
+    got += m.has_value() && *m == payload ? 1 : 0;
+  }
+  cap->Stop();
+  return got == 10;
+}
+
+TEST_F(SecurityTest, UdpTrafficOfASecuredBusCarriesNoPlaintext) {
+  // A payload no encrypted stream would contain by chance.
+  std::string payload;
+  while (payload.size() < 65536) payload += "rgmt-plaintext-marker-0123456789;";
+  const std::string marker = "rgmt-plaintext-marker-0123456789;rgmt-plaintext";
+  // Control: on an open bus the capture sees the payload and the topic name (the capture works).
+  const std::string open_run = testing::UniqueRunId("plainudp");
+  LoopbackCapture open_cap;
+  ASSERT_TRUE(open_cap.ok()) << "no packet socket on lo (needs root or CAP_NET_RAW)";
+  ASSERT_TRUE(SendOverUdp(open_run, "", payload, &open_cap));
+  const std::string open_bytes = open_cap.bytes();
+  EXPECT_NE(open_bytes.find(marker), std::string::npos) << open_cap.packets() << " packets";
+  EXPECT_NE(open_bytes.find("rgmt/" + open_run + "/weights"), std::string::npos);
+
+  const std::string run = testing::UniqueRunId("secudp");
+  LoopbackCapture cap;
+  ASSERT_TRUE(cap.ok());
+  ASSERT_TRUE(SendOverUdp(run, dir_, payload, &cap));
+  const std::string bytes = cap.bytes();
+  EXPECT_GT(bytes.size(), 10 * payload.size()) << "the secured messages crossed the loopback interface";
+  EXPECT_EQ(bytes.find("rgmt-plaintext-marker"), std::string::npos) << "payload in plaintext";
+  EXPECT_EQ(bytes.find("rgmt/" + run + "/weights"), std::string::npos) << "topic name in plaintext (discovery)";
+  EXPECT_EQ(bytes.find(run), std::string::npos) << "the run id in plaintext (a header, a name)";
+  EXPECT_NE(open_bytes.find(open_run), std::string::npos);
+}
+
+}  // namespace
+}  // namespace rgmt::bus
