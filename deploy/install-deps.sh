@@ -7,6 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libmujoco-dev libqhull-dev
   libfastrtps-dev libfastcdr-dev fastdds-tools
+  libssl-dev openssl
   libprotobuf-dev protobuf-compiler
   libeigen3-dev
   libsqlite3-dev sqlite3

@@ -1,6 +1,7 @@
 #include "common/bus/dds_bus.h"
 
 #include <google/protobuf/message_lite.h>
+#include <arpa/inet.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -570,10 +571,27 @@ Status DdsBusOptions::Validate() const {
     if (!discovery_server.empty()) {
       rtps::RemoteServerList_t servers;
       RGMT_RETURN_IF_ERROR(ParseDiscoveryServer(discovery_server, &servers));
+      if (!initial_peers.empty()) {
+        return bad("initial_peers", initial_peers.front() + ",...", "and discovery_server exclude each other");
+      }
+      if (!security_dir.empty()) {
+        return bad("discovery_server", discovery_server,
+                   "cannot be used on a secured bus: Fast DDS 2.9.1's Discovery Server is not secured "
+                   "(that came in 2.10); give the hosts as runtime.initial_peers instead");
+      }
+    }
+    for (const std::string& peer : initial_peers) {
+      in_addr addr{};
+      if (::inet_pton(AF_INET, peer.c_str(), &addr) != 1) return bad("initial_peers", peer, "must be IPv4 addresses");
+    }
+    if (initial_peers_range < 1 || initial_peers_range > 120) {
+      return bad("initial_peers_range", std::to_string(initial_peers_range), "must be in 1..120");
     }
   } else if (!discovery_server.empty()) {
     return bad("discovery_server", discovery_server,
                "is for the UDP transport; shared memory discovers by itself");
+  } else if (!initial_peers.empty()) {
+    return bad("initial_peers", initial_peers.front() + ",...", "are for the UDP transport");
   }
   if (!security_dir.empty()) {
     if (security_role.empty()) {

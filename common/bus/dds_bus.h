@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "common/bus/bus.h"
 #include "common/util/status.h"
@@ -37,6 +38,10 @@ struct DdsBusOptions {
   size_t max_message_bytes = size_t{64} << 20;
   // kUdp: "host:port" of a `fastdds discovery` server; empty = simple (multicast) discovery.
   std::string discovery_server;
+  // kUdp without discovery_server: unicast discovery to these IPv4 hosts, at the ports of
+  // participant ids 0 .. initial_peers_range - 1 on each (empty: multicast).
+  std::vector<std::string> initial_peers;
+  int initial_peers_range = 32;
   // kUdp: send and listen on 127.0.0.1 only (tests); nothing leaves the machine.
   bool localhost_only = false;
   // Participant lease (s): how long a dead peer (SIGKILL) is believed alive. A reliable

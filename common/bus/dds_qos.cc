@@ -209,6 +209,15 @@ Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq)
   if (!o.discovery_server.empty()) {
     discovery.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
     RGMT_RETURN_IF_ERROR(ParseDiscoveryServer(o.discovery_server, &discovery.m_DiscoveryServers));
+  } else if (!o.initial_peers.empty()) {
+    // simple discovery by unicast: a locator without a port stands for the metatraffic ports
+    // of participant ids 0 .. maxInitialPeersRange - 1 on that host
+    udp->maxInitialPeersRange = static_cast<uint32_t>(o.initial_peers_range);
+    for (const std::string& host : o.initial_peers) {
+      rtps::Locator_t peer;
+      rtps::IPLocator::setIPv4(peer, host);
+      pq->wire_protocol().builtin.initialPeersList.push_back(peer);
+    }
   } else if (o.localhost_only) {
     // simple discovery without multicast on loopback: unicast initial peer 127.0.0.1
     rtps::Locator_t peer;

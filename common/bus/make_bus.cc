@@ -62,6 +62,16 @@ StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& run
     case config::UDP:
       o.transport = DdsTransport::kUdp;
       o.discovery_server = runtime.discovery_server();
+      for (size_t at = 0; at < runtime.initial_peers().size();) {
+        size_t comma = runtime.initial_peers().find(',', at);
+        if (comma == std::string::npos) comma = runtime.initial_peers().size();
+        std::string host = runtime.initial_peers().substr(at, comma - at);
+        host.erase(0, host.find_first_not_of(' '));
+        host.erase(host.find_last_not_of(' ') + 1);
+        if (!host.empty()) o.initial_peers.push_back(host);
+        at = comma + 1;
+      }
+      o.initial_peers_range = runtime.initial_peers_range();
       break;
     default:
       return InvalidArgumentError("runtime.transport (" +

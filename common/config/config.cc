@@ -251,8 +251,16 @@ void CrossChecks(const RunConfig& c, Checker* ck) {
   if (!c.runtime().sync() && c.runtime().max_policy_lag() < 1) {
     ck->Fail("runtime.max_policy_lag", std::to_string(c.runtime().max_policy_lag()), "must be >= 1 in async mode (runtime.sync false)");
   }
-  if (c.runtime().transport() == UDP && c.runtime().discovery_server().empty()) {
-    ck->Fail("runtime.discovery_server", "", "must be set (host:port) with runtime.transport UDP");
+  if (c.runtime().transport() == UDP && c.runtime().discovery_server().empty() && c.runtime().initial_peers().empty()) {
+    ck->Fail("runtime.discovery_server", "", "or runtime.initial_peers must be set with runtime.transport UDP");
+  }
+  if (!c.runtime().discovery_server().empty() && !c.runtime().initial_peers().empty()) {
+    ck->Fail("runtime.initial_peers", c.runtime().initial_peers(), "and runtime.discovery_server exclude each other");
+  }
+  if (!c.runtime().security_dir().empty() && !c.runtime().discovery_server().empty()) {
+    ck->Fail("runtime.discovery_server", c.runtime().discovery_server(),
+             "cannot be used with runtime.security_dir: Fast DDS 2.9.1 cannot secure its Discovery Server "
+             "(2.10 can); give the hosts as runtime.initial_peers");
   }
 }
 

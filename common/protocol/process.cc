@@ -23,7 +23,8 @@ std::vector<std::string> EnvironmentOverrides() {
                                                       {"RGMT_DISCOVERY_SERVER", "runtime.discovery_server"},
                                                       {"RGMT_DDS_DOMAIN", "runtime.dds_domain_id"},
                                                       {"RGMT_RUN_NONCE", "runtime.run_nonce"},
-                                                      {"RGMT_SECURITY_DIR", "runtime.security_dir"}};
+                                                      {"RGMT_SECURITY_DIR", "runtime.security_dir"},
+                                                      {"RGMT_INITIAL_PEERS", "runtime.initial_peers"}};
   for (const auto& [var, path] : vars) {
     const char* v = std::getenv(var);
     if (v != nullptr && *v != '\0') sets.push_back(std::string(path) + "=" + v);

@@ -9,7 +9,8 @@
 // runtime.discovery_server (host:port), RGMT_DDS_DOMAIN -> runtime.dds_domain_id,
 // RGMT_RUN_NONCE -> runtime.run_nonce (the run's identity on the bus; rgmt.sbatch draws it),
 // RGMT_SECURITY_DIR -> runtime.security_dir (the run's certificates; the bus role is the
-// process name without "rgmt-").
+// process name without "rgmt-"), RGMT_INITIAL_PEERS -> runtime.initial_peers (UDP discovery
+// by unicast to these hosts).
 #ifndef RGMT_COMMON_PROTOCOL_PROCESS_H_
 #define RGMT_COMMON_PROTOCOL_PROCESS_H_
 

@@ -24,12 +24,17 @@ start_actors() {
   done
 }
 if [[ "$node" == 0 ]]; then
-  port="${RGMT_DISCOVERY_SERVER##*:}"
-  # The server binary itself (`fastdds discovery` is a wrapper that would outlive a kill).
-  server="$(command -v fast-discovery-server || true)"
-  if [[ -n "$server" ]]; then server=("$server"); else server=(fastdds discovery); fi
-  "${server[@]}" -i 0 -l "${RGMT_DISCOVERY_LISTEN:-0.0.0.0}" -p "$port" > "$run_dir/logs/discovery.log" 2>&1 &
-  discovery=$!
+  # The discovery server, unless the job discovers by unicast (RGMT_INITIAL_PEERS: a secured
+  # run; Fast DDS 2.9.1's Discovery Server cannot be secured).
+  discovery=""
+  if [[ -n "${RGMT_DISCOVERY_SERVER:-}" ]]; then
+    port="${RGMT_DISCOVERY_SERVER##*:}"
+    # The server binary itself (`fastdds discovery` is a wrapper that would outlive a kill).
+    server="$(command -v fast-discovery-server || true)"
+    if [[ -n "$server" ]]; then server=("$server"); else server=(fastdds discovery); fi
+    "${server[@]}" -i 0 -l "${RGMT_DISCOVERY_LISTEN:-0.0.0.0}" -p "$port" > "$run_dir/logs/discovery.log" 2>&1 &
+    discovery=$!
+  fi
   "$bin/rgmt-coordinator" "${common[@]}" --run-dir "$run_dir" > "$run_dir/logs/coordinator.log" 2>&1 &
   coordinator=$!
   start_actors 0 "$head_actors"
@@ -43,8 +48,10 @@ if [[ "$node" == 0 ]]; then
   "${learner[@]}" "${common[@]}" --run-dir "$run_dir" "$@" 2>&1 | tee -a "$run_dir/logs/learner.log" || status=$?
   for p in ${pids[@]+"${pids[@]}"}; do wait "$p" || true; done
   wait "$coordinator" || true
-  kill -TERM "$discovery" 2>/dev/null || true
-  wait "$discovery" 2>/dev/null || true
+  if [[ -n "$discovery" ]]; then
+    kill -TERM "$discovery" 2>/dev/null || true
+    wait "$discovery" 2>/dev/null || true
+  fi
   exit "$status"
 fi
 if (( node < learner_nodes )); then

@@ -23,7 +23,8 @@
 # RGMT_DISCOVERY_PORT (11811), RGMT_HEAD_ADDRESS (node 0's address as the others reach it;
 # default: its first IPv4 address), RGMT_DDS_DOMAIN (the config's), RGMT_RUN_NONCE (the
 # run's identity on the bus, runtime.run_nonce; default: drawn here, so two jobs of one
-# config on one DDS domain never meet).
+# config on one DDS domain never meet), RGMT_SECURITY_DIR (a folder of `rgmt security init` on
+# the shared filesystem: a secured bus; then RGMT_INITIAL_PEERS, default the nodes' addresses).
 #SBATCH --job-name=rgmt
 #SBATCH --nodes=2
 #SBATCH --ntasks-per-node=1
@@ -53,7 +54,25 @@ export RGMT_BIN="${RGMT_BIN:-$(cd "$here/../.." && pwd)/build/bin}"
 mapfile -t nodes < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
 head_ip="${RGMT_HEAD_ADDRESS:-$(getent ahostsv4 "${nodes[0]}" | awk 'NR==1 {print $1}')}"
 export RGMT_TRANSPORT=UDP
-export RGMT_DISCOVERY_SERVER="$head_ip:${RGMT_DISCOVERY_PORT:-11811}"
+# A secured job (RGMT_SECURITY_DIR, or the config's runtime.security_dir): every process on an
+# authenticated, encrypted bus. Fast DDS 2.9.1's Discovery Server cannot be secured (2.10 can),
+# so such a job discovers by unicast to the allocation's nodes (RGMT_INITIAL_PEERS) instead.
+sec="${RGMT_SECURITY_DIR:-$("$RGMT_BIN/rgmt" config show --config "$config" | sed -n 's/^ *security_dir: "\(.*\)"$/\1/p')}"
+if [[ -n "$sec" ]]; then
+  "$RGMT_BIN/rgmt" security verify "$sec" > /dev/null || exit 2
+  export RGMT_SECURITY_DIR="$(cd "$sec" && pwd)"
+  if [[ -z "${RGMT_INITIAL_PEERS:-}" ]]; then
+    peers=()
+    for n in "${nodes[@]}"; do peers+=("$(getent ahostsv4 "$n" | awk 'NR==1 {print $1}')"); done
+    RGMT_INITIAL_PEERS="$(IFS=,; echo "${peers[*]}")"
+  fi
+  export RGMT_INITIAL_PEERS
+  unset RGMT_DISCOVERY_SERVER
+  discovery="secured, unicast discovery to $RGMT_INITIAL_PEERS"
+else
+  export RGMT_DISCOVERY_SERVER="$head_ip:${RGMT_DISCOVERY_PORT:-11811}"
+  discovery="$RGMT_DISCOVERY_SERVER"
+fi
 export RGMT_RUN_NONCE="${RGMT_RUN_NONCE:-$(od -An -N6 -tx1 /dev/urandom | tr -d ' \n')}"
 if ! [[ "$learner_nodes" =~ ^[0-9]+$ ]] || (( learner_nodes < 1 || learner_nodes > ${#nodes[@]} )); then
   echo "rgmt.sbatch: --learner-nodes ($learner_nodes) must be 1 .. ${#nodes[@]} (the allocation's nodes)" >&2; exit 2
@@ -77,6 +96,6 @@ export RGMT_NUM_ACTORS=$(( RGMT_HEAD_ACTORS + actor_nodes * RGMT_ACTORS_PER_NODE
 mkdir -p "$run_dir/logs"
 learner_note=""
 (( learner_nodes > 1 )) && learner_note=", learner ranks on $RGMT_LEARNER_NODELIST"
-echo "rgmt: head ${nodes[0]} ($RGMT_DISCOVERY_SERVER, run nonce $RGMT_RUN_NONCE), $RGMT_NUM_ACTORS actors: $RGMT_HEAD_ACTORS on the head," \
+echo "rgmt: head ${nodes[0]} ($discovery, run nonce $RGMT_RUN_NONCE), $RGMT_NUM_ACTORS actors: $RGMT_HEAD_ACTORS on the head," \
      "$RGMT_ACTORS_PER_NODE on each of $actor_nodes other nodes$learner_note; scripts $here, binaries $RGMT_BIN"
 srun --kill-on-bad-exit=0 "$here/node.sh" "$config" "$run_dir" "$@"

@@ -5,7 +5,10 @@
 // machine may be shared) and the CPU time of publisher + subscriber per message (median
 // round: robust to load), and the bus / raw ratios.
 //   bus_bench [--rounds=3] [--sizes=1048576,4194304,17473536] [--mb=400] [--domain=D]
-//             [--only=raw|typed] [--depth=N] [--heartbeat=S] [--segment_mb=N]
+//             [--only=raw|typed] [--depth=N] [--heartbeat=S] [--segment_mb=N] [--secure]
+// --secure: the cost of DDS-Security (docs/security.md): the baseline is then the open bus
+// ("typed") and the measured one the same bus secured by a fresh `rgmt security init` folder
+// (an actor publishing trajectories to the learner: authenticated, signed, AES-GCM encrypted).
 // The paper-config chunk: 24 steps x 64 envs x (1728 actor obs + 1021 critic obs + 29 x 3
 // + 8) float32 = 17,473,536 bytes.
 // This benchmark includes Fast DDS headers for its baseline: the one exception outside
@@ -18,6 +21,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -38,6 +42,7 @@
 #include "common/bus/bytes_type.h"
 #include "common/bus/dds_bus.h"
 #include "common/bus/dds_qos.h"
+#include "common/bus/security.h"
 #include "common/bus/shm_cleanup.h"
 #include "common/bus/typed.h"
 #include "tests/bench/bench_util.h"
@@ -75,8 +80,16 @@ std::map<std::string, std::string>& Overrides() {
   return overrides;
 }
 
-rgmt::bus::DdsBusOptions BusOptions(int domain, const std::string& run) {
+// Mode "secure": the typed bus with DDS-Security, on the actors' trajectory topic.
+bool IsTyped(const std::string& mode) { return mode == "typed" || mode == "secure"; }
+std::string TopicOf(const std::string& mode) { return mode == "secure" ? "trajectories" : "typed"; }
+
+rgmt::bus::DdsBusOptions BusOptions(int domain, const std::string& run, const std::string& role = "") {
   rgmt::bus::DdsBusOptions o;
+  if (!role.empty() && Overrides().count("security_dir")) {
+    o.security_dir = Overrides().at("security_dir");
+    o.security_role = role;
+  }
   o.run_id = run;
   o.domain_id = domain;
   o.transport = rgmt::bus::DdsTransport::kShm;  // RuntimeConfig defaults: 64 MiB segment
@@ -124,14 +137,14 @@ struct BareParticipant {
 // warm-up and "DONE bad=B cpu=S" after the rest (S: CPU seconds since WARM).
 int RunSubscriber(const std::string& mode, int domain, const std::string& run, size_t size,
                   int count) {
-  const rgmt::bus::DdsBusOptions o = BusOptions(domain, run);
+  const rgmt::bus::DdsBusOptions o = BusOptions(domain, run, mode == "secure" ? "learner" : "");
   int bad = 0;
   double cpu_at_warm = 0;
-  if (mode == "typed") {
+  if (IsTyped(mode)) {
     auto bus = rgmt::bus::DdsBus::Create(o);
     if (!bus.ok()) return 1;
     auto sub = rgmt::bus::TypedSubscriber<google::protobuf::BytesValue>::Create(
-        **bus, "typed", QosKind::kStream, 2);
+        **bus, TopicOf(mode), QosKind::kStream, 2);
     if (!sub.ok()) return 1;
     Say("READY");
     google::protobuf::BytesValue m;  // reused: how a learner takes its chunks
@@ -194,7 +207,7 @@ double CpuOf(const std::string& done) {
 std::optional<Result> RunPublisher(const std::string& mode, const std::string& self, int domain,
                                    size_t size, int count, std::vector<pid_t>* children) {
   const std::string run = rgmt::bus::testing::UniqueRunId("bench-" + mode);
-  const rgmt::bus::DdsBusOptions o = BusOptions(domain, run);
+  const rgmt::bus::DdsBusOptions o = BusOptions(domain, run, mode == "secure" ? "actor" : "");
   rgmt::bus::testing::ChildProcess sub;
   std::vector<std::string> argv = {self,
                                    "--role=sub",
@@ -218,10 +231,10 @@ std::optional<Result> RunPublisher(const std::string& mode, const std::string& s
     while (matched() < 1 && Clock::now() < deadline) usleep(10000);
     return matched() >= 1;
   };
-  if (mode == "typed") {
+  if (IsTyped(mode)) {
     auto bus = rgmt::bus::DdsBus::Create(o);
     if (!bus.ok()) return std::nullopt;
-    auto pub = rgmt::bus::TypedPublisher<google::protobuf::BytesValue>::Create(**bus, "typed",
+    auto pub = rgmt::bus::TypedPublisher<google::protobuf::BytesValue>::Create(**bus, TopicOf(mode),
                                                                                QosKind::kStream);
     if (!pub.ok()) return std::nullopt;
     google::protobuf::BytesValue msg;
@@ -303,6 +316,18 @@ int RunDriver(const std::map<std::string, std::string>& flags, const std::string
     at = comma + 1;
   }
   std::vector<pid_t> children;
+  const bool secure = flags.count("secure") > 0;
+  std::string security_dir;
+  if (secure) {
+    security_dir = "/tmp/rgmt_bus_bench_security_" + std::to_string(::getpid());
+    if (rgmt::Status st = rgmt::bus::InitSecurityDir(security_dir, {}); !st.ok()) {
+      std::fprintf(stderr, "bus_bench: %s\n", st.ToString().c_str());
+      return 1;
+    }
+    Overrides()["security_dir"] = security_dir;
+    std::printf("bus_bench --secure: \"raw\" columns are the open bus, \"bus\" the same bus with DDS-Security\n");
+  }
+  const std::string base_mode = secure ? "typed" : "raw", bus_mode = secure ? "secure" : "typed";
   const rgmt::bus::DdsBusOptions o = BusOptions(domain, "x");
   std::printf(
       "bus_bench: SHM only, %zu MiB segment, stream QoS (reliable, keep-all, depth %d, "
@@ -320,9 +345,9 @@ int RunDriver(const std::map<std::string, std::string>& flags, const std::string
     for (int r = 0; r < rounds; ++r) {
       const std::string only = get("only", "");
       std::optional<Result> raw =
-          only == "typed" ? Result{} : RunPublisher("raw", self, domain, size, count, &children);
+          only == "typed" ? Result{} : RunPublisher(base_mode, self, domain, size, count, &children);
       std::optional<Result> bus =
-          only == "raw" ? Result{} : RunPublisher("typed", self, domain, size, count, &children);
+          only == "raw" ? Result{} : RunPublisher(bus_mode, self, domain, size, count, &children);
       if (!raw || !bus) {
         std::fprintf(stderr, "bus_bench: a run of %zu-byte messages failed\n", size);
         ++failures;
@@ -354,6 +379,10 @@ int RunDriver(const std::map<std::string, std::string>& flags, const std::string
   clean.min_age_s = 0;
   clean.only_pids = children;
   (void)rgmt::bus::RemoveLeftoverShmFiles(clean);
+  if (!security_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::remove_all(security_dir, ec);
+  }
   return failures == 0 ? 0 : 1;
 }
 
@@ -361,7 +390,7 @@ int RunDriver(const std::map<std::string, std::string>& flags, const std::string
 
 int main(int argc, char** argv) {
   const std::map<std::string, std::string> flags = ParseFlags(argc, argv);
-  for (const char* k : {"depth", "heartbeat", "segment_mb"}) {
+  for (const char* k : {"depth", "heartbeat", "segment_mb", "security_dir"}) {
     if (flags.count(k)) Overrides()[k] = flags.at(k);
   }
   auto get = [&](const std::string& k) {

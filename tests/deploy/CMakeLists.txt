@@ -17,6 +17,10 @@ add_dependencies(runtime_test rgmt rgmt-actor rgmt-coordinator rgmt-learner)
 add_test(NAME ClusterScript.LoopbackTwoNodes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(ClusterScript.LoopbackTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+# The same with DDS-Security: every process and the discovery server secured.
+add_test(NAME ClusterScript.LoopbackTwoNodesSecured
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin --secure)
+set_tests_properties(ClusterScript.LoopbackTwoNodesSecured PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 # A real Slurm 22.05 cluster on this machine (munged, slurmctld, three slurmd; root):
 # rgmt.sbatch on one node and on two (label slurm, about 30 s).
 add_test(NAME Slurm.SbatchOneAndTwoNodes

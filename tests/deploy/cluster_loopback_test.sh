@@ -3,9 +3,12 @@
 # coordinator, learner) and "node 1" (2 actors) over UDP with the Fast DDS Discovery Server,
 # everything pinned to 127.0.0.1. Passes when the learner ends the run after 3 updates, both
 # nodes exit 0 and the run database holds the 3 iterations and both actors.
-#   cluster_loopback_test.sh SOURCE_DIR BIN_DIR
+# With --secure, the run is secured (rgmt security init; RGMT_SECURITY_DIR for every process)
+# and discovers by unicast to 127.0.0.1 (RGMT_INITIAL_PEERS, as rgmt.sbatch sets it) without
+# a discovery server, which Fast DDS 2.9.1 cannot secure.
+#   cluster_loopback_test.sh SOURCE_DIR BIN_DIR [--secure]
 set -euo pipefail
-src="$1"; bin="$2"
+src="$1"; bin="$2"; secure="${3:-}"
 tmp="$(mktemp -d)"
 port=$(python3 -c 'import socket; s=socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 trap 'jobs -p | xargs -r kill -KILL 2>/dev/null || true; pkill -KILL -f "fast-discovery-server.*-p $port" || true; rm -rf "$tmp"' EXIT
@@ -24,6 +27,12 @@ config="$tmp/config.textproto"
   --set runtime.threads=1 > "$config"
 run="$tmp/run"
 mkdir -p "$run/logs"
+if [[ "$secure" == --secure ]]; then
+  "$bin/rgmt" security init "$tmp/security" > /dev/null
+  export RGMT_SECURITY_DIR="$tmp/security"
+  export RGMT_INITIAL_PEERS=127.0.0.1
+  unset RGMT_DISCOVERY_SERVER
+fi
 SLURM_NODEID=0 timeout 240 "$src/deploy/cluster/node.sh" "$config" "$run" --iterations 3 --quiet > "$tmp/node0.out" 2>&1 &
 head=$!
 SLURM_NODEID=1 timeout 240 "$src/deploy/cluster/node.sh" "$config" "$run" > "$tmp/node1.out" 2>&1 &
@@ -39,4 +48,8 @@ actors_seen=$("$bin/rgmt" stats actors --db "$run/run.db" --format csv | tail -n
 echo "iterations $its, actors $actors_seen"
 grep -q "actors done, 0 failed" "$tmp/node1.out" || { cat "$tmp/node1.out"; exit 1; }
 if pgrep -f "fast-discovery-server.*-p $port" > /dev/null; then echo "the discovery server outlived the run"; exit 1; fi
+if [[ "$secure" == --secure ]]; then
+  [[ ! -e "$run/logs/discovery.log" ]] || { echo "a secured run started a discovery server"; exit 1; }
+  grep -q "refused participant" "$run"/logs/*.log && { echo "a process of the run refused its own peer"; exit 1; }
+fi
 [[ $its == 3 && $actors_seen == 2 ]]

@@ -15,6 +15,8 @@
 #include <thread>
 
 #include "common/bus/make_bus.h"
+#include "common/bus/security.h"
+#include "common/bus/typed.h"
 #include "common/bus/shm_cleanup.h"
 #include "common/config/config.h"
 #include "common/metrics_log/csv_logger.h"
@@ -314,6 +316,83 @@ TEST_F(RuntimeTest, TwoRunsOfOneConfigAtOnceNeverMeetAndEachGivesItsResultAlone)
   ASSERT_TRUE(TrainAlone(config::LoadRunConfig(kConfig, sets).value(), local_dir, kUpdates));
   ExpectSameLatestActor(a_dir, local_dir, "the first of two runs at once and the run alone");
   ExpectSameLatestActor(b_dir, local_dir, "the second of two runs at once and the run alone");
+}
+
+// A secured run (`rgmt security init`, runtime.security_dir) trains while strangers on its bus,
+// an open participant and participants with another CA's learner and actor certificates,
+// publish STOP on its control topic, weights and trajectory chunks all along, with the run's
+// bus id in every header. Nothing of theirs is read: the run reaches its updates (a STOP
+// taken would end it) with the in-process trainer's weights, bit for bit, and each of its
+// processes logs the strangers as refused.
+TEST_F(RuntimeTest, ASecuredRunTrainsAndRefusesStrangersOnItsTopics) {
+  const std::string run = bus::testing::UniqueRunId("secured");
+  testing::TempDir sec, dir, local_dir;
+  ASSERT_TRUE(bus::InitSecurityDir(sec.File("run"), {}).ok());
+  ASSERT_TRUE(bus::InitSecurityDir(sec.File("other"), {}).ok());
+  constexpr int kUpdates = 4;
+  std::vector<std::string> sets = Sets(run);
+  sets.push_back("runtime.num_actors=1");
+  sets.push_back("runtime.run_nonce=strangers");  // the strangers know the run's topics
+  const config::RunConfig open_cfg = config::LoadRunConfig(kConfig, sets).value();
+  config::RunConfig foreign_cfg = open_cfg;
+  foreign_cfg.mutable_runtime()->set_security_dir(sec.File("other"));
+  const std::string bus_run = bus::BusRunId(open_cfg.runtime(), run);
+  std::vector<std::unique_ptr<bus::Bus>> buses;
+  buses.push_back(bus::MakeBus(open_cfg.runtime(), run).value());
+  buses.push_back(bus::MakeBus(foreign_cfg.runtime(), run, "learner").value());
+  buses.push_back(bus::MakeBus(foreign_cfg.runtime(), run, "actor").value());
+  using bus::QosKind;
+  using bus::TypedPublisher;
+  auto open_stop = TypedPublisher<wire::RunControl>::Create(*buses[0], protocol::kControlTopic, QosKind::kLatestState).value();
+  auto open_weights = TypedPublisher<wire::PolicyWeights>::Create(*buses[0], protocol::kWeightsTopic, QosKind::kLatestState).value();
+  auto open_chunks = TypedPublisher<wire::TrajectoryChunk>::Create(*buses[0], protocol::kTrajectoryTopic, QosKind::kStream).value();
+  auto foreign_stop = TypedPublisher<wire::RunControl>::Create(*buses[1], protocol::kControlTopic, QosKind::kLatestState).value();
+  auto foreign_weights = TypedPublisher<wire::PolicyWeights>::Create(*buses[1], protocol::kWeightsTopic, QosKind::kLatestState).value();
+  auto foreign_chunks = TypedPublisher<wire::TrajectoryChunk>::Create(*buses[2], protocol::kTrajectoryTopic, QosKind::kStream).value();
+  std::atomic<bool> done{false};
+  std::thread strangers([&] {
+    protocol::HeaderStamper stamper(bus_run, "learner-stranger");
+    while (!done.load()) {
+      wire::RunControl stop;
+      stamper.Stamp(protocol::kControlTopic, stop.mutable_header());
+      stop.set_command(wire::RunControl::STOP);
+      stop.set_learner_version(1000);
+      stop.set_target_version(1000);
+      wire::PolicyWeights w;
+      stamper.Stamp(protocol::kWeightsTopic, w.mutable_header());
+      w.set_version(1000);
+      w.set_num_params(4);
+      w.set_params(std::string(16, '\0'));
+      wire::TrajectoryChunk c;
+      stamper.Stamp(protocol::kTrajectoryTopic, c.mutable_header());
+      c.set_actor_id(0);
+      c.set_policy_version(1);
+      for (auto* p : {&open_stop, &foreign_stop}) (void)(*p)->Publish(stop, bus::Duration(0));
+      for (auto* p : {&open_weights, &foreign_weights}) (void)(*p)->Publish(w, bus::Duration(0));
+      for (auto* p : {&open_chunks, &foreign_chunks}) (void)(*p)->Publish(c, bus::Duration(0));
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+  });
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir",
+                                                dir.path(), "--quiet", "--set", "runtime.num_actors=1", "--set",
+                                                "runtime.run_nonce=strangers", "--set",
+                                                "runtime.security_dir=" + sec.File("run")})));
+  const int rc = train.Wait(300);
+  done.store(true);
+  strangers.join();
+  ASSERT_EQ(rc, 0);
+  auto db = store::RunDb::Open(dir.File("run.db"), store::Mode::kReadOnly).value();
+  EXPECT_EQ(LastIteration(*db), kUpdates);
+  for (const char* log : {"coordinator", "learner", "actor_0"}) {
+    const StatusOr<std::string> read = ReadFile(dir.File(std::string("logs/") + log + ".log"));
+    const std::string text = read.ok() ? *read : "";
+    EXPECT_NE(text.find("refused participant"), std::string::npos) << log << ".log:\n" << text;
+    EXPECT_NE(text.find("no certificate"), std::string::npos) << log;
+    EXPECT_NE(text.find("another CA"), std::string::npos) << log;
+  }
+  ASSERT_TRUE(TrainAlone(config::LoadRunConfig(kConfig, sets).value(), local_dir, kUpdates));
+  ExpectSameLatestActor(dir, local_dir, "a secured run among strangers and the run alone");
 }
 
 // Synchronous PPO with an "actor" that sends heartbeats (so it is live) but never a chunk:

@@ -6,7 +6,9 @@
 #include <thread>
 
 #include "common/bus/in_memory_bus.h"
+#include "common/bus/security.h"
 #include "tests/common/bus/bus_test_util.h"
+#include "tests/testing/testing.h"
 
 namespace rgmt::bus {
 namespace {
@@ -37,6 +39,44 @@ TEST(MakeBusTest, OptionsFollowTheRuntimeConfig) {
       << bad.status().message();
   rt.set_transport(config::INPROCESS);
   EXPECT_EQ(DdsBusOptionsFromConfig(rt, "run1").status().code(), StatusCode::kInvalidArgument);
+}
+
+// Unicast discovery hosts; a secured bus needs a role and no discovery server (Fast DDS
+// 2.9.1 cannot secure one), and a security folder that exists.
+TEST(MakeBusTest, InitialPeersAndSecurityOptions) {
+  config::RuntimeConfig rt;
+  rt.set_transport(config::UDP);
+  rt.set_initial_peers("10.0.0.1, 10.0.0.2,");
+  rt.set_initial_peers_range(48);
+  StatusOr<DdsBusOptions> o = DdsBusOptionsFromConfig(rt, "run1");
+  ASSERT_TRUE(o.ok()) << o.status().ToString();
+  EXPECT_EQ(o->initial_peers, (std::vector<std::string>{"10.0.0.1", "10.0.0.2"}));
+  EXPECT_EQ(o->initial_peers_range, 48);
+  rt.set_initial_peers("node-3");
+  StatusOr<DdsBusOptions> name = DdsBusOptionsFromConfig(rt, "run1");
+  EXPECT_EQ(name.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(name.status().message().find("initial_peers (node-3) must be IPv4 addresses"), std::string::npos)
+      << name.status().message();
+  rt.set_initial_peers("10.0.0.1");
+  rt.set_discovery_server("10.0.0.5:11811");
+  EXPECT_EQ(DdsBusOptionsFromConfig(rt, "run1").status().code(), StatusCode::kInvalidArgument);
+  rt.clear_initial_peers();
+  rgmt::testing::TempDir dir;
+  ASSERT_TRUE(InitSecurityDir(dir.File("sec"), {}).ok());
+  rt.set_security_dir(dir.File("sec"));
+  StatusOr<DdsBusOptions> no_role = DdsBusOptionsFromConfig(rt, "run1");
+  EXPECT_NE(no_role.status().message().find("no security role"), std::string::npos) << no_role.status().message();
+  StatusOr<DdsBusOptions> server = DdsBusOptionsFromConfig(rt, "run1", "actor");
+  EXPECT_EQ(server.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(server.status().message().find("2.10"), std::string::npos) << server.status().message();
+  rt.clear_discovery_server();
+  StatusOr<DdsBusOptions> secured = DdsBusOptionsFromConfig(rt, "run1", "actor");
+  ASSERT_TRUE(secured.ok()) << secured.status().ToString();
+  EXPECT_EQ(secured->security_role, "actor");
+  rt.set_security_dir(dir.File("missing"));
+  EXPECT_EQ(DdsBusOptionsFromConfig(rt, "run1", "actor").status().code(), StatusCode::kNotFound);
+  rt.set_transport(config::INPROCESS);
+  EXPECT_EQ(MakeBus(rt, "run1", "actor").status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST(MakeBusTest, InProcessBusesOfOneProcessMeet) {
