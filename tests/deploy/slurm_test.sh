@@ -3,8 +3,8 @@
 # slurmd as root, their config, state, spool and logs in a temp dir, ports picked free):
 # partition "one" is a single node with every core, partition "two" two nodes of one core
 # each (two slurmd on this host, `slurmd -N`). `sbatch --wait`s deploy/cluster/rgmt.sbatch
-# for 2 updates of the small config on each, and on "two" again with --learner-nodes 2 (the
-# learner as 2 MPI ranks, srun --mpi=pmix, one per node), and checks the job's output, the logs, run.db
+# for 2 updates of the small config on each, on "two" again with --learner-nodes 2 (the
+# learner as 2 MPI ranks, srun --mpi=pmix, one per node) and secured (RGMT_SECURITY_DIR: unicast discovery), and checks the job's output, the logs, run.db
 # (2 iterations, every actor seen) and the checkpoint (loaded by `rgmt export`). DDS stays on 127.0.0.1 with its own domain. Stops the daemons at
 # the end; no process outlives the test. Needs root and Debian's slurm-wlm + munge
 # (deploy/install-deps.sh installs them).
@@ -105,10 +105,20 @@ export RGMT_BIN="$bin"
 export RGMT_HEAD_ADDRESS=127.0.0.1
 export RGMT_DISCOVERY_LISTEN=127.0.0.1
 export RGMT_DDS_LOCALHOST_ONLY=1
-# job PARTITION NODES HEAD_NAME PLAN [LEARNER_NODES]: one sbatch --wait and its checks.
+# job PARTITION NODES HEAD_NAME PLAN [LEARNER_NODES [secure]]: one sbatch --wait and its checks.
+# secure: RGMT_SECURITY_DIR (rgmt security init) and unicast discovery (RGMT_INITIAL_PEERS).
 job() {
-  local partition="$1" nodes="$2" head="$3" plan="$4" learner_nodes="${5:-1}"
-  local run="$tmp/run-$partition-$learner_nodes" out="$tmp/job-$partition-$learner_nodes.out" rc=0 t=$(date +%s)
+  local partition="$1" nodes="$2" head="$3" plan="$4" learner_nodes="${5:-1}" secure="${6:-}"
+  local run="$tmp/run-$partition-$learner_nodes$secure" out="$tmp/job-$partition-$learner_nodes$secure.out" rc=0 t=$(date +%s)
+  local where="127\.0\.0\.1:[0-9]+" logs=(learner coordinator discovery "actor_0_$(hostname -s)")
+  if [[ "$secure" == secure ]]; then
+    [[ -d "$tmp/security" ]] || "$bin/rgmt" security init "$tmp/security" > /dev/null
+    export RGMT_SECURITY_DIR="$tmp/security" RGMT_INITIAL_PEERS=127.0.0.1
+    where="secured, unicast discovery to 127\.0\.0\.1"
+    logs=(learner coordinator "actor_0_$(hostname -s)")
+  else
+    unset RGMT_SECURITY_DIR RGMT_INITIAL_PEERS
+  fi
   export RGMT_DISCOVERY_PORT="$(free_port)"
   export RGMT_DDS_DOMAIN=$(( 200 + ($$ + nodes) % 30 ))
   export RGMT_RUN_ID="slurm-$$-$partition-$learner_nodes"
@@ -124,7 +134,7 @@ job() {
   [[ $rc == 0 ]] || fail "sbatch --wait exited $rc"
   grep -q "Submitted batch job" "$tmp/sbatch.out" || fail "no job submitted"
   # Each job draws its run's nonce (its identity on the bus), passed to every node.
-  grep -qE "rgmt: head $head \(127\.0\.0\.1:$RGMT_DISCOVERY_PORT, run nonce [0-9a-f]{12}\), $plan" "$out" ||
+  grep -qE "rgmt: head $head \($where, run nonce [0-9a-f]{12}\), $plan" "$out" ||
     fail "not the plan '$plan' (with a drawn run nonce)"
   # sbatch ran a spooled copy of rgmt.sbatch: it must still have found the checkout's node.sh.
   grep -q "scripts $src/deploy/cluster," "$out" || fail "rgmt.sbatch did not find deploy/cluster of the checkout"
@@ -133,7 +143,7 @@ job() {
   actors_seen=$("$bin/rgmt" stats actors --db "$run/run.db" --format csv | tail -n +2 | wc -l)
   [[ $its == 2 ]] || fail "run.db has $its iterations, want 2"
   [[ $actors_seen == 1 ]] || fail "run.db saw $actors_seen actors, want 1"
-  for log in learner coordinator discovery "actor_0_$(hostname -s)"; do
+  for log in "${logs[@]}"; do
     [[ -s "$run/logs/$log.log" ]] || fail "no $log log"
   done
   [[ -f "$run/checkpoints/latest.rgmtw" ]] || fail "no checkpoint"
@@ -150,4 +160,5 @@ job() {
 job one 1 solo "1 actors: 1 on the head"
 job two 2 n1 "1 actors: 0 on the head, 1 on each of 1 other nodes"
 job two 2 n1 "1 actors: 1 on the head, 1 on each of 0 other nodes, learner ranks on n1,n2" 2
+job two 2 n1 "1 actors: 0 on the head, 1 on each of 1 other nodes" 1 secure
 echo "slurm_test: Slurm $(sinfo -V | awk '{print $2}') up in $(( t_up - t0 )) s; $(( $(date +%s) - t0 )) s in all"
