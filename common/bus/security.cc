@@ -162,7 +162,11 @@ std::string GovernanceXml() {
     << "      <enable_join_access_control>true</enable_join_access_control>\n"
     << "      <discovery_protection_kind>ENCRYPT</discovery_protection_kind>\n"
     << "      <liveliness_protection_kind>ENCRYPT</liveliness_protection_kind>\n"
-    << "      <rtps_protection_kind>SIGN</rtps_protection_kind>\n"
+    // NONE, not SIGN: with RTPS protection on, Fast DDS 2.9.1 aborts (an assertion,
+    // SecurityManager::encode_rtps_message) when a message group's receivers are gone, seen
+    // in the bus benchmark as participants come and go. Every submessage of every topic is
+    // encrypted and signed anyway (metadata protection), and so are discovery and liveliness.
+    << "      <rtps_protection_kind>NONE</rtps_protection_kind>\n"
     << "      <topic_access_rules>\n"
     << "        <topic_rule>\n"
     << "          <topic_expression>*</topic_expression>\n"

@@ -7,9 +7,9 @@
 //   DIR/permissions.xml, .p7s     what each role may publish and subscribe (signed)
 //
 // Roles: coordinator, learner, actor, deploy (rgmt deploy and rgmt stream). Governance (as
-// ROS 2's SROS2 default): unauthenticated participants refused, discovery, liveliness and
-// every topic's data and metadata encrypted, RTPS messages signed, read and write access
-// control on every topic. Permissions: each role publishes only its own topics (an actor
+// ROS 2's SROS2 default, less whole-message signing, see security.cc): unauthenticated
+// participants refused, discovery, liveliness and every topic's data and metadata (each
+// submessage) encrypted and signed, read and write access control on every topic. Permissions: each role publishes only its own topics (an actor
 // cannot publish weights; only the learner can), run roles subscribe to the run's topics.
 #ifndef RGMT_COMMON_BUS_SECURITY_H_
 #define RGMT_COMMON_BUS_SECURITY_H_

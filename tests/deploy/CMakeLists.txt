@@ -3,7 +3,9 @@ add_dependencies(motion_cli_test rgmt)
 rgmt_test(trainer_test SOURCES trainer_test.cc LIBS rgmt::deploy)
 target_compile_definitions(trainer_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Minutes of real training: deterministic (one sync actor), so load changes its time only.
-rgmt_test(g1_learns_test SOURCES g1_learns_test.cc LIBS rgmt::deploy rgmt::eval LABELS learning)
+# Deterministic (one sync actor), so load changes only its length: about 5 min on an idle
+# 2-core box, more than 10 with a 2-actor training beside it (it timed out at 600 s so).
+rgmt_test(g1_learns_test SOURCES g1_learns_test.cc LIBS rgmt::deploy rgmt::eval LABELS learning TIMEOUT 1800)
 target_compile_definitions(g1_learns_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 rgmt_test(stats_cli_test SOURCES stats_cli_test.cc LIBS rgmt::deploy)
 target_compile_definitions(stats_cli_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
