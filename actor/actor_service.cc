@@ -228,8 +228,15 @@ Status ActorService::Run() {
   wire::PolicyWeights weights;
   bool have_table = false, have_weights = false;
   double last_note = protocol::SteadySeconds();
+  const double wait_from = last_note;
   while (!(have_table && have_weights)) {
     if (m.Stopped()) return OkStatus();
+    if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
+      return UnavailableError(me + ": no " + (have_table ? "" : "sampling table from the coordinator ") +
+                              (have_table || have_weights ? "" : "and no ") + (have_weights ? "" : "weights from the learner ") +
+                              "in " + std::to_string(static_cast<int>(waited)) +
+                              " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for a fresh participant");
+    }
     if (!have_table) have_table = m.table_in->Take(Seconds(0.02), &table);
     if (!have_weights) have_weights = m.weights_in->Take(Seconds(0.02), &weights);
     if (protocol::SteadySeconds() - last_note > 10) {

@@ -282,8 +282,13 @@ Status LearnerService::Run() {
 
   // 1. The coordinator's first table: the clip sets and the acquisition bins (STAR's B).
   double last_note = protocol::SteadySeconds();
+  const double wait_from = last_note;
   while (m.latest_table.header().sequence() == 0) {
     if (m.Stopped()) return OkStatus();
+    if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
+      return UnavailableError("learner: no sampling table from the coordinator in " + std::to_string(static_cast<int>(waited)) +
+                              " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for a fresh participant");
+    }
     m.PollSideChannels(protocol::SteadySeconds());
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     if (protocol::SteadySeconds() - last_note > 10) {

@@ -78,10 +78,10 @@ Status AddExtension(X509* cert, X509* issuer, int nid, const char* value) {
   return OkStatus();
 }
 
-// A certificate for `key` with subject O=organization, CN=common_name, signed by
+// A certificate for `key` with subject O=organization, OU=unit, CN=common_name, signed by
 // (issuer, issuer_key), or self-signed when issuer is null (the CA).
-StatusOr<Cert> NewCertificate(const std::string& common_name, const SecurityInitOptions& o, EVP_PKEY* key,
-                              X509* issuer, EVP_PKEY* issuer_key) {
+StatusOr<Cert> NewCertificate(const std::string& common_name, const std::string& unit, const SecurityInitOptions& o,
+                              EVP_PKEY* key, X509* issuer, EVP_PKEY* issuer_key) {
   Cert cert(X509_new());
   if (!cert) return SslError("X509_new");
   unsigned char serial[16];
@@ -98,6 +98,7 @@ StatusOr<Cert> NewCertificate(const std::string& common_name, const SecurityInit
   X509_NAME* name = X509_get_subject_name(cert.get());
   const auto text = [](const std::string& s) { return reinterpret_cast<const unsigned char*>(s.c_str()); };
   if (X509_NAME_add_entry_by_txt(name, "O", MBSTRING_UTF8, text(o.organization), -1, -1, 0) != 1 ||
+      X509_NAME_add_entry_by_txt(name, "OU", MBSTRING_UTF8, text(unit), -1, -1, 0) != 1 ||
       X509_NAME_add_entry_by_txt(name, "CN", MBSTRING_UTF8, text(common_name), -1, -1, 0) != 1) {
     return SslError("subject of '" + common_name + "'");
   }
@@ -233,13 +234,15 @@ Status WriteTo(const fs::path& path, const std::string& bytes, bool secret) {
 
 Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   RGMT_ASSIGN_OR_RETURN(Key ca_key, NewKey());
-  // A subject of its own: a participant tells another run's CA by the name in its identity
-  // token (dds.ca.sn) before any handshake.
+  // Subjects of this folder's own (OU=run <id>): a participant tells another run's CA by the
+  // name in its identity token (dds.ca.sn) before any handshake, and two folders' role
+  // certificates never share a subject (Fast DDS derives the participant GUID from it).
   unsigned char id[4];
   if (RAND_bytes(id, sizeof id) != 1) return SslError("CA id");
   char hex[9];
   std::snprintf(hex, sizeof hex, "%02x%02x%02x%02x", id[0], id[1], id[2], id[3]);
-  RGMT_ASSIGN_OR_RETURN(Cert ca, NewCertificate(std::string("rgmt run CA ") + hex, o, ca_key.get(), nullptr, nullptr));
+  const std::string unit = std::string("run ") + hex;
+  RGMT_ASSIGN_OR_RETURN(Cert ca, NewCertificate("rgmt run CA", unit, o, ca_key.get(), nullptr, nullptr));
   RGMT_ASSIGN_OR_RETURN(std::string ca_pem, CertPem(ca.get()));
   RGMT_ASSIGN_OR_RETURN(std::string ca_key_pem, KeyPem(ca_key.get()));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "ca.pem", ca_pem, false));
@@ -247,7 +250,7 @@ Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   std::vector<Grant> grants;
   for (const std::string& role : SecurityRoles()) {
     RGMT_ASSIGN_OR_RETURN(Key key, NewKey());
-    RGMT_ASSIGN_OR_RETURN(Cert cert, NewCertificate(role, o, key.get(), ca.get(), ca_key.get()));
+    RGMT_ASSIGN_OR_RETURN(Cert cert, NewCertificate(role, unit, o, key.get(), ca.get(), ca_key.get()));
     RGMT_ASSIGN_OR_RETURN(std::string cert_pem, CertPem(cert.get()));
     RGMT_ASSIGN_OR_RETURN(std::string key_pem, KeyPem(key.get()));
     std::error_code ec;

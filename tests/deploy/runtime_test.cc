@@ -128,6 +128,17 @@ std::vector<std::pair<pid_t, std::string>> ChildrenOf(pid_t parent) {
   return out;
 }
 
+// Every RUN/logs/*.log, for a failure message.
+std::string RunLogs(const testing::TempDir& dir) {
+  std::string all;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir.File("logs"), ec)) {
+    const StatusOr<std::string> text = ReadFile(e.path().string());
+    all += "\n== " + e.path().filename().string() + "\n" + (text.ok() ? *text : text.status().message());
+  }
+  return all;
+}
+
 // The reference: `updates` updates of `config` by the in-process trainer into `dir`.
 bool TrainAlone(const config::RunConfig& config, const testing::TempDir& dir, int updates) {
   TrainOptions o;
@@ -322,8 +333,8 @@ TEST_F(RuntimeTest, TwoRunsOfOneConfigAtOnceNeverMeetAndEachGivesItsResultAlone)
 // an open participant and participants with another CA's learner and actor certificates,
 // publish STOP on its control topic, weights and trajectory chunks all along, with the run's
 // bus id in every header. Nothing of theirs is read: the run reaches its updates (a STOP
-// taken would end it) with the in-process trainer's weights, bit for bit, and each of its
-// processes logs the strangers as refused.
+// taken would end it) with the in-process trainer's weights, bit for bit, and its processes
+// log the strangers as refused.
 TEST_F(RuntimeTest, ASecuredRunTrainsAndRefusesStrangersOnItsTopics) {
   const std::string run = bus::testing::UniqueRunId("secured");
   testing::TempDir sec, dir, local_dir;
@@ -377,22 +388,49 @@ TEST_F(RuntimeTest, ASecuredRunTrainsAndRefusesStrangersOnItsTopics) {
   ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir",
                                                 dir.path(), "--quiet", "--set", "runtime.num_actors=1", "--set",
                                                 "runtime.run_nonce=strangers", "--set",
-                                                "runtime.security_dir=" + sec.File("run")})));
-  const int rc = train.Wait(300);
+                                                "runtime.security_dir=" + sec.File("run"), "--set",
+                                                // 1 in 20 runs, our actor's handshake with our learner never
+                                                // completed while the strangers handshook (Fast DDS 2.9.1):
+                                                // the actor gives up and is restarted (runtime.peer_wait_s)
+                                                "runtime.peer_wait_s=15"})));
+  const int rc = train.Wait(240);
   done.store(true);
   strangers.join();
-  ASSERT_EQ(rc, 0);
+  ASSERT_EQ(rc, 0) << RunLogs(dir);
   auto db = store::RunDb::Open(dir.File("run.db"), store::Mode::kReadOnly).value();
   EXPECT_EQ(LastIteration(*db), kUpdates);
-  for (const char* log : {"coordinator", "learner", "actor_0"}) {
-    const StatusOr<std::string> read = ReadFile(dir.File(std::string("logs/") + log + ".log"));
-    const std::string text = read.ok() ? *read : "";
-    EXPECT_NE(text.find("refused participant"), std::string::npos) << log << ".log:\n" << text;
-    EXPECT_NE(text.find("no certificate"), std::string::npos) << log;
-    EXPECT_NE(text.find("another CA"), std::string::npos) << log;
-  }
+  // Both kinds of stranger are named (which process sees which first is a matter of timing:
+  // the run is over in about a second).
+  const std::string logs = RunLogs(dir);
+  EXPECT_NE(logs.find("refused participant"), std::string::npos) << logs;
+  EXPECT_NE(logs.find("it has no certificate"), std::string::npos) << logs;
+  EXPECT_NE(logs.find("its certificate is of another CA"), std::string::npos) << logs;
   ASSERT_TRUE(TrainAlone(config::LoadRunConfig(kConfig, sets).value(), local_dir, kUpdates));
   ExpectSameLatestActor(dir, local_dir, "a secured run among strangers and the run alone");
+}
+
+// An actor or a learner that never reaches its peers (nobody else on the bus) says so and
+// exits 1 after runtime.peer_wait_s instead of waiting forever; under `rgmt train` it would
+// be restarted with a participant of its own.
+TEST_F(RuntimeTest, AnActorOrLearnerWithoutPeersExitsAfterPeerWait) {
+  const std::string run = bus::testing::UniqueRunId("alone");
+  testing::TempDir dir;
+  for (const std::string binary : {"rgmt-actor", "rgmt-learner"}) {
+    ChildProcess p;
+    const std::string err = dir.File(binary + ".err");
+    std::vector<std::string> args = {"--set", "runtime.peer_wait_s=1.5"};
+    if (binary == "rgmt-actor") {
+      args.insert(args.end(), {"--actor-id", "0"});
+    } else {
+      args.insert(args.end(), {"--run-dir", dir.path()});
+    }
+    ASSERT_TRUE(p.Start(Command(binary, run, args), err));
+    EXPECT_EQ(p.Wait(60), 1) << binary;
+    const StatusOr<std::string> text = ReadFile(err);
+    ASSERT_TRUE(text.ok());
+    EXPECT_NE(text->find("(runtime.peer_wait_s): discovery or authentication never completed"), std::string::npos)
+        << binary << ": " << *text;
+  }
 }
 
 // Synchronous PPO with an "actor" that sends heartbeats (so it is live) but never a chunk:

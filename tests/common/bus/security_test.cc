@@ -81,7 +81,11 @@ TEST_F(SecurityTest, InitMakesAFolderThatVerifiesAndKeepsKeysPrivate) {
   }
   // Each role's grant names its certificate's subject and its own topics only.
   const std::string permissions = ReadFile(dir_ + "/permissions.xml").value();
-  EXPECT_NE(permissions.find("<subject_name>CN=actor,O=rgmt</subject_name>"), std::string::npos);
+  const std::string ca_subject = IdentityCaSubject(dir_).value();  // "/O=rgmt/OU=run 1a2b3c4d/CN=rgmt run CA"
+  const std::string unit = ca_subject.substr(ca_subject.find("OU=") + 3, 12);
+  EXPECT_NE(permissions.find("<subject_name>CN=actor,OU=" + unit + ",O=rgmt</subject_name>"), std::string::npos)
+      << ca_subject << "\n" << permissions;
+  EXPECT_NE(IdentityCaSubject(other_ca_).value(), ca_subject);
   EXPECT_NE(permissions.find("<topic>rgmt/*/weights</topic>"), std::string::npos);
   const size_t actor = permissions.find("<grant name=\"actor\">");
   const size_t actor_end = permissions.find("</grant>", actor);
