@@ -1,9 +1,10 @@
 #include "common/bus/dds_bus.h"
 
-#include <google/protobuf/message_lite.h>
 #include <arpa/inet.h>
+#include <google/protobuf/message_lite.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <condition_variable>
 #include <cstdlib>
@@ -14,7 +15,6 @@
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
-#include <set>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
@@ -28,10 +28,10 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/dds/topic/qos/TopicQos.hpp>
-#include <algorithm>
 #include <map>
-#include <sstream>
 #include <mutex>
+#include <set>
+#include <sstream>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -94,8 +94,6 @@ Clock::time_point DeadlineAfter(Duration timeout) {
 
 }  // namespace
 
-// The participant, its one DDS publisher and subscriber, the registered type and the
-// topics, each deleted in order when the last bus endpoint lets go.
 // A secured participant's watch on strangers: a remote participant without an identity token
 // (no certificate) or whose authentication failed (a certificate of another CA, a bad
 // handshake) is refused by Fast DDS before any of its data is read; this counts and logs it,
@@ -146,6 +144,8 @@ class RefusalListener final : public dds::DomainParticipantListener {
   std::set<std::string> seen_;
 };
 
+// The participant, its one DDS publisher and subscriber, the registered type and the
+// topics, each deleted in order when the last bus endpoint lets go.
 class DdsBus::Participant {
  public:
   static StatusOr<std::shared_ptr<Participant>> Create(const DdsBusOptions& options) {
