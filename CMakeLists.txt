@@ -32,6 +32,7 @@ if(RGMT_FUZZ)
   add_compile_definitions(FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION)
 endif()
 if(RGMT_SANITIZE)
+  add_compile_definitions(RGMT_SANITIZE)  # common/util/status.cc: the sanitizers' defaults
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
 endif()

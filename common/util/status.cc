@@ -39,3 +39,23 @@ void CheckFailed(const char* file, int line, const char* func, const char* cond,
 }  // namespace internal
 
 }  // namespace rgmt
+
+#ifdef RGMT_SANITIZE
+// The -DRGMT_SANITIZE=ON build's defaults for every binary (in this file: every binary links
+// it). Both are findings inside Debian's Fast DDS 2.9.1, not in rgmt (docs/fuzzing.md):
+// RTPSWriter's destructor deletes an object through a base of another size
+// (new-delete-type-mismatch, at every writer's deletion), and PKI-DH does not free the peer
+// certificate of a handshake that fails (a stranger with another CA's certificate).
+// fast_unwind_on_malloc=0: the leak's stack runs through libcrypto (no frame pointers), so
+// the suppression below matches only with the slow unwinder; not in the fuzz targets, whose
+// exec rate it would cut (they do no handshakes).
+#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
+#else
+extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0:fast_unwind_on_malloc=0"; }
+#endif
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:eprosima::fastrtps::rtps::security::PKIDH::begin_handshake_reply\n"
+         "leak:eprosima::fastrtps::rtps::security::PKIDH::process_handshake\n";
+}
+#endif
