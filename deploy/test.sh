@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
 # Builds rgmt (Release, -j2) and runs the whole test suite with ctest, then the fuzz smoke.
 # Installs the Debian packages it needs first (deploy/install-deps.sh) and the npm test tools
-# (tests/export). Extra arguments go to ctest (-R regex...).
+# (tests/export). Extra arguments go to ctest (-R regex...). RGMT_BUILD_DIR, RGMT_BUILD_TYPE and
+# RGMT_CMAKE_ARGS pick another build (tests/bench/sanitize_suite.sh: the suite under ASan).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
 bash deploy/install-deps.sh
 build="${RGMT_BUILD_DIR:-build}"
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
+# shellcheck disable=SC2086  # RGMT_CMAKE_ARGS: several words
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE="${RGMT_BUILD_TYPE:-Release}" ${RGMT_CMAKE_ARGS:-} >/dev/null
 cmake --build "$build" -j"${RGMT_JOBS:-2}"
 # Test tools from npm (ONNX Runtime for the export tests), pinned by tests/export's lock file;
 # --ignore-scripts: the package's postinstall fetches optional GPU parts from elsewhere, and

@@ -64,6 +64,13 @@ MPI_Datatype MpiType<double>() {
 bool LearnerRanks::Available() { return true; }
 
 StatusOr<std::unique_ptr<LearnerRanks>> LearnerRanks::Init(int* argc, char*** argv) {
+#ifdef RGMT_SANITIZE
+  // Open MPI leaks about 120 KB at MPI_Finalize (its own, not rgmt's) and then dlcloses the
+  // components that allocated it, so LeakSanitizer's stacks say <unknown module> and no
+  // suppression can name them. Keeping the components loaded lets the suppressions in
+  // common/util/status.cc match them by module (docs/fuzzing.md).
+  setenv("OMPI_MCA_mca_base_component_disable_dlclose", "1", /*overwrite=*/0);
+#endif
   int provided = 0;
   if (MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS) {
     return InternalError("MPI_Init_thread failed");

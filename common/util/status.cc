@@ -42,7 +42,8 @@ void CheckFailed(const char* file, int line, const char* func, const char* cond,
 
 #ifdef RGMT_SANITIZE
 // The -DRGMT_SANITIZE=ON build's defaults for every binary (in this file: every binary links
-// it). Both are findings inside Debian's Fast DDS 2.9.1, not in rgmt (docs/fuzzing.md):
+// it). They are for findings inside Debian's Fast DDS 2.9.1 and Open MPI, not in rgmt
+// (docs/fuzzing.md). Fast DDS:
 // RTPSWriter's destructor deletes an object through a base of another size
 // (new-delete-type-mismatch, at every writer's deletion), and PKI-DH does not free the peer
 // certificate of a handshake that fails (a stranger with another CA's certificate).
@@ -56,6 +57,12 @@ extern "C" const char* __asan_default_options() { return "new_delete_type_mismat
 #endif
 extern "C" const char* __lsan_default_suppressions() {
   return "leak:eprosima::fastrtps::rtps::security::PKIDH::begin_handshake_reply\n"
-         "leak:eprosima::fastrtps::rtps::security::PKIDH::process_handshake\n";
+         "leak:eprosima::fastrtps::rtps::security::PKIDH::process_handshake\n"
+         // Open MPI's allocations still held at MPI_Finalize (learner/learner_ranks.cc keeps
+         // its components loaded so that these module names resolve).
+         "leak:libmpi.so\n"
+         "leak:libopen-pal.so\n"
+         "leak:libopen-rte.so\n"
+         "leak:mca_\n";
 }
 #endif
