@@ -3,6 +3,14 @@ include(GoogleTest)
 # Test binaries live in build/tests, apart from the user-facing build/bin.
 set(RGMT_TEST_BIN_DIR ${CMAKE_BINARY_DIR}/tests)
 
+# A sanitized build runs every test 2-5x slower (nn_no_malloc_test: 710 s under ASan on the
+# loaded 2-core machine): its ctest timeouts are scaled.
+if(RGMT_SANITIZE)
+  set(RGMT_TEST_TIMEOUT_SCALE 4)
+else()
+  set(RGMT_TEST_TIMEOUT_SCALE 1)
+endif()
+
 # rgmt_test(NAME SOURCES a.cc b.cc LIBS rgmt::x [LABELS l] [SERIAL] [TIMEOUT s (600)])
 # SERIAL: never run beside another test (tests that sweep machine-wide state such as
 # /dev/shm).
@@ -23,6 +31,7 @@ function(rgmt_test name)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
+  math(EXPR T_TIMEOUT "${T_TIMEOUT} * ${RGMT_TEST_TIMEOUT_SCALE}")
   set(props TIMEOUT ${T_TIMEOUT})
   if(T_SERIAL)
     list(APPEND props RUN_SERIAL TRUE)

@@ -15,19 +15,21 @@ rgmt_test(runtime_test SOURCES runtime_test.cc ${CMAKE_SOURCE_DIR}/tests/common/
           LIBS rgmt::deploy rgmt::bus SERIAL)
 target_compile_definitions(runtime_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(runtime_test rgmt rgmt-actor rgmt-coordinator rgmt-learner)
+math(EXPR cluster_timeout "300 * ${RGMT_TEST_TIMEOUT_SCALE}")
+math(EXPR slurm_timeout "600 * ${RGMT_TEST_TIMEOUT_SCALE}")
 # The Slurm node script on loopback (UDP + discovery server on 127.0.0.1).
 add_test(NAME ClusterScript.LoopbackTwoNodes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(ClusterScript.LoopbackTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+set_tests_properties(ClusterScript.LoopbackTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
 # The same with DDS-Security: every process and the discovery server secured.
 add_test(NAME ClusterScript.LoopbackTwoNodesSecured
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin --secure)
-set_tests_properties(ClusterScript.LoopbackTwoNodesSecured PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+set_tests_properties(ClusterScript.LoopbackTwoNodesSecured PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
 # A real Slurm 22.05 cluster on this machine (munged, slurmctld, three slurmd; root):
 # rgmt.sbatch on one node and on two (label slurm, about 30 s).
 add_test(NAME Slurm.SbatchOneAndTwoNodes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
-set_tests_properties(Slurm.SbatchOneAndTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT 600 LABELS slurm)
+set_tests_properties(Slurm.SbatchOneAndTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT ${slurm_timeout} LABELS slurm)
 rgmt_test(reference_stream_test SOURCES reference_stream_test.cc LIBS rgmt::deploy)
 rgmt_test(policy_runner_test SOURCES policy_runner_test.cc LIBS rgmt::deploy)
 target_compile_definitions(policy_runner_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
