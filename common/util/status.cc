@@ -43,23 +43,24 @@ void CheckFailed(const char* file, int line, const char* func, const char* cond,
 #ifdef RGMT_SANITIZE
 // The -DRGMT_SANITIZE=ON build's defaults for every binary (in this file: every binary links
 // it). They are for findings inside Debian's Fast DDS 2.9.1 and Open MPI, not in rgmt
-// (docs/fuzzing.md). Fast DDS:
-// RTPSWriter's destructor deletes an object through a base of another size
-// (new-delete-type-mismatch, at every writer's deletion), and PKI-DH does not free the peer
-// certificate of a handshake that fails (a stranger with another CA's certificate).
-// fast_unwind_on_malloc=0: the leak's stack runs through libcrypto (no frame pointers), so
-// the suppression below matches only with the slow unwinder; not in the fuzz targets, whose
-// exec rate it would cut (they do no handshakes).
-#ifdef FUZZING_BUILD_MODE_UNSAFE_FOR_PRODUCTION
+// (docs/fuzzing.md):
+// - Fast DDS's RTPSWriter destructor deletes an object through a base of another size
+//   (new-delete-type-mismatch, at every writer's deletion);
+// - PKI-DH does not free the peer certificate of a handshake that fails (a stranger with
+//   another CA's certificate). That stack runs through libcrypto, built without frame
+//   pointers: the fast unwinder stops in it, so the suppression names the module. The slow
+//   unwinder would reach PKIDH's frames, but it deadlocks in a malloc called from libgcc's
+//   unwinder (llvmpipe's JIT registering frames: every OSMesa render and report hung);
+// - Mesa's OSMesa keeps 640 bytes of its first OSMesaMakeCurrent past OSMesaDestroyContext
+//   (once per process, also when the context is released first);
+// - Open MPI's allocations still held at MPI_Finalize (learner/learner_ranks.cc keeps its
+//   components loaded so that these module names resolve).
 extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
-#else
-extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0:fast_unwind_on_malloc=0"; }
-#endif
 extern "C" const char* __lsan_default_suppressions() {
   return "leak:eprosima::fastrtps::rtps::security::PKIDH::begin_handshake_reply\n"
          "leak:eprosima::fastrtps::rtps::security::PKIDH::process_handshake\n"
-         // Open MPI's allocations still held at MPI_Finalize (learner/learner_ranks.cc keeps
-         // its components loaded so that these module names resolve).
+         "leak:libcrypto.so\n"
+         "leak:libOSMesa.so\n"
          "leak:libmpi.so\n"
          "leak:libopen-pal.so\n"
          "leak:libopen-rte.so\n"

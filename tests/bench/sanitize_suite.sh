@@ -23,7 +23,8 @@ RGMT_BUILD_DIR="$build" RGMT_BUILD_TYPE=RelWithDebInfo RGMT_CMAKE_ARGS="-DRGMT_S
   RGMT_FUZZ_SMOKE=0 bash "$root/deploy/test.sh" "$@"
 status=$?
 echo "sanitize_suite: ctest exit $status, $(( $(date +%s) - start )) s (build included)"
-found=$(find "$reports" -type f | sort)
+# A file with only LeakSanitizer's "Suppressions used" table is no finding.
+found=$(grep -l -E "ERROR: |runtime error:" -r "$reports" | sort)
 if [[ -n "$found" ]]; then
   echo "sanitize_suite: $(echo "$found" | wc -l) sanitizer report file(s):"
   for f in $found; do echo "== $f"; head -30 "$f"; done
