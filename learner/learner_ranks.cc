@@ -10,6 +10,9 @@
 #ifdef RGMT_HAVE_MPI
 #include <mpi.h>
 #endif
+#ifdef RGMT_SANITIZE
+#include <sanitizer/lsan_interface.h>
+#endif
 
 #include "common/nn/weights_io.h"
 #include "common/util/log.h"
@@ -59,20 +62,30 @@ MPI_Datatype MpiType<double>() {
   return MPI_DOUBLE;
 }
 
+// In a sanitized build (docs/fuzzing.md), LeakSanitizer ignores what this thread allocates
+// while one is alive, around every MPI call: Open MPI keeps about 120 KB of MPI_Init_thread's
+// (and 32 bytes of a collective's) past MPI_Finalize, in components it dlcloses before the
+// leak check, so no suppression can name them.
+struct IgnoreLeaks {
+#ifdef RGMT_SANITIZE
+  IgnoreLeaks() { __lsan_disable(); }
+  ~IgnoreLeaks() { __lsan_enable(); }
+#else
+  IgnoreLeaks() {}  // user-provided: no unused-variable warning
+#endif
+};
+
 }  // namespace
 
 bool LearnerRanks::Available() { return true; }
 
 StatusOr<std::unique_ptr<LearnerRanks>> LearnerRanks::Init(int* argc, char*** argv) {
-#ifdef RGMT_SANITIZE
-  // Open MPI leaks about 120 KB at MPI_Finalize (its own, not rgmt's) and then dlcloses the
-  // components that allocated it, so LeakSanitizer's stacks say <unknown module> and no
-  // suppression can name them. Keeping the components loaded lets the suppressions in
-  // common/util/status.cc match them by module (docs/fuzzing.md).
-  setenv("OMPI_MCA_mca_base_component_disable_dlclose", "1", /*overwrite=*/0);
-#endif
-  int provided = 0;
-  if (MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided) != MPI_SUCCESS) {
+  int provided = 0, rc = 0;
+  {
+    IgnoreLeaks ignore;  // Open MPI's own allocations (sanitized build)
+    rc = MPI_Init_thread(argc, argv, MPI_THREAD_FUNNELED, &provided);
+  }
+  if (rc != MPI_SUCCESS) {
     return InternalError("MPI_Init_thread failed");
   }
   if (provided < MPI_THREAD_FUNNELED) {
@@ -87,10 +100,12 @@ StatusOr<std::unique_ptr<LearnerRanks>> LearnerRanks::Init(int* argc, char*** ar
 
 LearnerRanks::~LearnerRanks() {
   if (rank_ == 0) SendStop();
+  IgnoreLeaks ignore;
   MPI_Finalize();
 }
 
 void LearnerRanks::Broadcast(std::span<std::byte> buffer) {
+  IgnoreLeaks ignore;
   for (size_t off = 0; off < buffer.size(); off += kMaxPiece) {
     const size_t n = std::min(kMaxPiece, buffer.size() - off);
     MPI_Bcast(buffer.data() + off, static_cast<int>(n), MPI_BYTE, 0, MPI_COMM_WORLD);
@@ -99,7 +114,10 @@ void LearnerRanks::Broadcast(std::span<std::byte> buffer) {
 
 void LearnerRanks::Broadcast(std::string* bytes) {
   uint64_t n = bytes->size();
-  MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  {
+    IgnoreLeaks ignore;
+    MPI_Bcast(&n, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  }
   bytes->resize(n);
   Broadcast(std::span<std::byte>(reinterpret_cast<std::byte*>(bytes->data()), bytes->size()));
 }
@@ -111,6 +129,7 @@ void LearnerRanks::ChainReduce(std::vector<nn::VecX<S>>* slots, int first, int e
   constexpr nn::Index kSub = nn::Index{1} << 14;
   const nn::Index n = out.size();
   const MPI_Datatype type = MpiType<S>();
+  IgnoreLeaks ignore;  // this thread's: the MPI calls (OpenMP's threads add the slots)
   for (nn::Index b = 0; b < n; b += kBlock) {
     const nn::Index len = std::min(kBlock, n - b);
     S* seg = out.data() + b;
@@ -141,6 +160,7 @@ void LearnerRanks::ReduceSlots(std::vector<nn::VecX<double>>* slots, int first, 
 
 void LearnerRanks::SumDisjoint(double* values, size_t count) {
   if (count == 0) return;
+  IgnoreLeaks ignore;
   MPI_Allreduce(MPI_IN_PLACE, values, static_cast<int>(count), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
 }
 

@@ -53,17 +53,12 @@ void CheckFailed(const char* file, int line, const char* func, const char* cond,
 //   unwinder (llvmpipe's JIT registering frames: every OSMesa render and report hung);
 // - Mesa's OSMesa keeps 640 bytes of its first OSMesaMakeCurrent past OSMesaDestroyContext
 //   (once per process, also when the context is released first);
-// - Open MPI's allocations still held at MPI_Finalize (learner/learner_ranks.cc keeps its
-//   components loaded so that these module names resolve).
+// - Open MPI: see learner/learner_ranks.cc (IgnoreLeaks).
 extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
 extern "C" const char* __lsan_default_suppressions() {
   return "leak:eprosima::fastrtps::rtps::security::PKIDH::begin_handshake_reply\n"
          "leak:eprosima::fastrtps::rtps::security::PKIDH::process_handshake\n"
          "leak:libcrypto.so\n"
-         "leak:libOSMesa.so\n"
-         "leak:libmpi.so\n"
-         "leak:libopen-pal.so\n"
-         "leak:libopen-rte.so\n"
-         "leak:mca_\n";
+         "leak:libOSMesa.so\n";
 }
 #endif
