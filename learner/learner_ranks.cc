@@ -63,9 +63,9 @@ MPI_Datatype MpiType<double>() {
 }
 
 // In a sanitized build (docs/fuzzing.md), LeakSanitizer ignores what this thread allocates
-// while one is alive, around every MPI call: Open MPI keeps about 120 KB of MPI_Init_thread's
-// (and 32 bytes of a collective's) past MPI_Finalize, in components it dlcloses before the
-// leak check, so no suppression can name them.
+// while one is alive, around every MPI call: Open MPI keeps about 116 KB per rank past
+// MPI_Finalize, in components it dlcloses before the leak check, so no suppression can name
+// them. 32 to 64 bytes per rank remain, allocated on another of Open MPI's threads.
 struct IgnoreLeaks {
 #ifdef RGMT_SANITIZE
   IgnoreLeaks() { __lsan_disable(); }
