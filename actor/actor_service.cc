@@ -92,7 +92,7 @@ struct ActorService::Impl {
   bool Stopped() {
     if (options.stop != nullptr && options.stop->load()) return true;
     wire::RunControl c;
-    if (control_in->TakeLatest(&c) && c.command() == wire::RunControl::STOP) stop_requested = true;
+    (void)protocol::TakeControl(*control_in, &c, &stop_requested);
     return stop_requested;
   }
 
@@ -175,7 +175,7 @@ StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions&
   const uint32_t crc = m.library_crc;
   using bus::QosKind;
   RGMT_ASSIGN_OR_RETURN(m.weights_in, Inbox<wire::PolicyWeights>::Create(
-                                          *bus, protocol::kWeightsTopic, QosKind::kLatestState, 4,
+                                          *bus, protocol::kWeightsTopic, QosKind::kLatestState, 1,
                                           [num_params](const wire::PolicyWeights& w) {
                                             return protocol::CheckWeights(w, num_params);
                                           }));
@@ -185,7 +185,7 @@ StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions&
                                           return protocol::CheckSamplingTable(t, num_clips, crc);
                                         }));
   RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControlTopic,
-                                                                      QosKind::kLatestState, 4,
+                                                                      QosKind::kLatestState, protocol::kControlQueue,
                                                                       protocol::CheckRunControl));
   RGMT_ASSIGN_OR_RETURN(m.chunk_out, bus::TypedPublisher<wire::TrajectoryChunk>::Create(
                                          *bus, protocol::kTrajectoryTopic, QosKind::kStream));

@@ -280,7 +280,7 @@ StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(const C
                                                                          QosKind::kBestEffort, 1024,
                                                                          protocol::CheckHeartbeat));
   RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControlTopic,
-                                                                      QosKind::kLatestState, 4,
+                                                                      QosKind::kLatestState, protocol::kControlQueue,
                                                                       protocol::CheckRunControl));
   RGMT_ASSIGN_OR_RETURN(m.table_out, bus::TypedPublisher<wire::SamplingTable>::Create(*bus, protocol::kSamplingTopic,
                                                                                       QosKind::kLatestState));
@@ -308,10 +308,7 @@ Status CoordinatorService::Run() {
   while (!stop) {
     if (m.options.stop != nullptr && m.options.stop->load()) break;
     wire::RunControl c;
-    if (m.control_in->TakeLatest(&c)) {
-      m.learner_version = c.learner_version();
-      if (c.command() == wire::RunControl::STOP) stop = true;
-    }
+    if (protocol::TakeControl(*m.control_in, &c, &stop)) m.learner_version = c.learner_version();
     const double now = protocol::SteadySeconds();
     bool changed = false;
     wire::Heartbeat h;

@@ -25,8 +25,9 @@ namespace rgmt::bus {
 
 // How a topic delivers. Publishers and subscribers of one topic must use the same kind.
 enum class QosKind {
-  // Reliable, transient-local, keep-last-1: a late joiner gets the last message; a new message
-  // replaces an unread one (counted as dropped by the subscriber). Publish never blocks.
+  // Reliable, transient-local, keep-last: a late joiner gets the last message of each writer;
+  // the subscriber keeps the last queue_capacity messages (of all writers), and a new message
+  // beyond them replaces the oldest unread one (counted as dropped). Publish never blocks.
   // For policy weights, sampling tables, run control.
   kLatestState,
   // Reliable, keep-all with a bounded history: nothing is lost while the subscriber keeps up;

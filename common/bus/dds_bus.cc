@@ -16,6 +16,7 @@
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
+#include <fastdds/dds/log/Log.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
 #include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
@@ -29,6 +30,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/dds/topic/qos/TopicQos.hpp>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <sstream>
@@ -215,10 +217,10 @@ class DdsBus::Participant {
     return writer;
   }
 
-  StatusOr<dds::DataReader*> CreateReader(const std::string& name, QosKind kind) {
+  StatusOr<dds::DataReader*> CreateReader(const std::string& name, QosKind kind, int queue_capacity) {
     std::lock_guard<std::mutex> lock(mu_);
     RGMT_ASSIGN_OR_RETURN(dds::Topic * topic, AcquireTopicLocked(name));
-    dds::DataReader* reader = subscriber_->create_datareader(topic, MakeReaderQos(kind, options_),
+    dds::DataReader* reader = subscriber_->create_datareader(topic, MakeReaderQos(kind, options_, queue_capacity),
                                                              nullptr, dds::StatusMask::none());
     if (reader == nullptr) {
       ReleaseTopicLocked(name);
@@ -609,6 +611,40 @@ DdsBus::~DdsBus() = default;
 
 uint64_t DdsBus::refused_participants() const { return participant_->refused(); }
 
+namespace {
+// Fast DDS's own log entries (transport and discovery faults), in this process's log with
+// their category, so that a bus fault names the process it happened in.
+class FastDdsLogToRgmtLog : public eprosima::fastdds::dds::LogConsumer {
+ public:
+  void Consume(const eprosima::fastdds::dds::Log::Entry& e) override {
+    using eprosima::fastdds::dds::Log;
+    const char* category = e.context.category != nullptr ? e.context.category : "?";
+    const char* function = e.context.function != nullptr ? e.context.function : "?";
+    if (e.kind == Log::Error) {
+      RGMT_LOG(ERROR) << "fastdds " << category << ": " << e.message << " (" << function << ")";
+    } else if (e.kind == Log::Warning) {
+      RGMT_LOG(WARNING) << "fastdds " << category << ": " << e.message << " (" << function << ")";
+    } else {
+      RGMT_LOG(INFO) << "fastdds " << category << ": " << e.message << " (" << function << ")";
+    }
+  }
+};
+
+// Once per process: Fast DDS logs through FastDdsLogToRgmtLog, at the level that
+// RGMT_FASTDDS_LOG names (error, warning or info; error when unset).
+void RouteFastDdsLog() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    using eprosima::fastdds::dds::Log;
+    const char* env = std::getenv("RGMT_FASTDDS_LOG");
+    const std::string level = env != nullptr ? env : "";
+    Log::ClearConsumers();
+    Log::RegisterConsumer(std::make_unique<FastDdsLogToRgmtLog>());
+    Log::SetVerbosity(level == "info" ? Log::Info : level == "warning" ? Log::Warning : Log::Error);
+  });
+}
+}  // namespace
+
 StatusOr<std::unique_ptr<DdsBus>> DdsBus::Create(DdsBusOptions options) {
   RGMT_RETURN_IF_ERROR(options.Validate());
   if (options.transport == DdsTransport::kShm) {
@@ -618,6 +654,7 @@ StatusOr<std::unique_ptr<DdsBus>> DdsBus::Create(DdsBusOptions options) {
                            "discovery client that cannot reach it; unset it for SHM runs";
     }
   }
+  RouteFastDdsLog();
   RGMT_ASSIGN_OR_RETURN(std::shared_ptr<Participant> participant, Participant::Create(options));
   return std::unique_ptr<DdsBus>(new DdsBus(std::move(options), std::move(participant)));
 }
@@ -646,7 +683,7 @@ StatusOr<std::unique_ptr<Subscriber>> DdsBus::CreateSubscriber(const std::string
                                 std::to_string(queue_capacity) + ") must be >= 1");
   }
   const std::string name = FullTopicName(run_id(), topic);
-  RGMT_ASSIGN_OR_RETURN(dds::DataReader * reader, participant_->CreateReader(name, qos));
+  RGMT_ASSIGN_OR_RETURN(dds::DataReader * reader, participant_->CreateReader(name, qos, queue_capacity));
   return std::unique_ptr<Subscriber>(
       new DdsSubscriber(participant_, name, qos, reader, static_cast<size_t>(queue_capacity)));
 }

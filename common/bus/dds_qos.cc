@@ -1,5 +1,6 @@
 #include "common/bus/dds_qos.h"
 
+#include <algorithm>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/attributes/LibrarySettingsAttributes.h>
@@ -84,14 +85,14 @@ Status ParseDiscoveryServer(const std::string& address,
 // The QoS table of DESIGN.md section 2, shared by writers and readers (both Qos types have
 // the same reliability / durability / history / resource-limit accessors).
 template <typename Qos>
-void SetKindQos(QosKind kind, const DdsBusOptions& o, int best_effort_depth, Qos* q) {
+void SetKindQos(QosKind kind, const DdsBusOptions& o, int best_effort_depth, int latest_depth, Qos* q) {
   switch (kind) {
     case QosKind::kLatestState:
       q->reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
       q->durability().kind = dds::TRANSIENT_LOCAL_DURABILITY_QOS;
       q->history().kind = dds::KEEP_LAST_HISTORY_QOS;
-      q->history().depth = 1;
-      SetLimits(1, &q->resource_limits());
+      q->history().depth = latest_depth;
+      SetLimits(latest_depth, &q->resource_limits());
       break;
     case QosKind::kStream:
       q->reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
@@ -116,14 +117,14 @@ dds::DataWriterQos MakeWriterQos(QosKind kind, const DdsBusOptions& o) {
   q.publish_mode().kind = dds::SYNCHRONOUS_PUBLISH_MODE;
   q.reliability().max_blocking_time = Duration_t(o.publish_slice_s);
   q.reliable_writer_qos().times.heartbeatPeriod = Duration_t(o.heartbeat_period_s);
-  SetKindQos(kind, o, /*best_effort_depth=*/1, &q);
+  SetKindQos(kind, o, /*best_effort_depth=*/1, /*latest_depth=*/1, &q);
   return q;
 }
 
-dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& o) {
+dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& o, int latest_depth) {
   dds::DataReaderQos q;
   SetCommonEndpointQos(o, &q.endpoint().history_memory_policy, &q.data_sharing());
-  SetKindQos(kind, o, o.best_effort_depth, &q);
+  SetKindQos(kind, o, o.best_effort_depth, std::max(1, latest_depth), &q);
   return q;
 }
 

@@ -48,9 +48,13 @@ void MarkShmParticipantIdUnusable(int id);
 Status MakeParticipantQos(const DdsBusOptions& options,
                           eprosima::fastdds::dds::DomainParticipantQos* qos);
 
-// The writer / reader QoS of `kind` (table in docs/bus.md).
+// The writer / reader QoS of `kind` (table in docs/bus.md). A kLatestState reader keeps the
+// last `latest_depth` messages (its subscriber's queue capacity), its writer the last one: a
+// burst from several writers (a STOP from one, the learner's next RUN from another) reaches
+// the subscriber's queue whole, not only its newest message.
 eprosima::fastdds::dds::DataWriterQos MakeWriterQos(QosKind kind, const DdsBusOptions& options);
-eprosima::fastdds::dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& options);
+eprosima::fastdds::dds::DataReaderQos MakeReaderQos(QosKind kind, const DdsBusOptions& options,
+                                                    int latest_depth = 1);
 
 // Turns Fast DDS's intraprocess delivery off for the whole process (see dds_qos.cc).
 void DisableIntraprocessDelivery();

@@ -187,6 +187,25 @@ class Inbox {
   RefusalCounts counts_;
 };
 
+// The control topic has several writers (the learner's RUN after every update; a STOP from
+// the learner, an operator or a stray run), so its subscribers queue this many messages and
+// read every one: a STOP must not be lost behind a RUN that came after it.
+inline constexpr int kControlQueue = 16;
+
+// Takes every queued RunControl that passes the checks: *latest gets the newest; true if any
+// of them was a STOP (a STOP is final, whatever follows it). False and *latest untouched
+// if none was queued.
+inline bool TakeControl(Inbox<wire::RunControl>& inbox, wire::RunControl* latest, bool* stop) {
+  bool got = false;
+  wire::RunControl c;
+  while (inbox.Take(bus::Duration(0), &c)) {
+    if (c.command() == wire::RunControl::STOP) *stop = true;
+    *latest = std::move(c);
+    got = true;
+  }
+  return got;
+}
+
 // Which actors are alive: an actor is alive from any sign of life (heartbeat, chunk,
 // report) until `timeout_s` passes without one; then it is lost (reported once by
 // TakeNewlyLost). A lost actor that speaks again is alive again. Not thread-safe.

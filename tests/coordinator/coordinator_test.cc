@@ -177,6 +177,42 @@ TEST(CoordinatorTest, SyncFoldsAVersionOnceEveryLiveActorReportedThenMarksTheSil
   for (int b = 0; b < B; ++b) EXPECT_DOUBLE_EQ(again.probabilities(b), t1->probabilities(b));
 }
 
+// The control topic has several writers: a STOP (here an operator's) followed at once by a
+// RUN (the learner's next update) still stops the coordinator, which reads every queued
+// control message and not only the newest.
+TEST(CoordinatorTest, AStopIsNotLostBehindARunThatFollowsIt) {
+  const config::RunConfig cfg = SmallConfig();
+  testing::TempDir dir;
+  Harness h(cfg);
+  std::atomic<bool> stop{false};
+  auto c = CoordinatorService::Create({cfg, dir.path(), &stop}, h.bus.get()).value();
+  protocol::HeaderStamper learner{"small", "learner"};
+  wire::RunControl stop_msg, run_msg;
+  h.stamper.Stamp(protocol::kControlTopic, stop_msg.mutable_header());
+  stop_msg.set_command(wire::RunControl::STOP);
+  learner.Stamp(protocol::kControlTopic, run_msg.mutable_header());
+  run_msg.set_command(wire::RunControl::RUN);
+  run_msg.set_learner_version(7);
+  ASSERT_TRUE(h.control->Publish(stop_msg, Duration(1)).ok());
+  ASSERT_TRUE(h.control->Publish(run_msg, Duration(1)).ok());
+  std::atomic<bool> done{false}, guard_stopped{false};
+  std::thread guard([&] {  // ends a coordinator that missed the STOP, so the test fails, not hangs
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (!done.load() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    if (!done.load()) {
+      guard_stopped.store(true);
+      stop.store(true);
+    }
+  });
+  const Status result = c->Run();
+  done.store(true);
+  guard.join();
+  ASSERT_TRUE(result.ok()) << result.message();
+  EXPECT_FALSE(guard_stopped.load()) << "the coordinator missed the STOP queued before a RUN";
+}
+
 TEST(CoordinatorTest, BadReportsAreRefusedAndCounted) {
   const config::RunConfig cfg = SmallConfig();
   testing::TempDir dir;

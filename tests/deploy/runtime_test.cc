@@ -670,7 +670,7 @@ TEST_F(RuntimeTest, AStopFromElsewhereEndsTheRunWithAnErrorInsteadOfAHang) {
   ASSERT_TRUE(control->Publish(stop, bus::Duration(1)).ok());
   (void)control->raw().Flush(bus::Duration(10));
   const double t0 = Now();
-  EXPECT_EQ(train.Wait(120), 1) << "the launcher did not end the orphaned run with exit 1";
+  EXPECT_EQ(train.Wait(120), 1) << "the launcher did not end the orphaned run with exit 1" << RunLogs(dir);
   EXPECT_LT(Now() - t0, 90);
   StatusOr<std::string> log = ReadFile(dir.File("logs/learner.log"));
   ASSERT_TRUE(log.ok());

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <chrono>
 #include <functional>
+#include <set>
 #include <thread>
 
 #include "common/bus/shm_cleanup.h"
@@ -61,6 +62,31 @@ TEST(DdsBusTest, FourMiBMessageArrivesIntact) {
   EXPECT_EQ(got->size(), message.size());
   EXPECT_TRUE(*got == message);
   EXPECT_EQ(pub->topic(), "rgmt/" + run + "/chunks");
+}
+
+// A latest-state subscriber keeps the last queue_capacity messages, of all writers: a late
+// joiner gets the last message of each of two writers (a reader history of one would keep
+// only one of them).
+TEST(DdsBusTest, LatestStateSubscriberKeepsTheLastMessageOfEachWriter) {
+  const std::string run = testing::UniqueRunId("latest2");
+  auto tx = NewBus(run);
+  auto tx2 = NewBus(run);
+  ASSERT_TRUE(tx && tx2);
+  auto stop = tx->CreatePublisher("control", QosKind::kLatestState).value();
+  auto running = tx2->CreatePublisher("control", QosKind::kLatestState).value();
+  ASSERT_TRUE(stop->Publish("STOP", Duration(1)).ok());
+  ASSERT_TRUE(running->Publish("RUN", Duration(1)).ok());
+  auto rx = NewBus(run);
+  ASSERT_TRUE(rx);
+  auto late = rx->CreateSubscriber("control", QosKind::kLatestState, 4).value();
+  ASSERT_TRUE(WaitUntil([&] { return late->NumMatched() == 2; }, 20));
+  std::set<std::string> got;
+  for (int i = 0; i < 2; ++i) {
+    std::optional<std::string> m = late->Take(Duration(20));
+    ASSERT_TRUE(m.has_value()) << "message " << i;
+    got.insert(*m);
+  }
+  EXPECT_EQ(got, (std::set<std::string>{"RUN", "STOP"}));
 }
 
 TEST(DdsBusTest, LatestStateLateJoinerReceivesLastValue) {
