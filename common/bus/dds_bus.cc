@@ -166,6 +166,15 @@ class DdsBus::Participant {
       p->refusals_ = std::make_unique<RefusalListener>(where + ", secured as " + options.security_role,
                                                        std::move(ca_subject));
     }
+    if (options.transport == DdsTransport::kShm) {
+      StatusOr<std::unique_ptr<ShmDiscoveryLock>> lock = ShmDiscoveryLock::Acquire(options.domain_id, "/dev/shm");
+      if (lock.ok()) {
+        p->discovery_lock_ = std::move(lock).value();
+      } else {
+        RGMT_LOG(WARNING) << where << ": " << lock.status().message()
+                          << " (a SIGKILL of another participant may then split discovery)";
+      }
+    }
     p->participant_ =
         factory->create_participant(options.domain_id, pq, p->refusals_.get(), dds::StatusMask::none());
     if (p->participant_ == nullptr) {
@@ -273,6 +282,7 @@ class DdsBus::Participant {
   }
 
   const DdsBusOptions options_;
+  std::unique_ptr<ShmDiscoveryLock> discovery_lock_;  // kShm; released after participant_ is deleted
   std::unique_ptr<RefusalListener> refusals_;  // secured only; outlives participant_ (declared first)
   dds::DomainParticipant* participant_ = nullptr;
   dds::Publisher* publisher_ = nullptr;

@@ -6,10 +6,14 @@
 #include <fastrtps/attributes/LibrarySettingsAttributes.h>
 #include <fastrtps/utils/IPLocator.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <memory>
 #include <mutex>
@@ -140,6 +144,32 @@ void MarkShmParticipantIdUnusable(int id) {
   if (id < 0) return;
   std::lock_guard<std::mutex> lock(g_unusable_mu);
   UnusableIds().insert(id);
+}
+
+std::string ShmDiscoveryLockPath(int domain_id, const std::string& shm_dir) {
+  return shm_dir + "/fastrtps_port" + std::to_string(7400 + 250 * domain_id) + "_sl";
+}
+
+StatusOr<std::unique_ptr<ShmDiscoveryLock>> ShmDiscoveryLock::Acquire(int domain_id, const std::string& shm_dir) {
+  std::string path = ShmDiscoveryLockPath(domain_id, shm_dir);
+  // The mode Fast DDS creates it with: any user's participant may lock it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0666);
+  if (fd < 0) return UnavailableError(path + ": " + std::strerror(errno));
+  if (::flock(fd, LOCK_SH | LOCK_NB) != 0) {  // only an exclusive holder blocks it: a moment
+    const int e = errno;
+    ::close(fd);
+    return UnavailableError(path + ": shared lock: " + std::strerror(e));
+  }
+  return std::unique_ptr<ShmDiscoveryLock>(new ShmDiscoveryLock(fd, std::move(path)));
+}
+
+ShmDiscoveryLock::~ShmDiscoveryLock() {
+  ::flock(fd_, LOCK_UN);
+  ::close(fd_);
+  const int fd = ::open(path_.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return;
+  if (::flock(fd, LOCK_EX | LOCK_NB) == 0) ::unlink(path_.c_str());
+  ::close(fd);
 }
 
 int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {

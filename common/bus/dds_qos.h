@@ -9,6 +9,7 @@
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 
 #include <cstdint>
+#include <memory>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
@@ -38,6 +39,34 @@ Status ParseDiscoveryServer(const std::string& address,
 // explicit id's ports on when they are taken.
 // Ids given to MarkShmParticipantIdUnusable are skipped too.
 int FreshShmParticipantId(int domain_id, const std::string& shm_dir);
+
+// The shared lock of a domain's SHM discovery port, held by every rgmt SHM participant while
+// it lives. Fast DDS 2.9.1 takes the lock (SHM_DIR/fastrtps_port<7400 + 250 * domain>_sl)
+// only in the participant that created the port, and a participant that opens the port when
+// the lock is free takes it for a zombie and deletes it. So after a SIGKILL of the creator,
+// the next participant to start deleted the port the live ones still listened on and made a
+// new one: it was not heard until the others reset the port too, and never if they did not
+// (measured: "Port 23650 Zombie. Reset the port" with two live participants; the cause of a
+// flaky restart test). Held by all, the lock is free exactly when no participant is left.
+class ShmDiscoveryLock {
+ public:
+  // The lock of `domain_id` in `shm_dir`, or an error naming the file (the participant then
+  // starts without it, as with Fast DDS alone).
+  static StatusOr<std::unique_ptr<ShmDiscoveryLock>> Acquire(int domain_id, const std::string& shm_dir);
+  // Unlocks; removes the file if no one else holds it (as Fast DDS does for its own lock).
+  ~ShmDiscoveryLock();
+  ShmDiscoveryLock(const ShmDiscoveryLock&) = delete;
+  ShmDiscoveryLock& operator=(const ShmDiscoveryLock&) = delete;
+  const std::string& path() const { return path_; }
+
+ private:
+  ShmDiscoveryLock(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
+  int fd_;
+  std::string path_;
+};
+
+// SHM_DIR/fastrtps_port<7400 + 250 * domain_id>_sl.
+std::string ShmDiscoveryLockPath(int domain_id, const std::string& shm_dir);
 
 // Makes FreshShmParticipantId skip `id` for the rest of this process (a participant that
 // failed to start on it; Fast DDS keeps it registered). Negative ids are ignored.

@@ -4,6 +4,8 @@
 // shared-memory files the children leave are removed.
 #include <google/protobuf/wrappers.pb.h>
 #include <gtest/gtest.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -14,6 +16,7 @@
 #include <thread>
 
 #include "common/bus/dds_bus.h"
+#include "common/bus/dds_qos.h"
 #include "common/bus/shm_cleanup.h"
 #include "common/bus/typed.h"
 #include "tests/common/bus/bus_test_util.h"
@@ -199,6 +202,33 @@ TEST_F(DdsMultiProcessTest, KilledReaderIsForgottenAfterItsLease) {
   }
   EXPECT_EQ(pub->NumMatched(), 0);
   EXPECT_EQ(ok_after_unmatch, 20);
+}
+
+// Fast DDS 2.9.1 holds the shared lock of a domain's SHM discovery port only in the
+// participant that created the port, and deletes a port whose lock is free when it opens it.
+// With every participant holding it (ShmDiscoveryLock), a SIGKILL of the creator leaves the
+// lock held while others live: a newcomer keeps their port and is heard.
+TEST_F(DdsMultiProcessTest, AKilledCreatorOfTheDiscoveryPortLeavesItLockedForTheLiving) {
+  auto creator = Peer({"--mode=hold", "--qos=latest", "--topic=state"});
+  ASSERT_TRUE(creator->WaitForLine("READY", kSlow));  // its participant made the discovery port
+  auto bus = NewBus(Options(run_));
+  ASSERT_TRUE(bus);
+  auto pub = bus->CreatePublisher("state", QosKind::kLatestState).value();
+  auto sub = bus->CreateSubscriber("news", QosKind::kLatestState, 1).value();
+  ASSERT_TRUE(creator->WaitForLine("MATCHED", kSlow));
+  const std::string lock = ShmDiscoveryLockPath(testing::TestDomainId(), "/dev/shm");
+  creator->Kill();
+  const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC);
+  ASSERT_GE(fd, 0) << lock << " is gone after the creator's SIGKILL";
+  const bool free = ::flock(fd, LOCK_EX | LOCK_NB) == 0;
+  ::close(fd);
+  EXPECT_FALSE(free) << lock << " is free while this participant lives: a newcomer would delete the port";
+  auto newcomer = Peer({"--mode=pub", "--qos=latest", "--topic=news", "--count=1", "--size=100", "--linger=1"});
+  std::optional<std::string> got = sub->Take(Duration(kSlow));
+  ASSERT_TRUE(got.has_value()) << "the newcomer after the kill was not heard";
+  uint64_t seq = 1;
+  EXPECT_TRUE(CheckPattern(*got, &seq));
+  EXPECT_EQ(seq, 0u);
 }
 
 TEST_F(DdsMultiProcessTest, UdpWithDiscoveryServerDelivers) {
