@@ -17,7 +17,8 @@ export RGMT_TRANSPORT=UDP
 export RGMT_DISCOVERY_SERVER="127.0.0.1:$port"
 export RGMT_DISCOVERY_LISTEN=127.0.0.1
 export RGMT_DDS_LOCALHOST_ONLY=1
-export RGMT_DDS_DOMAIN=$(( 150 + $$ % 50 ))
+source "$src/tests/testing/test_domain.sh"
+claim_test_domain
 export RGMT_RUN_ID="cluster-$$"
 export RGMT_ACTORS_PER_NODE=2
 export RGMT_NUM_ACTORS=2

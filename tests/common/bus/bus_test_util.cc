@@ -5,7 +5,9 @@
 #include <netinet/in.h>
 #include <poll.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
+#include <sys/stat.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -48,7 +50,22 @@ bool CheckPattern(const std::string& message, uint64_t* seq) {
 
 int TestDomainId() {
   if (const char* env = std::getenv("RGMT_TEST_DDS_DOMAIN"); env && *env) return std::atoi(env);
-  return 100 + static_cast<int>(::getpid() % 100);
+  static const int domain = [] {
+    const std::string dir = "/tmp/rgmt-test-domains";
+    ::mkdir(dir.c_str(), 01777);  // shared by users: sticky, like /tmp
+    const int first = static_cast<int>(::getpid() % 100);
+    for (int i = 0; i < 100; ++i) {
+      const int d = 100 + (first + i) % 100;
+      const std::string path = dir + "/" + std::to_string(d) + ".lock";
+      const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+      if (fd < 0) continue;
+      if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return d;  // fd stays open: the lock lives with us
+      ::close(fd);
+    }
+    std::fprintf(stderr, "TestDomainId: no free domain in 100..199 under %s; using 100 + pid %% 100\n", dir.c_str());
+    return 100 + first;
+  }();
+  return domain;
 }
 
 std::string UniqueRunId(const std::string& base) {

@@ -17,7 +17,11 @@ std::string PatternMessage(uint64_t seq, size_t size);
 // True if `message` is PatternMessage(seq, message.size()); sets *seq.
 bool CheckPattern(const std::string& message, uint64_t* seq);
 
-// A DDS domain id for this test process: 100 + pid % 100, or $RGMT_TEST_DDS_DOMAIN.
+// A DDS domain id (100..199) that no other live test process has: the first, from
+// 100 + pid % 100 on, whose lock file (/tmp/rgmt-test-domains/D.lock) this process can lock;
+// held until it exits, and the same for every call. $RGMT_TEST_DDS_DOMAIN overrides it.
+// (Tests of two processes on one domain see each other's discovery traffic: a short-lived
+// participant of one, or a kill, reached the other's SHM ports.)
 int TestDomainId();
 // "<base>-<pid>-<n>": a run id no other test or process uses.
 std::string UniqueRunId(const std::string& base);

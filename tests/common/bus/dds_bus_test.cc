@@ -1,4 +1,4 @@
-// DdsBus in one process over shared memory, on a test-only domain (100 + pid % 100).
+// DdsBus in one process over shared memory, on a test-only domain of its own (TestDomainId).
 #include "common/bus/dds_bus.h"
 
 #include <google/protobuf/wrappers.pb.h>

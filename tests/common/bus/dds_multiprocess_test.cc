@@ -1,6 +1,6 @@
 // DdsBus between processes: this test and its helper bus_test_peer (RGMT_BUS_PEER), over
 // shared memory and over UDP with a Fast DDS Discovery Server on 127.0.0.1, on a test-only
-// domain (100 + pid % 100). Every child is SIGKILLed with its test at the latest, and the
+// domain of its own (TestDomainId). Every child is SIGKILLed with its test at the latest, and the
 // shared-memory files the children leave are removed.
 #include <google/protobuf/wrappers.pb.h>
 #include <gtest/gtest.h>
