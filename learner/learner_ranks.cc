@@ -65,7 +65,8 @@ MPI_Datatype MpiType<double>() {
 // In a sanitized build (docs/fuzzing.md), LeakSanitizer ignores what this thread allocates
 // while one is alive, around every MPI call: Open MPI keeps about 116 KB per rank past
 // MPI_Finalize, in components it dlcloses before the leak check, so no suppression can name
-// them. 32 to 64 bytes per rank remain, allocated on another of Open MPI's threads.
+// them. 32 to 64 bytes per rank remain, allocated on another of Open MPI's threads: hence
+// the leak check before MPI_Finalize (~LearnerRanks).
 struct IgnoreLeaks {
 #ifdef RGMT_SANITIZE
   IgnoreLeaks() { __lsan_disable(); }
@@ -100,6 +101,12 @@ StatusOr<std::unique_ptr<LearnerRanks>> LearnerRanks::Init(int* argc, char*** ar
 
 LearnerRanks::~LearnerRanks() {
   if (rank_ == 0) SendStop();
+#ifdef RGMT_SANITIZE
+  // This process's leak check runs here, before MPI_Finalize: what Open MPI keeps past it (in
+  // components it dlcloses, and the 32 to 64 bytes of its libevent thread) is still reachable
+  // now, and it is not rgmt's. LeakSanitizer checks once: not again at exit.
+  __lsan_do_leak_check();
+#endif
   IgnoreLeaks ignore;
   MPI_Finalize();
 }
