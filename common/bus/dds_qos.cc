@@ -12,12 +12,14 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <memory>
 #include <mutex>
 #include <set>
+#include <thread>
 
 #include "common/bus/security.h"
 
@@ -152,15 +154,28 @@ std::string ShmDiscoveryLockPath(int domain_id, const std::string& shm_dir) {
 
 StatusOr<std::unique_ptr<ShmDiscoveryLock>> ShmDiscoveryLock::Acquire(int domain_id, const std::string& shm_dir) {
   std::string path = ShmDiscoveryLockPath(domain_id, shm_dir);
-  // The mode Fast DDS creates it with: any user's participant may lock it.
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0666);
-  if (fd < 0) return UnavailableError(path + ": " + std::strerror(errno));
-  if (::flock(fd, LOCK_SH | LOCK_NB) != 0) {  // only an exclusive holder blocks it: a moment
-    const int e = errno;
+  std::string last_error;
+  // An exclusive holder (Fast DDS's zombie test, a last participant removing the file) holds
+  // it for a moment; the file may be unlinked between our open and our lock: then again.
+  for (int attempt = 0; attempt < 100; ++attempt) {
+    if (attempt > 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    // The mode Fast DDS creates it with: any user's participant may lock it.
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CREAT | O_CLOEXEC, 0666);
+    if (fd < 0) return UnavailableError(path + ": " + std::strerror(errno));
+    if (::flock(fd, LOCK_SH | LOCK_NB) != 0) {
+      last_error = std::string("shared lock: ") + std::strerror(errno);
+      ::close(fd);
+      continue;
+    }
+    struct stat held, named;
+    if (::fstat(fd, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
+        held.st_dev == named.st_dev) {
+      return std::unique_ptr<ShmDiscoveryLock>(new ShmDiscoveryLock(fd, std::move(path)));
+    }
+    last_error = "the file was replaced while it was being locked";
     ::close(fd);
-    return UnavailableError(path + ": shared lock: " + std::strerror(e));
   }
-  return std::unique_ptr<ShmDiscoveryLock>(new ShmDiscoveryLock(fd, std::move(path)));
+  return UnavailableError(path + ": " + last_error + " (2 s of tries)");
 }
 
 ShmDiscoveryLock::~ShmDiscoveryLock() {

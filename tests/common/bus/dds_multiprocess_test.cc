@@ -280,14 +280,17 @@ std::vector<std::string> ShmFiles() {
   return names;
 }
 
-// Files process `pid` ("self") has mapped under /dev/shm.
+// Files process `pid` ("self") has mapped under /dev/shm and that still have a name there
+// (not "(deleted)": Fast DDS replaces a port whose listener died, and a process keeps the
+// old one mapped until it lets go of it).
 std::set<std::string> MappedShmFiles(const std::string& pid) {
   std::set<std::string> names;
   std::ifstream maps("/proc/" + pid + "/maps");
   std::string line;
   while (std::getline(maps, line)) {
     const size_t at = line.find("/dev/shm/");
-    if (at != std::string::npos) names.insert(line.substr(at + 9));
+    if (at == std::string::npos || (line.size() - at > 10 && line.compare(line.size() - 10, 10, " (deleted)") == 0)) continue;
+    names.insert(line.substr(at + 9));
   }
   return names;
 }
