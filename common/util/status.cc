@@ -53,12 +53,15 @@ void CheckFailed(const char* file, int line, const char* func, const char* cond,
 //   unwinder (llvmpipe's JIT registering frames: every OSMesa render and report hung);
 // - Mesa's OSMesa keeps 640 bytes of its first OSMesaMakeCurrent past OSMesaDestroyContext
 //   (once per process, also when the context is released first);
-// - Open MPI: see learner/learner_ranks.cc (IgnoreLeaks).
+// - Open MPI: see learner/learner_ranks.cc (IgnoreLeaks, and the leak check before
+//   MPI_Finalize). Checked there, a rank shows one leak that is not rgmt's: 32 bytes that
+//   PMIx's pmix_hash_fetch allocates for a caller on Open MPI's thread, which drops them.
 extern "C" const char* __asan_default_options() { return "new_delete_type_mismatch=0"; }
 extern "C" const char* __lsan_default_suppressions() {
   return "leak:eprosima::fastrtps::rtps::security::PKIDH::begin_handshake_reply\n"
          "leak:eprosima::fastrtps::rtps::security::PKIDH::process_handshake\n"
          "leak:libcrypto.so\n"
-         "leak:libOSMesa.so\n";
+         "leak:libOSMesa.so\n"
+         "leak:pmix_hash_fetch\n";
 }
 #endif
