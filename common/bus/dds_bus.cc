@@ -628,14 +628,14 @@ class FastDdsLogToRgmtLog : public eprosima::fastdds::dds::LogConsumer {
  public:
   void Consume(const eprosima::fastdds::dds::Log::Entry& e) override {
     using eprosima::fastdds::dds::Log;
-    const char* category = e.context.category != nullptr ? e.context.category : "?";
-    const char* function = e.context.function != nullptr ? e.context.function : "?";
+    const std::string line = std::string("fastdds ") + (e.context.category ? e.context.category : "?") + ": " +
+                             e.message + " (" + (e.context.function ? e.context.function : "?") + ")";
     if (e.kind == Log::Error) {
-      RGMT_LOG(ERROR) << "fastdds " << category << ": " << e.message << " (" << function << ")";
+      RGMT_LOG(ERROR) << line;
     } else if (e.kind == Log::Warning) {
-      RGMT_LOG(WARNING) << "fastdds " << category << ": " << e.message << " (" << function << ")";
+      RGMT_LOG(WARNING) << line;
     } else {
-      RGMT_LOG(INFO) << "fastdds " << category << ": " << e.message << " (" << function << ")";
+      RGMT_LOG(INFO) << line;
     }
   }
 };

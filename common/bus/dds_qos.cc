@@ -148,8 +148,14 @@ void MarkShmParticipantIdUnusable(int id) {
   UnusableIds().insert(id);
 }
 
+namespace {
+// RTPS well-known ports: PB 7400 + DG 250 per domain; then d1 10 (metatraffic unicast) and
+// d3 11 (user unicast) + PG 2 per participant id. SHM names its port files after them.
+int DomainPortBase(int domain_id) { return 7400 + 250 * domain_id; }
+}  // namespace
+
 std::string ShmDiscoveryLockPath(int domain_id, const std::string& shm_dir) {
-  return shm_dir + "/fastrtps_port" + std::to_string(7400 + 250 * domain_id) + "_sl";
+  return shm_dir + "/fastrtps_port" + std::to_string(DomainPortBase(domain_id)) + "_sl";
 }
 
 StatusOr<std::unique_ptr<ShmDiscoveryLock>> ShmDiscoveryLock::Acquire(int domain_id, const std::string& shm_dir) {
@@ -188,11 +194,9 @@ ShmDiscoveryLock::~ShmDiscoveryLock() {
 }
 
 int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
-  // RTPS well-known ports: PB 7400, DG 250, PG 2, d1 10 (metatraffic unicast), d3 11 (user
-  // unicast); SHM names its port files after them.
   constexpr int kMaxIds = 120;  // (DG - d1) / PG: beyond, ports run into the next domain's
   for (int id = 0; id < kMaxIds; ++id) {
-    const int meta = 7400 + 250 * domain_id + 10 + 2 * id;
+    const int meta = DomainPortBase(domain_id) + 10 + 2 * id;
     bool used = false;
     {
       std::lock_guard<std::mutex> lock(g_unusable_mu);

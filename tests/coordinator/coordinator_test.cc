@@ -60,6 +60,14 @@ struct Harness {
     }
     ASSERT_TRUE(reports->Publish(r, Duration(1)).ok());
   }
+  // Publishes a RunControl `command` stamped by `from`.
+  void Control(protocol::HeaderStamper& from, wire::RunControl::Command command, int64_t learner_version = 0) {
+    wire::RunControl c;
+    from.Stamp(protocol::kControlTopic, c.mutable_header());
+    c.set_command(command);
+    c.set_learner_version(learner_version);
+    ASSERT_TRUE(control->Publish(c, Duration(1)).ok());
+  }
   // The newest table within `seconds`.
   wire::SamplingTable Latest(double seconds) {
     wire::SamplingTable t, last;
@@ -145,10 +153,7 @@ TEST(CoordinatorTest, SyncFoldsAVersionOnceEveryLiveActorReportedThenMarksTheSil
   beat.join();
   ASSERT_TRUE(t1.has_value()) << "a lost actor must not hold the run";
 
-  wire::RunControl stop_msg;
-  h.stamper.Stamp(protocol::kControlTopic, stop_msg.mutable_header());
-  stop_msg.set_command(wire::RunControl::STOP);
-  ASSERT_TRUE(h.control->Publish(stop_msg, Duration(1)).ok());
+  h.Control(h.stamper, wire::RunControl::STOP);
   run.join();
   ASSERT_TRUE(result.ok()) << result.message();
   EXPECT_EQ(c->counters().lost, 1);
@@ -187,14 +192,8 @@ TEST(CoordinatorTest, AStopIsNotLostBehindARunThatFollowsIt) {
   std::atomic<bool> stop{false};
   auto c = CoordinatorService::Create({cfg, dir.path(), &stop}, h.bus.get()).value();
   protocol::HeaderStamper learner{"small", "learner"};
-  wire::RunControl stop_msg, run_msg;
-  h.stamper.Stamp(protocol::kControlTopic, stop_msg.mutable_header());
-  stop_msg.set_command(wire::RunControl::STOP);
-  learner.Stamp(protocol::kControlTopic, run_msg.mutable_header());
-  run_msg.set_command(wire::RunControl::RUN);
-  run_msg.set_learner_version(7);
-  ASSERT_TRUE(h.control->Publish(stop_msg, Duration(1)).ok());
-  ASSERT_TRUE(h.control->Publish(run_msg, Duration(1)).ok());
+  h.Control(h.stamper, wire::RunControl::STOP);
+  h.Control(learner, wire::RunControl::RUN, 7);
   std::atomic<bool> done{false}, guard_stopped{false};
   std::thread guard([&] {  // ends a coordinator that missed the STOP, so the test fails, not hangs
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
