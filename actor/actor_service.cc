@@ -242,7 +242,10 @@ Status ActorService::Run() {
     if (protocol::SteadySeconds() - last_note > 10) {
       last_note = protocol::SteadySeconds();
       RGMT_LOG(INFO) << me << ": waiting for " << (have_table ? "" : "the coordinator's sampling table ")
-                     << (have_table || have_weights ? "" : "and ") << (have_weights ? "" : "the learner's weights");
+                     << (have_table || have_weights ? "" : "and ") << (have_weights ? "" : "the learner's weights")
+                     << " (matched writers: sampling table " << m.table_in->NumMatched() << ", weights "
+                     << m.weights_in->NumMatched() << "; received: " << m.table_in->counters().received << ", "
+                     << m.weights_in->counters().received << ")";
     }
   }
   // Queues hold a few messages (so a refused stranger cannot push a real one out): start

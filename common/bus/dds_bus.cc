@@ -34,6 +34,7 @@
 #include <mutex>
 #include <set>
 #include <sstream>
+#include <string_view>
 #include <thread>
 #include <utility>
 #include <vector>
@@ -94,20 +95,30 @@ Clock::time_point DeadlineAfter(Duration timeout) {
          std::chrono::duration_cast<Clock::duration>(timeout.count() > 0 ? timeout : Duration(0));
 }
 
+// RGMT_FASTDDS_LOG is set (to warning or info): Fast DDS's own log and the discovery log
+// of every participant are on.
+bool FastDdsLogRequested() {
+  const char* env = std::getenv("RGMT_FASTDDS_LOG");
+  return env != nullptr && (std::string_view(env) == "warning" || std::string_view(env) == "info");
+}
+
 }  // namespace
 
-// A secured participant's watch on strangers: a remote participant without an identity token
-// (no certificate) or whose authentication failed (a certificate of another CA, a bad
-// handshake) is refused by Fast DDS before any of its data is read; this counts and logs it,
-// once per participant. Fast DDS calls it from its own threads.
+// A participant's watch on the others. Secured (a CA subject given): a remote participant
+// without an identity token (no certificate) or whose authentication failed (a certificate of
+// another CA, a bad handshake) is refused by Fast DDS before any of its data is read; this
+// counts and logs it, once per participant. With `log_discovery` (RGMT_FASTDDS_LOG set), every
+// remote participant that is discovered, removed or dropped is logged with its locators (the
+// shared-memory ports it listens on). Fast DDS calls it from its own threads.
 class RefusalListener final : public dds::DomainParticipantListener {
  public:
-  RefusalListener(std::string where, std::string ca_subject)
-      : where_(std::move(where)), ca_subject_(std::move(ca_subject)) {}
+  RefusalListener(std::string where, std::string ca_subject, bool log_discovery)
+      : where_(std::move(where)), ca_subject_(std::move(ca_subject)), log_discovery_(log_discovery) {}
   // Fast DDS drops both kinds silently on one side (an open participant's security mask does
   // not match; a handshake this side starts with another CA's participant is never answered).
   void on_participant_discovery(dds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
-    if (info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
+    if (log_discovery_) LogDiscovery(info);
+    if (ca_subject_.empty() || info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
     const std::string name = info.info.m_participantName.to_string();
     const rtps::IdentityToken& token = info.info.identity_token_;
     if (token.is_nil()) {
@@ -128,6 +139,20 @@ class RefusalListener final : public dds::DomainParticipantListener {
   uint64_t refused() const { return refused_.load(); }
 
  private:
+  void LogDiscovery(const rtps::ParticipantDiscoveryInfo& info) {
+    using S = rtps::ParticipantDiscoveryInfo;
+    const char* what = info.status == S::DISCOVERED_PARTICIPANT ? "discovered"
+                       : info.status == S::CHANGED_QOS_PARTICIPANT ? nullptr
+                       : info.status == S::REMOVED_PARTICIPANT ? "removed"
+                       : info.status == S::DROPPED_PARTICIPANT ? "dropped (lease expired)"
+                                                               : "ignored";
+    if (what == nullptr) return;
+    std::ostringstream line;
+    line << where_ << ": participant " << info.info.m_guid.guidPrefix << " '" << info.info.m_participantName.to_string()
+         << "' " << what << "; metatraffic " << info.info.metatraffic_locators << ", user "
+         << info.info.default_locators;
+    RGMT_LOG(INFO) << line.str();
+  }
   void Refuse(const rtps::GUID_t& guid, const char* why, const std::string& name) {
     std::ostringstream id;
     id << guid.guidPrefix;
@@ -140,7 +165,8 @@ class RefusalListener final : public dds::DomainParticipantListener {
                       << ": " << why << "; nothing it sends is read (" << n << " refused so far)";
   }
   const std::string where_;
-  const std::string ca_subject_;
+  const std::string ca_subject_;  // empty: not secured
+  const bool log_discovery_;
   std::atomic<uint64_t> refused_{0};
   std::mutex mu_;
   std::set<std::string> seen_;
@@ -164,7 +190,9 @@ class DdsBus::Participant {
       }
       RGMT_ASSIGN_OR_RETURN(std::string ca_subject, IdentityCaSubject(options.security_dir));
       p->refusals_ = std::make_unique<RefusalListener>(where + ", secured as " + options.security_role,
-                                                       std::move(ca_subject));
+                                                       std::move(ca_subject), FastDdsLogRequested());
+    } else if (FastDdsLogRequested()) {
+      p->refusals_ = std::make_unique<RefusalListener>(where + ", pid " + std::to_string(::getpid()), "", true);
     }
     if (options.transport == DdsTransport::kShm) {
       StatusOr<std::unique_ptr<ShmDiscoveryLock>> lock = ShmDiscoveryLock::Acquire(options.domain_id, "/dev/shm");
@@ -177,6 +205,12 @@ class DdsBus::Participant {
     }
     p->participant_ =
         factory->create_participant(options.domain_id, pq, p->refusals_.get(), dds::StatusMask::none());
+    if (p->participant_ != nullptr && FastDdsLogRequested()) {
+      std::ostringstream line;
+      line << where << ", pid " << ::getpid() << ": this participant is " << p->participant_->guid().guidPrefix << " (participant id "
+           << pq.wire_protocol().participant_id << ")";
+      RGMT_LOG(INFO) << line.str();
+    }
     if (p->participant_ == nullptr) {
       // Fast DDS 2.9.1 keeps a participant that failed to start registered under its id:
       // another participant of this process on that id would fail too.
