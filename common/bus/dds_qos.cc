@@ -4,7 +4,9 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/attributes/LibrarySettingsAttributes.h>
+#include <fastrtps/utils/IPFinder.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <fastrtps/utils/md5.h>
 #include <fastrtps/xmlparser/XMLProfileManager.h>
 #include <fcntl.h>
 #include <sys/file.h>
@@ -152,6 +154,7 @@ namespace {
 // RTPS well-known ports: PB 7400 + DG 250 per domain; then d1 10 (metatraffic unicast) and
 // d3 11 (user unicast) + PG 2 per participant id. SHM names its port files after them.
 int DomainPortBase(int domain_id) { return 7400 + 250 * domain_id; }
+constexpr int kMaxShmParticipantIds = 120;  // (DG - d1) / PG: beyond, ports run into the next domain's
 }  // namespace
 
 std::string ShmDiscoveryLockPath(int domain_id, const std::string& shm_dir) {
@@ -194,8 +197,7 @@ ShmDiscoveryLock::~ShmDiscoveryLock() {
 }
 
 int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
-  constexpr int kMaxIds = 120;  // (DG - d1) / PG: beyond, ports run into the next domain's
-  for (int id = 0; id < kMaxIds; ++id) {
+  for (int id = 0; id < kMaxShmParticipantIds; ++id) {
     const int meta = DomainPortBase(domain_id) + 10 + 2 * id;
     bool used = false;
     {
@@ -209,6 +211,50 @@ int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
     if (!used) return id;
   }
   return -1;
+}
+
+// Fast DDS's host id, as its SHM locators carry it (bytes 1-2 of the address; Fast DDS 2.9.1
+// src/cpp/utils/Host.hpp, not installed): the MD5 of this host's IPv4 addresses folded into
+// 16 bits, or 127.1 with none. An SHM locator of another host id is not sent to.
+uint16_t FastDdsHostId() {
+  static const uint16_t id = [] {
+    eprosima::fastdds::rtps::LocatorList addresses;
+    rtps::IPFinder::getIP4Address(&addresses);
+    uint16_t v = 0;
+    if (addresses.size() == 0) {
+      reinterpret_cast<uint8_t*>(&v)[0] = 127;
+      reinterpret_cast<uint8_t*>(&v)[1] = 1;
+      return v;
+    }
+    ::MD5 md5;
+    for (const auto& l : addresses) md5.update(l.address, sizeof(l.address));
+    md5.finalize();
+    for (size_t i = 0; i < sizeof(md5.digest); i += 2) {
+      v ^= static_cast<uint16_t>((static_cast<uint16_t>(md5.digest[i]) << 8) | md5.digest[i + 1]);
+    }
+    return v;
+  }();
+  return id;
+}
+
+// The metatraffic (discovery) unicast ports that a live participant of this host listens on
+// in the domain, but `own_id`'s: those whose listener lock "fastrtps_port<N>_el" in `shm_dir`
+// is held (Fast DDS holds it, flock'ed, while the listener lives). A dead participant's port
+// is left out: opening it would make Fast DDS replace it ("Zombie. Reset the port") under
+// survivors that still write to the old one.
+std::vector<uint32_t> ShmMetatrafficPeers(int domain_id, int own_id, const std::string& shm_dir) {
+  std::vector<uint32_t> ports;
+  for (int id = 0; id < kMaxShmParticipantIds; ++id) {
+    if (id == own_id) continue;
+    const int meta = DomainPortBase(domain_id) + 10 + 2 * id;
+    const std::string lock = shm_dir + "/fastrtps_port" + std::to_string(meta) + "_el";
+    const int fd = ::open(lock.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) continue;
+    const bool held = ::flock(fd, LOCK_EX | LOCK_NB) != 0 && errno == EWOULDBLOCK;
+    ::close(fd);  // releases the lock if it was free (a dead listener's)
+    if (held) ports.push_back(static_cast<uint32_t>(meta));
+  }
+  return ports;
 }
 
 // The DDS-Security builtin plugins (PKI-DH, Access-Permissions, AES-GCM-GMAC) on the files
@@ -239,9 +285,23 @@ Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq)
   discovery.leaseDuration_announcementperiod = Duration_t(o.lease_duration_s / 3.0);
   pq->transport().use_builtin_transports = false;
   if (o.transport == DdsTransport::kShm) {
-    if (const int id = FreshShmParticipantId(o.domain_id, "/dev/shm"); id >= 0) {
-      pq->wire_protocol().participant_id = id;
-    }
+    const int id = FreshShmParticipantId(o.domain_id, "/dev/shm");
+    if (id >= 0) pq->wire_protocol().participant_id = id;
+    // Discovery by unicast too, to the participants already there: the SHM discovery port
+    // (multicast, one ring for every participant) goes deaf in Fast DDS 2.9.1 after a few
+    // SIGKILLs (docs/bus.md, "traps"), while each unicast port has one listener and stays sound.
+    // The multicast port stays first (participants that start together find each other there):
+    // a non-empty initial peer list replaces Fast DDS's default, which is that port alone.
+    const auto shm_locator = [](uint32_t port, char type) {
+      rtps::Locator_t l(LOCATOR_KIND_SHM, port);
+      l.address[0] = static_cast<rtps::octet>(type);  // 'M'ulticast or 'U'nicast (Fast DDS's SHMLocator)
+      l.address[1] = static_cast<rtps::octet>(FastDdsHostId());
+      l.address[2] = static_cast<rtps::octet>(FastDdsHostId() >> 8);
+      return l;
+    };
+    auto& peers = pq->wire_protocol().builtin.initialPeersList;
+    peers.push_back(shm_locator(static_cast<uint32_t>(DomainPortBase(o.domain_id)), 'M'));
+    for (uint32_t port : ShmMetatrafficPeers(o.domain_id, id, "/dev/shm")) peers.push_back(shm_locator(port, 'U'));
     auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
     shm->segment_size(static_cast<uint32_t>(o.shm_segment_bytes));
     shm->max_message_size(ShmMaxMessageSize(o));

@@ -709,12 +709,18 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
   ASSERT_TRUE(actor1_again.Start(Command("rgmt-actor", run, {"--actor-id", "1"})));
   int64_t at_rejoin = 0;
   ASSERT_TRUE(WaitForDb(db_path, 5, [&](store::RunDb& db) { return (at_rejoin = LastIteration(db)) > 0; }));
+  std::string seen;  // the last state polled, for the failure message
   ASSERT_TRUE(WaitForDb(db_path, 60, [&](store::RunDb& db) {
     auto a = ActorRow(db, 1);
     auto last = db.LastIteration();
-    return a && a->state == store::ActorState::kAlive && a->policy_version >= at_rejoin && last.ok() &&
-           last->has_value() && (**last).samples == 2 * 4 * 8;
-  })) << "the restarted actor did not rejoin with the current weights";
+    const bool have_last = last.ok() && last->has_value();
+    seen = "actor 1 " + std::string(a ? store::ActorStateName(a->state) : "absent") + ", policy version " +
+           std::to_string(a ? a->policy_version : -1) + " (rejoined at update " + std::to_string(at_rejoin) +
+           "); last update " + std::to_string(have_last ? (**last).iteration : -1) + " with " +
+           std::to_string(have_last ? (**last).samples : -1) + " samples";
+    return a && a->state == store::ActorState::kAlive && a->policy_version >= at_rejoin && have_last &&
+           (**last).samples == 2 * 4 * 8;
+  })) << "the restarted actor did not rejoin with the current weights: " << seen;
 
   // The learner dies; its last checkpoint is even (checkpoint_every=2).
   learner.Kill();

@@ -72,7 +72,7 @@ constexpr int kMaxUpdates = 150;        // x 64 envs x 24 steps (ppo.horizon) = 
 constexpr int kLastUpdates = 25;
 constexpr double kReturnThreshold = -400.0;  // Gym units (see the file comment)
 constexpr double kMinMargin = 500.0;
-constexpr double kMaxSeconds = 120.0;   // the budget (Release builds only)
+constexpr double kMaxSeconds = 120.0;   // the budget (unsanitized Release builds only)
 
 // Layout of the actor's observation: one frame of (cos, sin, thetadot), one previous action,
 // one constant reference token.
@@ -367,8 +367,9 @@ TEST(PpoLearnsTest, PendulumSwingUp) {
   // The threshold must be out of a random policy's reach for the test to mean anything.
   EXPECT_LT(random_return, kReturnThreshold - kMinMargin);
   EXPECT_LT(untrained_return, kReturnThreshold - kMinMargin);
-#ifdef NDEBUG
-  // The budget, wall clock, for optimised builds (about 10 s on an idle core).
+#if defined(NDEBUG) && !defined(RGMT_SANITIZE)
+  // The budget, wall clock, for optimised builds (about 10 s on an idle core); not
+  // under the sanitizers, which make it several times slower (214 s beside ctest -j2).
   EXPECT_LT(secs, kMaxSeconds);
 #endif
 }

@@ -8,7 +8,9 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -226,6 +228,26 @@ TEST_F(DdsMultiProcessTest, AKilledCreatorOfTheDiscoveryPortLeavesItLockedForThe
   auto newcomer = Peer({"--mode=pub", "--qos=latest", "--topic=news", "--count=1", "--size=100", "--linger=1"});
   std::optional<std::string> got = sub->Take(Duration(kSlow));
   ASSERT_TRUE(got.has_value()) << "the newcomer after the kill was not heard";
+  uint64_t seq = 1;
+  EXPECT_TRUE(CheckPattern(*got, &seq));
+  EXPECT_EQ(seq, 0u);
+}
+
+// Fast DDS 2.9.1 has one SHM discovery port per domain: a ring every participant listens on.
+// After a few SIGKILLs of its listeners it can stop carrying anything (docs/bus.md, traps:
+// a regenerated listener keeps its old status slot, so a later death goes unseen and the
+// ring fills). Here it is made deaf at once: its file is unlinked, so the participant
+// already there listens on a segment no newcomer finds. The newcomer must still find it,
+// by unicast to its metatraffic port.
+TEST_F(DdsMultiProcessTest, ANewcomerFindsTheParticipantsThereWhenTheDiscoveryPortIsDeaf) {
+  auto bus = NewBus(Options(run_));
+  ASSERT_TRUE(bus);
+  auto sub = bus->CreateSubscriber("news", QosKind::kLatestState, 1).value();
+  const std::string port = "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * testing::TestDomainId());
+  ASSERT_EQ(::unlink(port.c_str()), 0) << port << ": " << std::strerror(errno);
+  auto newcomer = Peer({"--mode=pub", "--qos=latest", "--topic=news", "--count=1", "--size=100", "--linger=1"});
+  std::optional<std::string> got = sub->Take(Duration(kSlow));
+  ASSERT_TRUE(got.has_value()) << "the newcomer did not find the participant already there";
   uint64_t seq = 1;
   EXPECT_TRUE(CheckPattern(*got, &seq));
   EXPECT_EQ(seq, 0u);
