@@ -213,6 +213,8 @@ int FreshShmParticipantId(int domain_id, const std::string& shm_dir) {
   return -1;
 }
 
+namespace {
+
 // Fast DDS's host id, as its SHM locators carry it (bytes 1-2 of the address; Fast DDS 2.9.1
 // src/cpp/utils/Host.hpp, not installed): the MD5 of this host's IPv4 addresses folded into
 // 16 bits, or 127.1 with none. An SHM locator of another host id is not sent to.
@@ -256,6 +258,8 @@ std::vector<uint32_t> ShmMetatrafficPeers(int domain_id, int own_id, const std::
   }
   return ports;
 }
+
+}  // namespace
 
 // The DDS-Security builtin plugins (PKI-DH, Access-Permissions, AES-GCM-GMAC) on the files
 // of `o.security_role` in `o.security_dir`.
