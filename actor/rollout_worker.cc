@@ -54,6 +54,7 @@ void RolloutWorker::SetWeights(const Eigen::VectorXf& params, int64_t version) {
   RGMT_CHECK(params.size() == policy_->num_params()) << "params " << params.size() << " != " << policy_->num_params();
   policy_->params() = params;
   version_ = version;
+  env_->SetRandomizationStrength(env::RampStrength(options_.env.env.randomization(), version));
 }
 
 void RolloutWorker::Collect(Trajectory* out) {

@@ -105,6 +105,7 @@ struct CoordinatorService::Impl {
   CoordinatorCounters counters;
 
   void Fold(const wire::EpisodeReport& r) {
+    std::vector<sim::EpisodeOutcome> outcomes;
     for (const wire::EpisodeSummary& e : r.episodes()) {
       if (e.role() != 0 || !sampler) continue;
       const int B = sampler->layout().num_bins();
@@ -114,11 +115,12 @@ struct CoordinatorService::Impl {
                           << e.end_bin() << " outside one clip of the " << B << "-bin table; ignored";
         continue;
       }
-      sampler->RecordEpisode(e.start_bin(), e.end_bin(), e.failed());
+      outcomes.push_back({e.start_bin(), e.end_bin(), e.failed(), e.length()});
       ++visits[e.start_bin()];
       if (e.failed()) ++failures[e.end_bin()];
       ++acquisition_episodes;
     }
+    if (!outcomes.empty()) sampler->RecordEpisodes(outcomes);
     std::lock_guard<std::mutex> lock(mu);
     ++counters.reports;
     counters.episodes = acquisition_episodes;

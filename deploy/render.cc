@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "common/env/env.h"
+#include "common/eval/evaluate.h"
 #include "common/metrics/metrics.h"
 #include "common/sim/model.h"
 
@@ -191,8 +192,7 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
 
   // The simulated robot: one environment on the clip, from its first frame.
   env::EnvOptions eo;
-  eo.env = cfg.env();
-  eo.env.mutable_termination()->set_root_height_threshold_m(cfg.eval().failure_height_threshold_m());
+  eo.env = eval::EvalEnv(cfg);
   eo.env.mutable_randomization()->set_enabled(o.randomize);
   eo.num_envs = 1;
   eo.seed = o.seed;

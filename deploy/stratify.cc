@@ -30,7 +30,7 @@ StatusOr<StratifyReport> Stratify(const StratifyOptions& options) {
     }
   }
   eval::EvalOptions eo;
-  eo.env = cfg.env();
+  eo.env = eval::EvalEnv(cfg);
   eo.randomize = true;
   eo.threads = options.threads;
   for (int s = 0; s < cfg.stratify().rollouts_per_clip(); ++s) eo.seeds.push_back(cfg.seed() * 7919 + s);

@@ -205,6 +205,12 @@ const motion::MotionView& BatchedEnv::View(const Slot& s) const {
   return views_[clips_[RoleIndex(s.role)][s.clip].motion];
 }
 
+void BatchedEnv::SetRandomizationStrength(double strength) {
+  if (strength == randomization_strength_) return;
+  randomization_strength_ = strength;
+  randomizer_ = Randomizer(ScaledRandomization(options_.env.randomization(), strength), nominal_.get());
+}
+
 void BatchedEnv::Reset() {
   for (int i = 0; i < num_envs(); ++i) SampleAndReset(i);
 }

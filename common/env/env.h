@@ -105,6 +105,10 @@ class BatchedEnv {
   const StepResult& result() const { return result_; }
   Role role(int env) const;
   int64_t diverged_count() const { return diverged_count_; }
+  // Scales the randomization ranges (ScaledRandomization) for the episodes that start from
+  // now on; 1 (the construction default) is the config's full strength.
+  void SetRandomizationStrength(double strength);
+  double randomization_strength() const { return randomization_strength_; }
 
   // The acquisition sampler (adaptive) and its layout; an actor applies published tables
   // with SetProbabilities. The consolidation sampler is uniform.
@@ -147,6 +151,7 @@ class BatchedEnv {
   sim::ModelPtr nominal_;
   PdGains gains_;
   Randomizer randomizer_;
+  double randomization_strength_ = 1.0;
   std::vector<motion::ClipRef> clips_[2];
   std::unique_ptr<sim::BinSampler> acq_sampler_;
   std::unique_ptr<sim::UniformSampler> con_sampler_;

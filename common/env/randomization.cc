@@ -17,6 +17,45 @@ double Symmetric(std::mt19937_64& rng, double r) { return r > 0 ? Uniform(rng, -
 
 }  // namespace
 
+double RampStrength(const config::RandomizationConfig& config, int64_t version) {
+  if (config.ramp_updates() <= 0) return 1.0;
+  return std::clamp(static_cast<double>(version) / config.ramp_updates(), 0.0, 1.0);
+}
+
+config::RandomizationConfig ScaledRandomization(const config::RandomizationConfig& config, double strength) {
+  if (strength >= 1.0) return config;
+  const double k = std::clamp(strength, 0.0, 1.0);
+  config::RandomizationConfig c = config;
+  auto about_one = [k](double v) { return 1.0 + k * (v - 1.0); };
+  c.set_friction_min(about_one(c.friction_min()));
+  c.set_friction_max(about_one(c.friction_max()));
+  c.set_motor_strength_min(about_one(c.motor_strength_min()));
+  c.set_motor_strength_max(about_one(c.motor_strength_max()));
+  c.set_pd_gain_scale_min(about_one(c.pd_gain_scale_min()));
+  c.set_pd_gain_scale_max(about_one(c.pd_gain_scale_max()));
+  c.set_armature_scale_min(about_one(c.armature_scale_min()));
+  c.set_armature_scale_max(about_one(c.armature_scale_max()));
+  c.set_added_base_mass_min_kg(k * c.added_base_mass_min_kg());
+  c.set_added_base_mass_max_kg(k * c.added_base_mass_max_kg());
+  c.set_base_com_offset_x_m(k * c.base_com_offset_x_m());
+  c.set_base_com_offset_yz_m(k * c.base_com_offset_yz_m());
+  c.set_motor_zero_offset_rad(k * c.motor_zero_offset_rad());
+  c.set_push_linear_xy_mps(k * c.push_linear_xy_mps());
+  c.set_push_linear_z_mps(k * c.push_linear_z_mps());
+  c.set_push_angular_rp_radps(k * c.push_angular_rp_radps());
+  c.set_push_angular_yaw_radps(k * c.push_angular_yaw_radps());
+  c.set_noise_gravity(k * c.noise_gravity());
+  c.set_noise_angular_velocity_radps(k * c.noise_angular_velocity_radps());
+  c.set_noise_joint_position_rad(k * c.noise_joint_position_rad());
+  c.set_noise_joint_velocity_radps(k * c.noise_joint_velocity_radps());
+  c.set_command_linear_velocity_mps(k * c.command_linear_velocity_mps());
+  c.set_command_linear_velocity_z_mps(k * c.command_linear_velocity_z_mps());
+  c.set_command_angular_velocity_radps(k * c.command_angular_velocity_radps());
+  c.set_command_gravity(k * c.command_gravity());
+  c.set_command_joint_pose_rad(k * c.command_joint_pose_rad());
+  return c;
+}
+
 Randomizer::Randomizer(const config::RandomizationConfig& config, const mjModel* nominal)
     : config_(config), nominal_(nominal) {
   pelvis_ = mj_name2id(nominal, mjOBJ_BODY, "pelvis");

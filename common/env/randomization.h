@@ -38,6 +38,14 @@ struct EpisodeDynamics {
   }
 };
 
+// The randomization's strength at policy `version` under ramp_updates (1 when it is 0).
+double RampStrength(const config::RandomizationConfig& config, int64_t version);
+
+// `config` with every range scaled about its nominal value by `strength` in [0, 1]: scales
+// and friction toward 1, offsets, pushes, noise and the command perturbation toward 0 (push
+// intervals stay). Strength 1 returns `config` itself.
+config::RandomizationConfig ScaledRandomization(const config::RandomizationConfig& config, double strength);
+
 class Randomizer {
  public:
   // `nominal` is the unrandomized model (not owned; outlives this object).

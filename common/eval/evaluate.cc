@@ -92,10 +92,20 @@ Status RunJobs(const nn::Policy& prototype, std::shared_ptr<const motion::Motion
 
 }  // namespace
 
+config::EnvConfig EvalEnv(const config::RunConfig& config) {
+  config::EnvConfig env = config.env();
+  config::TerminationConfig* t = env.mutable_termination();
+  t->set_root_height_threshold_m(config.eval().failure_height_threshold_m());
+  if (!config.eval().training_terminations()) {
+    t->set_anchor_orientation_check(false);
+    t->set_end_effector_check(false);
+  }
+  return env;
+}
+
 EvalOptions EvalOptions::FromConfig(const config::RunConfig& config, int num_seeds) {
   EvalOptions o;
-  o.env = config.env();
-  o.env.mutable_termination()->set_root_height_threshold_m(config.eval().failure_height_threshold_m());
+  o.env = EvalEnv(config);
   o.randomize = config.eval().randomization();
   const int n = num_seeds > 0 ? num_seeds : config.eval().num_seeds();
   for (int s = 0; s < n; ++s) o.seeds.push_back(static_cast<uint64_t>(s + 1));

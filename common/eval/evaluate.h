@@ -18,6 +18,12 @@
 
 namespace rgmt::eval {
 
+// The env of every evaluation rollout (rgmt eval, stratify, report, render, the in-run
+// evaluation): the run's env whose terminations are the paper's rule alone, a root height
+// deviation > eval.failure_height_threshold_m, whatever the training config ends episodes on;
+// with eval.training_terminations the training config's extra checks stay on too.
+config::EnvConfig EvalEnv(const config::RunConfig& config);
+
 struct EvalOptions {
   config::EnvConfig env;          // termination threshold, control, DR rows
   bool randomize = false;         // domain randomization during the rollouts
@@ -29,9 +35,8 @@ struct EvalOptions {
   // and zero errors up to float storage.
   bool kinematic_replay = false;
 
-  // The run config's evaluation protocol (Sec. "Evaluation Metrics"): its env with the
-  // termination threshold eval.failure_height_threshold_m, eval.randomization, and seeds
-  // 1 .. `num_seeds` (eval.num_seeds when <= 0).
+  // The run config's evaluation protocol (Sec. "Evaluation Metrics"): EvalEnv(config),
+  // eval.randomization, and seeds 1 .. `num_seeds` (eval.num_seeds when <= 0).
   static EvalOptions FromConfig(const config::RunConfig& config, int num_seeds = 0);
 };
 

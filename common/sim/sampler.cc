@@ -32,41 +32,81 @@ int BinLayout::BinOf(int clip, int frame) const {
 }
 
 SamplingOptions SamplingOptions::FromConfig(const config::SamplingConfig& c) {
-  return {c.ema_alpha(), c.c_max(), c.uniform_ratio(), c.failure_attribution() == config::START_BIN};
+  SamplingOptions o;
+  o.ema_alpha = c.ema_alpha();
+  o.c_max = c.c_max();
+  o.uniform_ratio = c.uniform_ratio();
+  o.charge_start_bin = c.failure_attribution() == config::START_BIN;
+  o.half_life_samples = c.half_life_samples();
+  o.kernel_bins = c.failure_kernel_bins();
+  o.kernel_decay = c.failure_kernel_decay();
+  return o;
 }
 
 BinSampler::BinSampler(BinLayout layout, SamplingOptions options)
     : layout_(std::move(layout)), options_(options), ema_(layout_.num_bins(), 0.0) {
   RGMT_CHECK(layout_.num_bins() > 0) << "no bins";
+  if (options_.half_life_samples > 0) {
+    failures_.assign(layout_.num_bins(), 0.0);
+    visits_.assign(layout_.num_bins(), 0.0);
+  }
   Recompute();
 }
 
-void BinSampler::RecordEpisode(int start_bin, int end_bin, bool failed) {
-  RGMT_CHECK(start_bin >= 0 && end_bin < layout_.num_bins() && start_bin <= end_bin)
-      << "bins " << start_bin << ".." << end_bin;
-  RGMT_CHECK(layout_.bin_clip(start_bin) == layout_.bin_clip(end_bin))
-      << "bins " << start_bin << ", " << end_bin << " of different clips";
+void BinSampler::RecordEpisodes(std::span<const EpisodeOutcome> episodes) {
+  for (const EpisodeOutcome& e : episodes) {
+    RGMT_CHECK(e.start_bin >= 0 && e.end_bin < layout_.num_bins() && e.start_bin <= e.end_bin)
+        << "bins " << e.start_bin << ".." << e.end_bin;
+    RGMT_CHECK(layout_.bin_clip(e.start_bin) == layout_.bin_clip(e.end_bin))
+        << "bins " << e.start_bin << ", " << e.end_bin << " of different clips";
+  }
+  if (options_.half_life_samples > 0) {
+    int64_t steps = 0;
+    for (const EpisodeOutcome& e : episodes) steps += std::max<int64_t>(0, e.steps);
+    const double keep = std::exp2(-static_cast<double>(steps) / options_.half_life_samples);
+    for (size_t b = 0; b < ema_.size(); ++b) {
+      failures_[b] *= keep;
+      visits_[b] *= keep;
+    }
+    for (const EpisodeOutcome& e : episodes) FoldRate(e);
+    for (size_t b = 0; b < ema_.size(); ++b) ema_[b] = failures_[b] / (visits_[b] + 1.0);
+  } else {
+    for (const EpisodeOutcome& e : episodes) FoldEma(e);
+  }
+  Recompute();
+}
+
+void BinSampler::RecordEpisode(int start_bin, int end_bin, bool failed, int64_t steps) {
+  const EpisodeOutcome e{start_bin, end_bin, failed, steps};
+  RecordEpisodes({&e, 1});
+}
+
+void BinSampler::FoldEma(const EpisodeOutcome& e) {
   const double a = options_.ema_alpha;
+  const double f = e.failed ? 1.0 : 0.0;
   if (options_.charge_start_bin) {
-    ema_[start_bin] = (1 - a) * ema_[start_bin] + a * (failed ? 1.0 : 0.0);
-    Recompute();
+    ema_[e.start_bin] = (1 - a) * ema_[e.start_bin] + a * f;
     return;
   }
-  for (int b = start_bin; b < end_bin; ++b) ema_[b] = (1 - a) * ema_[b];
-  ema_[end_bin] = (1 - a) * ema_[end_bin] + a * (failed ? 1.0 : 0.0);
-  Recompute();
+  for (int b = e.start_bin; b < e.end_bin; ++b) ema_[b] = (1 - a) * ema_[b];
+  ema_[e.end_bin] = (1 - a) * ema_[e.end_bin] + a * f;
 }
 
-void BinSampler::Update(std::span<const double> f) {
-  RGMT_CHECK(static_cast<int>(f.size()) == layout_.num_bins()) << "size " << f.size();
-  const double a = options_.ema_alpha;
-  for (size_t i = 0; i < f.size(); ++i) ema_[i] = (1 - a) * ema_[i] + a * f[i];
-  Recompute();
+void BinSampler::FoldRate(const EpisodeOutcome& e) {
+  const int charged = options_.charge_start_bin ? e.start_bin : e.end_bin;
+  for (int b = e.start_bin; b <= charged; ++b) visits_[b] += 1.0;
+  if (e.failed) failures_[charged] += 1.0;
 }
 
 void BinSampler::SetEma(std::vector<double> ema) {
   RGMT_CHECK(static_cast<int>(ema.size()) == layout_.num_bins()) << "size " << ema.size();
   ema_ = std::move(ema);
+  if (options_.half_life_samples > 0) {
+    for (size_t b = 0; b < ema_.size(); ++b) {
+      visits_[b] = 1.0;
+      failures_[b] = 2.0 * ema_[b];
+    }
+  }
   Recompute();
 }
 
@@ -84,10 +124,20 @@ void BinSampler::SetProbabilities(std::span<const double> p) {
 
 void BinSampler::Recompute() {
   const int n = layout_.num_bins();
+  std::vector<double> clipped(n);
+  for (int i = 0; i < n; ++i) clipped[i] = std::clamp(ema_[i], 0.0, options_.c_max);
+  // The failure kernel: bin i also scores the next kernel_bins bins of its clip, weighted
+  // decay^k and normalised over the bins that exist.
   std::vector<double> s(n);
   double sum = 0;
   for (int i = 0; i < n; ++i) {
-    s[i] = std::clamp(ema_[i], 0.0, options_.c_max);
+    const int clip_end = layout_.first_bin(layout_.bin_clip(i) + 1);
+    double acc = 0, weight = 0, w = 1;
+    for (int k = 0; k <= options_.kernel_bins && i + k < clip_end; ++k, w *= options_.kernel_decay) {
+      acc += w * clipped[i + k];
+      weight += w;
+    }
+    s[i] = weight > 0 ? acc / weight : 0.0;
     sum += s[i];
   }
   // Normalize(s) then mix with the uniform baseline eps_u / N.

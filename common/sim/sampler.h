@@ -1,14 +1,20 @@
 // Start-frame samplers (Sec. "Adaptive Motion Sampling"). Every clip is cut into bins of
-// bin_duration_s; a BinSampler keeps a failure EMA per bin,
-//   c_i <- (1 - alpha) c_i + alpha f_i,   s = Normalize(clip(c, 0, c_max)),
-//   p_i = (s_i + eps_u / N) / sum_j (s_j + eps_u / N),
-// and draws a (bin, frame) start from p. The failure statistic is per episode. By default
-// (FAILURE_BIN) an episode that covered bins [start, end] gives f = 0 to every covered bin
-// before `end` and f = failed to `end` (so c_i estimates the chance an episode that reaches
-// bin i fails there; time-outs are not failures, as in BeyondMimic). With START_BIN it gives
-// f = failed to `start` only (c_i: the chance a start in bin i fails before the clip ends). The UniformSampler draws start frames uniformly
-// (consolidation environments on D_m). Plain library types: the coordinator owns the
-// BinSampler; actors read its probability table (ProbabilityTable / SetProbabilities).
+// bin_duration_s; a BinSampler keeps a failure statistic c_i per bin and draws starts from
+//   s = Normalize(K * clip(c, 0, c_max)),   p_i = (s_i + eps_u / N) / sum_j (s_j + eps_u / N),
+// where K is BeyondMimic's failure kernel over the next bins of a clip (identity by default).
+// Episodes are charged to bins as failure_attribution says: FAILURE_BIN (BeyondMimic) visits
+// every bin an episode covered and charges its failure to the bin it ended in (c_i: the chance
+// an episode that reaches bin i fails there; time-outs are not failures); START_BIN visits and
+// charges only the bin it started in (c_i: the chance a start in bin i fails before the clip
+// ends). What c_i remembers is the SamplingConfig's choice:
+//  - per-episode EMA (half_life_samples 0, the paper's equation): c_i <- (1 - alpha) c_i +
+//    alpha f_i once for each visit of bin i, f_i = 1 for a charged failure, else 0;
+//  - a failure rate with a half-life in training time (half_life_samples H > 0):
+//    c_i = F_i / (V_i + 1), the decayed failures and visits of bin i, every count multiplied
+//    by 2^(-n / H) as n acquisition samples (the policy steps of the episodes recorded) pass.
+// The UniformSampler draws start frames uniformly (consolidation environments on D_m). Plain
+// library types: the coordinator owns the BinSampler; actors read its probability table
+// (ProbabilityTable / SetProbabilities).
 #ifndef RGMT_COMMON_SIM_SAMPLER_H_
 #define RGMT_COMMON_SIM_SAMPLER_H_
 
@@ -55,11 +61,23 @@ struct StartFrame {
 };
 
 struct SamplingOptions {
-  double ema_alpha = 0.001;     // alpha, in (0, 1]
-  double c_max = 1.0;           // clip bound of the EMA, > 0
-  double uniform_ratio = 0.1;   // epsilon_u, >= 0
+  double ema_alpha = 0.001;       // alpha, in (0, 1]
+  double c_max = 1.0;             // clip bound of the statistic, > 0
+  double uniform_ratio = 0.1;     // epsilon_u, >= 0
   bool charge_start_bin = false;  // failure_attribution START_BIN
+  double half_life_samples = 0;   // H; 0 = the per-episode EMA
+  int kernel_bins = 0;            // failure kernel: the next bins of the clip that count
+  double kernel_decay = 0.8;      // their weight decay^k
   static SamplingOptions FromConfig(const config::SamplingConfig& c);
+};
+
+// One finished acquisition episode: it covered global bins [start_bin, end_bin] of one clip
+// in `steps` policy steps and failed in end_bin or not (time-out).
+struct EpisodeOutcome {
+  int start_bin = 0;
+  int end_bin = 0;
+  bool failed = false;
+  int64_t steps = 0;
 };
 
 // The adaptive sampler. Not thread-safe; Sample is const and may run concurrently with
@@ -68,16 +86,20 @@ class BinSampler {
  public:
   BinSampler(BinLayout layout, SamplingOptions options);
 
-  // One episode's statistic: it covered global bins [start_bin, end_bin] of one clip and
-  // failed in end_bin or not (time-out); attributed as the options say. CHECKs that both bins are of one clip, in order.
-  void RecordEpisode(int start_bin, int end_bin, bool failed);
-  // Generic update with a per-bin statistic f (size num_bins) applied to every bin.
-  void Update(std::span<const double> f);
+  // Folds a batch of episodes into the statistic (in order; with a half-life, the batch's
+  // steps first age every count, then its episodes are added) and recomputes p once.
+  // CHECKs that each episode's bins are of one clip, in order.
+  void RecordEpisodes(std::span<const EpisodeOutcome> episodes);
+  void RecordEpisode(int start_bin, int end_bin, bool failed, int64_t steps = 0);
 
   // p over global bins (size num_bins, sums to 1).
   const std::vector<double>& probabilities() const { return probabilities_; }
+  // c, the per-bin statistic (the EMA, or the decayed failure rate).
   const std::vector<double>& ema() const { return ema_; }
-  // Replaces the EMA (e.g. from the database) and recomputes p. CHECKs the size.
+  // With a half-life: the decayed visit weight V_i of each bin (empty otherwise).
+  const std::vector<double>& decayed_visits() const { return visits_; }
+  // Replaces c (e.g. from the database) and recomputes p. With a half-life each bin restarts
+  // from its rate with the weight of one visit (V_i = 1, F_i = 2 c_i). CHECKs the size.
   void SetEma(std::vector<double> ema);
   // Replaces p directly (an actor applying a published table); normalises. CHECKs the size.
   void SetProbabilities(std::span<const double> p);
@@ -90,10 +112,13 @@ class BinSampler {
 
  private:
   void Recompute();
+  void FoldEma(const EpisodeOutcome& e);
+  void FoldRate(const EpisodeOutcome& e);
 
   BinLayout layout_;
   SamplingOptions options_;
   std::vector<double> ema_;
+  std::vector<double> failures_, visits_;  // half-life mode: F_i, V_i
   std::vector<double> probabilities_;
   std::vector<double> cumulative_;
 };

@@ -85,6 +85,45 @@ TEST(RandomizationTest, OffRowsKeepTheNominalModel) {
   }
 }
 
+TEST(RandomizationTest, TheRampScalesEveryRangeAboutItsNominalValue) {
+  config::RandomizationConfig c;
+  c.set_ramp_updates(200);
+  EXPECT_DOUBLE_EQ(RampStrength(c, 0), 0.0);
+  EXPECT_DOUBLE_EQ(RampStrength(c, 50), 0.25);
+  EXPECT_DOUBLE_EQ(RampStrength(c, 400), 1.0);
+  EXPECT_DOUBLE_EQ(RampStrength(config::RandomizationConfig(), 0), 1.0);  // no ramp: full
+  const config::RandomizationConfig h = ScaledRandomization(c, 0.5);
+  EXPECT_DOUBLE_EQ(h.friction_min(), 1.0 + 0.5 * (0.10 - 1.0));
+  EXPECT_DOUBLE_EQ(h.friction_max(), 1.0 + 0.5 * (1.75 - 1.0));
+  EXPECT_DOUBLE_EQ(h.motor_strength_min(), 0.9);
+  EXPECT_DOUBLE_EQ(h.added_base_mass_max_kg(), 3.0);
+  EXPECT_DOUBLE_EQ(h.push_linear_xy_mps(), 0.25);
+  EXPECT_DOUBLE_EQ(h.noise_joint_velocity_radps(), 0.25);
+  EXPECT_DOUBLE_EQ(h.command_joint_pose_rad(), 0.05);
+  EXPECT_DOUBLE_EQ(h.push_interval_min_s(), c.push_interval_min_s());  // intervals stay
+  EXPECT_EQ(ScaledRandomization(c, 1.0).SerializeAsString(), c.SerializeAsString());
+}
+
+TEST(RandomizationTest, AnEnvAtStrengthZeroRunsTheNominalDynamics) {
+  auto env = testing::MakeEnv(testing::DefaultOptions(1, true));
+  sim::ModelPtr nominal = sim::LoadG1Model().value();
+  env->SetRandomizationStrength(0.0);
+  for (int r = 0; r < 5; ++r) {
+    env->ResetEnvTo(0, 0, 0);
+    for (int g = 0; g < nominal->ngeom; ++g) EXPECT_DOUBLE_EQ(env->model(0)->geom_friction[3 * g], 1.0);
+    for (int b = 0; b < nominal->nbody; ++b) EXPECT_EQ(env->model(0)->body_mass[b], nominal->body_mass[b]);
+    EXPECT_EQ(env->dynamics(0).motor_strength[3], 1.0);
+  }
+  // Back at full strength the episodes are randomized again.
+  env->SetRandomizationStrength(1.0);
+  bool varied = false;
+  for (int r = 0; r < 5; ++r) {
+    env->ResetEnvTo(0, 0, 0);
+    varied |= env->model(0)->geom_friction[0] != 1.0;
+  }
+  EXPECT_TRUE(varied);
+}
+
 TEST(RandomizationTest, ZeroOffsetShiftsTheJointReading) {
   auto env = testing::MakeEnv(testing::DefaultOptions(1, true));
   env->ResetEnvTo(0, testing::ClipOf("stand"), 0);

@@ -73,6 +73,35 @@ TEST(EvaluateTest, PolicyRolloutsAreDeterministicAndOrdered) {
   EXPECT_GT(failures, 0);
 }
 
+TEST(EvaluateTest, RolloutsFailOnThePapersRuleAloneWhateverTheTrainingTerminations) {
+  // A training config whose extra terminations end every episode at once (any anchor tilt,
+  // any end-effector height error) and whose root-height threshold differs from eval's.
+  EvalFixture s = Make();
+  config::TerminationConfig* t = s.cfg.mutable_env()->mutable_termination();
+  t->set_anchor_orientation_check(true);
+  t->set_anchor_gravity_threshold(1e-9);
+  t->set_end_effector_check(true);
+  t->set_end_effector_height_threshold_m(1e-9);
+  t->set_root_height_threshold_m(0.05);
+  s.cfg.mutable_eval()->set_failure_height_threshold_m(0.3);
+  const config::EnvConfig env = EvalEnv(s.cfg);
+  EXPECT_FALSE(env.termination().anchor_orientation_check());
+  EXPECT_FALSE(env.termination().end_effector_check());
+  EXPECT_DOUBLE_EQ(env.termination().root_height_threshold_m(), 0.3);
+  const std::vector<motion::ClipRef> first = {s.clips[0]};
+  // Under the paper's rule the untrained policy stays up ~1.3 s from frame 0 (survival_bench);
+  // under the training terminations it fails within the first steps.
+  auto frames = [&](const config::RunConfig& cfg) {
+    auto r = EvaluateClips(*s.policy, s.library, first, EvalOptions::FromConfig(cfg, 1));
+    EXPECT_TRUE(r.ok()) << r.status().message();
+    return r.ok() ? (*r)[0].metrics.frames : -1;
+  };
+  EXPECT_GT(frames(s.cfg), 20);
+  s.cfg.mutable_eval()->set_training_terminations(true);
+  EXPECT_TRUE(EvalEnv(s.cfg).termination().end_effector_check());
+  EXPECT_LT(frames(s.cfg), 10);
+}
+
 TEST(EvaluateTest, RefusesNoSeeds) {
   EvalFixture s = Make();
   EvalOptions o;
