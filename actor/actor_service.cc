@@ -271,6 +271,7 @@ Status ActorService::Run() {
   wo.env.num_consolidation = m.split.consolidation;
   wo.env.seed = cfg.seed() + 1000003ULL * static_cast<uint64_t>(weights.version());
   wo.env.first_env_index = static_cast<int64_t>(id) * wo.env.num_envs;
+  wo.env.randomization_strength = env::RampStrength(cfg.env().randomization(), weights.version());
   wo.horizon = cfg.ppo().horizon();
   RGMT_ASSIGN_OR_RETURN(std::unique_ptr<RolloutWorker> worker,
                         RolloutWorker::Create(wo, m.library, std::move(acq), std::move(con), *m.prototype));

@@ -174,6 +174,7 @@ StatusOr<std::unique_ptr<BatchedEnv>> BatchedEnv::Create(const EnvOptions& optio
   r.clip.assign(E, 0);
   r.terms.setZero(kNumRewardTerms, E);
   r.finished.reserve(E);
+  env->SetRandomizationStrength(options.randomization_strength);
   env->Reset();
   return env;
 }

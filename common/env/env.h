@@ -51,6 +51,7 @@ struct EnvOptions {
   uint64_t seed = 1;                     // run seed
   int64_t first_env_index = 0;           // global index of env 0 (distinct RNG streams)
   bool randomize_consolidation = false;  // DR on consolidation envs (the paper: acquisition only)
+  double randomization_strength = 1.0;   // of the first episodes (SetRandomizationStrength)
   // kInvalidArgument naming the field: "num_consolidation (5) must be in [0, num_envs (4)]".
   Status Validate() const;
 };
@@ -105,8 +106,9 @@ class BatchedEnv {
   const StepResult& result() const { return result_; }
   Role role(int env) const;
   int64_t diverged_count() const { return diverged_count_; }
-  // Scales the randomization ranges (ScaledRandomization) for the episodes that start from
-  // now on; 1 (the construction default) is the config's full strength.
+  // Scales the randomization ranges (ScaledRandomization): episodes that start from now on
+  // draw their dynamics and start perturbation at this strength; pushes, observation noise
+  // and token perturbation follow it at once. 1 is the config's full strength.
   void SetRandomizationStrength(double strength);
   double randomization_strength() const { return randomization_strength_; }
 

@@ -105,9 +105,12 @@ TEST(RandomizationTest, TheRampScalesEveryRangeAboutItsNominalValue) {
 }
 
 TEST(RandomizationTest, AnEnvAtStrengthZeroRunsTheNominalDynamics) {
-  auto env = testing::MakeEnv(testing::DefaultOptions(1, true));
+  auto opts = testing::DefaultOptions(1, true);
+  opts.randomization_strength = 0.0;  // from its first episode on (an actor at update 0)
+  auto env = testing::MakeEnv(opts);
   sim::ModelPtr nominal = sim::LoadG1Model().value();
-  env->SetRandomizationStrength(0.0);
+  EXPECT_DOUBLE_EQ(env->model(0)->geom_friction[0], 1.0);
+  EXPECT_EQ(env->dynamics(0).added_base_mass_kg, 0.0);
   for (int r = 0; r < 5; ++r) {
     env->ResetEnvTo(0, 0, 0);
     for (int g = 0; g < nominal->ngeom; ++g) EXPECT_DOUBLE_EQ(env->model(0)->geom_friction[3 * g], 1.0);
