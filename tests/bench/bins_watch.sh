@@ -3,13 +3,14 @@
 # --period seconds it appends each acquisition bin's statistic and probability, with the
 # run's latest update, to OUT (CSV: iteration, global_bin, motion, clip, bin, ema,
 # probability, visits, failures). Stops when the run's database has not changed for
-# --idle seconds or after --max seconds. Then prints, per bin that ever held more than twice
-# the uniform share, its peak probability and the update of the peak, and its probability
-# and the update --after updates after the peak (empty when the run ended before): how fast
-# the sampler lets go of a bin the policy has mastered.
+# --idle seconds or after --max seconds. Then prints one row per bin with its statistic c
+# and probability p ("c/p") at five snapshots spread evenly over the run: whether the
+# sampler follows the policy (c falls where the policy now finishes) or keeps counting.
+# --summarize OUT prints that table of an earlier recording without watching.
 #
 #   tests/bench/bins_watch.sh --db RUN/run.db --out bins.csv [--period 10] [--idle 60]
-#       [--max 7200] [--after 200]
+#       [--max 7200]
+#   tests/bench/bins_watch.sh --summarize bins.csv
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 bin="${RGMT_BIN_DIR:-$root/build/bin}"
@@ -18,8 +19,30 @@ out=""
 period=10
 idle=60
 max=7200
-after=200
-usage() { sed -n '2,12p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '2,14p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; }
+# The table of a recording: one row per bin, "c/p" at five snapshots spread over the run.
+summarize() {
+  awk -F, '
+    NR == 1 { next }
+    {
+      it = $1 + 0
+      if (!(it in seen)) { seen[it] = 1; snaps[++ns] = it }
+      if (!($2 in named)) { named[$2] = $3 "#" $4 " bin " $5; order[++nb] = $2 }
+      cell[$2, it] = sprintf("%.2f/%.3f", $6, $7)
+    }
+    END {
+      if (ns == 0) { print "bins_watch: no snapshots"; exit }
+      for (k = 0; k < 5; ++k) pick[k] = snaps[1 + int(k * (ns - 1) / 4 + 0.5)]
+      printf "%-24s", "bin  (c/p at update)"
+      for (k = 0; k < 5; ++k) printf " %12d", pick[k]
+      print ""
+      for (i = 1; i <= nb; ++i) {
+        b = order[i]; printf "%-24s", named[b]
+        for (k = 0; k < 5; ++k) printf " %12s", cell[b, pick[k]]
+        print ""
+      }
+    }' "$1"
+}
 while [ $# -gt 0 ]; do
   case "$1" in
     --db) db="$2"; shift 2 ;;
@@ -27,7 +50,7 @@ while [ $# -gt 0 ]; do
     --period) period="$2"; shift 2 ;;
     --idle) idle="$2"; shift 2 ;;
     --max) max="$2"; shift 2 ;;
-    --after) after="$2"; shift 2 ;;
+    --summarize) summarize "$2"; exit 0 ;;
     -h|--help) usage; exit 0 ;;
     *) echo "bins_watch: unknown argument '$1' (--help lists them)" >&2; exit 2 ;;
   esac
@@ -51,20 +74,4 @@ while [ $(($(date +%s) - start)) -lt "$max" ]; do
   fi
   sleep "$period"
 done
-awk -F, -v after="$after" '
-  NR == 1 { next }
-  {
-    b = $2; it = $1 + 0; p = $7 + 0; n = ++count[b]; its[b, n] = it; ps[b, n] = p; name[b] = $3 "#" $4 " bin " $5
-    if (!(b in bins)) { bins[b] = 1; order[++nb] = b }
-  }
-  END {
-    print "bin,name,peak_probability,peak_update,later_probability,later_update"
-    for (i = 1; i <= nb; ++i) {
-      b = order[i]; best = 1
-      for (k = 1; k <= count[b]; ++k) if (ps[b, k] > ps[b, best]) best = k
-      if (ps[b, best] <= 2.0 / nb) continue
-      later = ""; later_it = ""
-      for (k = best; k <= count[b]; ++k) if (its[b, k] >= its[b, best] + after) { later = ps[b, k]; later_it = its[b, k]; break }
-      printf "%s,%s,%.4f,%d,%s,%s\n", b, name[b], ps[b, best], its[b, best], later, later_it
-    }
-  }' "$out"
+summarize "$out"
