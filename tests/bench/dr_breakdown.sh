@@ -45,12 +45,10 @@ off() {
   for g in "$@"; do for r in ${rows[$g]}; do printf -- '--set\nenv.randomization.%s=false\n' "$r"; done; done
 }
 evaluate() {
-  local line
-  line=$("$bin/rgmt" eval --checkpoint "$ckpt" --config "$config" --motions "$motions" --seeds "$seeds" \
+  "$bin/rgmt" eval --checkpoint "$ckpt" --config "$config" --motions "$motions" --seeds "$seeds" \
     --threads "$threads" --format csv ${sets[@]+"${sets[@]}"} "$@" | awk -F, '
       NR == 1 { for (i = 1; i <= NF; ++i) col[$i] = i; next }
-      $col["group"] == "all" { printf "%5.1f %7.1f %6.1f", $col["success_pct"], $col["mpjpe_mm"], $col["survived_pct"] }')
-  echo "$line"
+      $col["group"] == "all" { printf "%5.1f %7.1f %6.1f", $col["success_pct"], $col["mpjpe_mm"], $col["survived_pct"] }'
 }
 printf '%-22s %7s %7s %7s\n' condition succ% mpjpe surv%
 printf '%-22s %s\n' "clean" "$(evaluate)"
