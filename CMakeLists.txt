@@ -58,6 +58,16 @@ find_package(SQLite3 REQUIRED)
 find_package(fastcdr REQUIRED)
 find_package(fastrtps REQUIRED)
 find_package(OpenMP)
+# oneDNN (libdnnl-dev): the network's packed products, JIT-dispatched to the CPU it runs on.
+# Found by hand: Debian's dnnl-config.cmake also demands the OpenCL headers of its GPU runtime.
+find_path(RGMT_DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.h)
+find_library(RGMT_DNNL_LIBRARY dnnl)
+if(NOT RGMT_DNNL_INCLUDE_DIR OR NOT RGMT_DNNL_LIBRARY)
+  message(FATAL_ERROR "oneDNN not found: install libdnnl-dev (deploy/install-deps.sh)")
+endif()
+add_library(DNNL::dnnl UNKNOWN IMPORTED)
+set_target_properties(DNNL::dnnl PROPERTIES IMPORTED_LOCATION "${RGMT_DNNL_LIBRARY}"
+                                            INTERFACE_INCLUDE_DIRECTORIES "${RGMT_DNNL_INCLUDE_DIR}")
 # The learner's data-parallel ranks (learner/learner_ranks.h): Open MPI from Debian
 # (libopenmpi-dev). Without it rgmt-learner runs one rank and says so when asked for more.
 option(RGMT_WITH_MPI "Build the learner's MPI ranks when MPI is found" ON)

@@ -17,6 +17,29 @@ namespace rgmt::actor {
 using protocol::Inbox;
 using Seconds = bus::Duration;
 
+namespace {
+
+// Where an actor's wall time goes since its first chunk, as one log line (the pipeline
+// benchmark reads it): the env's parts, the policy, the trajectory copies, packing the
+// message, publishing it, and waiting for weights and tables.
+struct ActorTimes {
+  double start = protocol::SteadySeconds();
+  double next_log = start + 60;
+  double pack_s = 0, bus_s = 0, wait_s = 0;
+
+  std::string Line(const std::string& me, const RolloutWorker& w) const {
+    const env::StepTimes& e = w.env().step_times();
+    const double wall = std::max(1e-9, protocol::SteadySeconds() - start);
+    auto pct = [&](double v) { return std::to_string(static_cast<int>(1000 * v / wall + 0.5) / 10.0).substr(0, 4); };
+    return me + ": time split over " + std::to_string(static_cast<int>(wall)) + " s: physics " + pct(e.physics_s) +
+           "%, task " + pct(e.task_s) + "%, observation " + pct(e.observation_s) + "%, reset " + pct(e.reset_s) +
+           "%, inference " + pct(w.inference_s()) + "%, record " + pct(w.record_s()) + "%, pack " + pct(pack_s) +
+           "%, bus " + pct(bus_s) + "%, waiting " + pct(wait_s) + "%";
+  }
+};
+
+}  // namespace
+
 void PackTrajectory(const Trajectory& t, int actor_id, int env_offset, int64_t sampling_version,
                     wire::TrajectoryChunk* c) {
   c->set_actor_id(actor_id);
@@ -273,6 +296,7 @@ Status ActorService::Run() {
   wo.env.first_env_index = static_cast<int64_t>(id) * wo.env.num_envs;
   wo.env.randomization_strength = env::RampStrength(cfg.env().randomization(), weights.version());
   wo.horizon = cfg.ppo().horizon();
+  nn::SetGemmBackend(nn::GemmBackendOf(cfg.runtime()));
   RGMT_ASSIGN_OR_RETURN(std::unique_ptr<RolloutWorker> worker,
                         RolloutWorker::Create(wo, m.library, std::move(acq), std::move(con), *m.prototype));
   const int num_bins = m.split.acquisition > 0 ? worker->env().acquisition_sampler().layout().num_bins() : 0;
@@ -351,12 +375,20 @@ Status ActorService::Run() {
     RGMT_RETURN_IF_ERROR(publish(&m.chunk_out, chunk, "a chunk"));
     return publish(&m.report_out, report, "episodes");
   };
+  ActorTimes times;
+  struct LogTimesOnReturn {
+    const ActorTimes& times;
+    const std::string& me;
+    const RolloutWorker& worker;
+    ~LogTimesOnReturn() { RGMT_LOG(INFO) << times.Line(me, worker); }
+  } log_times{times, me, *worker};
   for (;;) {
     if (m.Stopped()) break;
     m.state.store(wire::Heartbeat::COLLECTING);
     const double t0 = protocol::SteadySeconds();
     worker->Collect(&traj);
-    m.steps_per_s.store(traj.num_envs * traj.horizon / std::max(1e-9, protocol::SteadySeconds() - t0));
+    const double t_pack = protocol::SteadySeconds();
+    m.steps_per_s.store(traj.num_envs * traj.horizon / std::max(1e-9, t_pack - t0));
     PackTrajectory(traj, id, static_cast<int>(wo.env.first_env_index), table.through_version(), &chunk);
     m.stamper->Stamp(protocol::kTrajectoryTopic, chunk.mutable_header());
     report.set_actor_id(id);
@@ -365,7 +397,11 @@ Status ActorService::Run() {
     m.stamper->Stamp(protocol::kEpisodeTopic, report.mutable_header());
 
     m.state.store(wire::Heartbeat::WAITING);
+    const double t_send = protocol::SteadySeconds();
+    times.pack_s += t_send - t_pack;
     if (Status s = send(); !s.ok()) return s.code() == StatusCode::kCancelled ? OkStatus() : s;
+    const double t_wait = protocol::SteadySeconds();
+    times.bus_s += t_wait - t_send;
     m.chunks.fetch_add(1);
     {
       std::lock_guard<std::mutex> lock(m.mu);
@@ -433,6 +469,12 @@ Status ActorService::Run() {
       }
       wire::SamplingTable t;
       if (m.table_in->TakeLatest(&t)) install_table(t);
+    }
+    const double t_next = protocol::SteadySeconds();
+    times.wait_s += t_next - t_wait;
+    if (t_next >= times.next_log) {
+      RGMT_LOG(INFO) << times.Line(me, *worker);
+      times.next_log = t_next + 60;
     }
   }
   m.state.store(wire::Heartbeat::STOPPING);

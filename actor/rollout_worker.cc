@@ -1,8 +1,17 @@
 #include "actor/rollout_worker.h"
 
+#include <chrono>
+
 #include "common/nn/gaussian.h"
 
 namespace rgmt::actor {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Elapsed(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+}  // namespace
 
 void Trajectory::Resize(int envs, int steps, int obs_dim, int critic_dim, int action_dim) {
   num_envs = envs;
@@ -67,17 +76,24 @@ void RolloutWorker::Collect(Trajectory* out) {
   std::normal_distribution<float> normal(0.f, 1.f);
   for (int t = 0; t < T; ++t) {
     const Eigen::Index c0 = static_cast<Eigen::Index>(t) * E;
+    const Clock::time_point t_record = Clock::now();
     out->actor_obs.middleCols(c0, E) = env.actor_obs();
     out->critic_obs.middleCols(c0, E) = env.critic_obs();
+    const Clock::time_point t_inference = Clock::now();
     policy_->ForwardInference(env.actor_obs(), mean_);
     for (Eigen::Index i = 0; i < noise_.size(); ++i) noise_.data()[i] = normal(rng_);
     nn::GaussianSample<float>(mean_, log_std, noise_, actions_);
     nn::GaussianLogProb<float>(mean_, log_std, actions_, log_prob_);
+    const Clock::time_point t_copy = Clock::now();
+    inference_s_ += Elapsed(t_inference, t_copy);
     out->actions.middleCols(c0, E) = actions_;
     out->mean.middleCols(c0, E) = mean_;
     out->std.middleCols(c0, E) = stdv.replicate(1, E);
     out->log_prob.segment(c0, E) = log_prob_;
+    const Clock::time_point t_step = Clock::now();
+    record_s_ += Elapsed(t_record, t_inference) + Elapsed(t_copy, t_step);
     env.Step(actions_);
+    const Clock::time_point t_rest = Clock::now();
     const env::StepResult& r = env.result();
     out->reward.segment(c0, E) = r.reward;
     for (int e = 0; e < E; ++e) {
@@ -94,6 +110,7 @@ void RolloutWorker::Collect(Trajectory* out) {
       }
     }
     out->episodes.insert(out->episodes.end(), r.finished.begin(), r.finished.end());
+    record_s_ += Elapsed(t_rest, Clock::now());
   }
   out->last_critic_obs = env.critic_obs();
 }

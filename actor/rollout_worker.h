@@ -59,6 +59,10 @@ class RolloutWorker {
   void Collect(Trajectory* out);
 
   env::BatchedEnv& env() { return *env_; }
+  const env::BatchedEnv& env() const { return *env_; }
+  // Wall seconds of Collect outside the env's Step, summed since Create.
+  double inference_s() const { return inference_s_; }  // the policy's forward, sampling
+  double record_s() const { return record_s_; }        // copies into the trajectory
 
  private:
   RolloutWorker() = default;
@@ -68,6 +72,7 @@ class RolloutWorker {
   std::unique_ptr<nn::Policy> policy_;
   std::mt19937_64 rng_;
   int64_t version_ = 0;
+  double inference_s_ = 0, record_s_ = 0;
   Eigen::MatrixXf mean_, noise_, actions_;
   Eigen::VectorXf log_prob_;
 };

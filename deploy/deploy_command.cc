@@ -8,6 +8,7 @@
 #include "common/motion/import.h"
 #include "common/motion/library.h"
 #include "common/motion/motion_view.h"
+#include "common/nn/gemm.h"
 #include "common/nn/network_io.h"
 #include "common/protocol/process.h"
 #include "common/protocol/protocol.h"
@@ -161,6 +162,8 @@ int DeployMain(const std::vector<std::string>& args) {
       ref.Add(r, static_cast<uint64_t>(i), "file", 0);
     }
   }
+  // The robot's control loop allocates nothing (the Eigen products; oneDNN may allocate).
+  nn::SetGemmBackend(nn::GemmBackend::kEigen);
   StatusOr<RunnerReport> rep = RunPolicy(o, **policy, &ref, poll);
   if (!rep.ok()) {
     std::cerr << "rgmt deploy: " << rep.status().message() << "\n";

@@ -9,7 +9,7 @@ packages=(
   libfastrtps-dev libfastcdr-dev fastdds-tools
   libssl-dev openssl
   libprotobuf-dev protobuf-compiler
-  libeigen3-dev
+  libeigen3-dev libdnnl-dev
   libsqlite3-dev sqlite3
   libgtest-dev googletest
   chromium

@@ -79,12 +79,17 @@ PpoLearner::PpoLearner(const LearnerOptions& options, VariantSettings settings)
   parallel_.chunk_size = options.config.runtime().learner_chunk_size();
   parallel_.slots = options.config.runtime().learner_max_slots();
   parallel_.group = options.group;
+  parallel_.precision = nn::LearnerPrecisionOf(options.config.runtime());
 }
 
 StatusOr<std::unique_ptr<PpoLearner>> PpoLearner::Create(const LearnerOptions& options) {
   if (options.num_envs < 1) return InvalidArgumentError("learner: num_envs (" + std::to_string(options.num_envs) + ") must be >= 1");
   if (options.critic_dim < 1) return InvalidArgumentError("learner: critic_dim must be >= 1");
   RGMT_ASSIGN_OR_RETURN(VariantSettings settings, SettingsForVariant(options.config.variant(), options.config.pace()));
+  nn::SetGemmBackend(nn::GemmBackendOf(options.config.runtime()));
+  if (Status s = nn::GemmPrecisionStatus(nn::LearnerPrecisionOf(options.config.runtime())); !s.ok()) {
+    return FailedPreconditionError("runtime.learner_precision: " + s.message());
+  }
   std::unique_ptr<PpoLearner> l(new PpoLearner(options, std::move(settings)));
   const uint64_t seed = options.config.seed();
   RGMT_ASSIGN_OR_RETURN(l->policy_, nn::Policy::Create(options.config.policy(), options.io, SplitMix64(seed ^ 0xA1)));

@@ -251,6 +251,13 @@ void CrossChecks(const RunConfig& c, Checker* ck) {
   if (!c.runtime().sync() && c.runtime().max_policy_lag() < 1) {
     ck->Fail("runtime.max_policy_lag", std::to_string(c.runtime().max_policy_lag()), "must be >= 1 in async mode (runtime.sync false)");
   }
+  if (c.runtime().gemm_backend() == GEMM_BACKEND_UNSET) ck->Fail("runtime.gemm_backend", "GEMM_BACKEND_UNSET", "must be GEMM_ONEDNN or GEMM_EIGEN");
+  if (c.runtime().learner_precision() == LEARNER_PRECISION_UNSET) {
+    ck->Fail("runtime.learner_precision", "LEARNER_PRECISION_UNSET", "must be FP32 or BF16");
+  }
+  if (c.runtime().learner_precision() == BF16 && c.runtime().gemm_backend() != GEMM_ONEDNN) {
+    ck->Fail("runtime.learner_precision", "BF16", "needs runtime.gemm_backend GEMM_ONEDNN");
+  }
   if (c.runtime().transport() == UDP && c.runtime().discovery_server().empty() && c.runtime().initial_peers().empty()) {
     ck->Fail("runtime.discovery_server", "", "or runtime.initial_peers must be set with runtime.transport UDP");
   }

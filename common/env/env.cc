@@ -1,6 +1,7 @@
 #include "common/env/env.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -10,6 +11,10 @@
 
 namespace rgmt::env {
 namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Elapsed(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
 int RoleIndex(Role r) { return r == Role::kAcquisition ? 0 : 1; }
 
@@ -385,6 +390,7 @@ void BatchedEnv::StepSlot(int i, const float* action_f) {
     limit[j] = gains_.effort[j] * s.dyn.motor_strength[j];
   }
   const auto& strength = s.dyn.motor_strength;
+  const Clock::time_point t_physics = Clock::now();
   for (int k = 0; k < control.decimation(); ++k) {
     for (int j = 0; j < sim::kNumJoints; ++j) {
       const double q_meas = d->qpos[7 + j] + s.dyn.zero_offset[j];
@@ -400,6 +406,8 @@ void BatchedEnv::StepSlot(int i, const float* action_f) {
   }
   bool diverged = InstabilityWarnings(d) > s.badqacc;
   for (int k = 0; k < m->nq && !diverged; ++k) diverged = !std::isfinite(d->qpos[k]);
+  const Clock::time_point t_task = Clock::now();
+  step_times_.physics_s += Elapsed(t_physics, t_task);
   // Positions, orientations and velocities of the new state.
   mj_kinematics(m, d);
   mj_comPos(m, d);
@@ -451,9 +459,14 @@ void BatchedEnv::StepSlot(int i, const float* action_f) {
     e.length = s.length;
     e.return_sum = s.return_sum;
     result_.finished.push_back(e);
+    const Clock::time_point t_reset = Clock::now();
+    step_times_.task_s += Elapsed(t_task, t_reset);
     SampleAndReset(i);
+    step_times_.reset_s += Elapsed(t_reset, Clock::now());
     return;
   }
+  const Clock::time_point t_obs = Clock::now();
+  step_times_.task_s += Elapsed(t_task, t_obs);
   float prop[kPropDim];
   ComputeProp(d, s.dyn.zero_offset.data(), prop);
   const bool randomize = s.role == Role::kAcquisition || options_.randomize_consolidation;
@@ -462,6 +475,7 @@ void BatchedEnv::StepSlot(int i, const float* action_f) {
   for (int j = 0; j < kActionDim; ++j) prev[j] = action_f[j];
   s.hist.Push(prop, prev);
   WriteObservations(i, robot);
+  step_times_.observation_s += Elapsed(t_obs, Clock::now());
 }
 
 void BatchedEnv::WriteObservations(int i, const BodyState& robot) {

@@ -82,6 +82,15 @@ struct StepResult {
   std::vector<EpisodeStats> finished;     // episodes that ended in this step
 };
 
+// Wall seconds of BatchedEnv::Step by part, summed since the env was made (steady clock).
+struct StepTimes {
+  double physics_s = 0;      // PD torques, mj_step substeps, pushes
+  double task_s = 0;         // kinematics, rewards, terminations
+  double observation_s = 0;  // proprioception, noise, history, the observation vectors
+  double reset_s = 0;        // a finished env's new start and reset
+  double total() const { return physics_s + task_s + observation_s + reset_s; }
+};
+
 class BatchedEnv {
  public:
   // `library` holds the motions; `acquisition_clips` / `consolidation_clips` are each role's
@@ -106,6 +115,7 @@ class BatchedEnv {
   const StepResult& result() const { return result_; }
   Role role(int env) const;
   int64_t diverged_count() const { return diverged_count_; }
+  const StepTimes& step_times() const { return step_times_; }
   // Scales the randomization ranges (ScaledRandomization): episodes that start from now on
   // draw their dynamics and start perturbation at this strength; pushes, observation noise
   // and token perturbation follow it at once. 1 is the config's full strength.
@@ -166,6 +176,7 @@ class BatchedEnv {
   Eigen::MatrixXf actor_obs_, critic_obs_;
   StepResult result_;
   int64_t diverged_count_ = 0;
+  StepTimes step_times_;
 };
 
 }  // namespace rgmt::env

@@ -8,6 +8,7 @@ set(RGMT_NN_SOURCES
   fsq.cc
   gaussian.cc
   gemm.cc
+  gemm_onednn.cc
   input_norm.cc
   layer_norm.cc
   linear.cc
@@ -25,7 +26,7 @@ set(RGMT_NN_SOURCES
 
 function(rgmt_nn_library name)
   add_library(${name} ${ARGN} ${RGMT_NN_SOURCES})
-  target_link_libraries(${name} PUBLIC Eigen3::Eigen rgmt::proto rgmt::util)
+  target_link_libraries(${name} PUBLIC Eigen3::Eigen rgmt::proto rgmt::util DNNL::dnnl)
   if(OpenMP_CXX_FOUND)
     target_link_libraries(${name} PUBLIC OpenMP::OpenMP_CXX)
   endif()

@@ -1,6 +1,9 @@
 #include "common/nn/gemm.h"
 
 #include <algorithm>
+#include <atomic>
+
+#include "common/nn/gemm_onednn.h"
 
 // The allocation-free path drives Eigen 3.4's internal GEBP product directly (the same
 // kernel `c.noalias() = a * b` uses, minus its heap-allocated packing buffers and its OpenMP
@@ -78,6 +81,38 @@ void EigenProduct(const A& a, const B& b, MatOut<S>& c, bool accumulate) {
   }
 }
 
+std::atomic<GemmBackend> g_backend{GemmBackend::kOneDnn};
+thread_local GemmPrecision t_precision = GemmPrecision::kFp32;
+
+const char* EigenIsaName() {
+#if defined(EIGEN_VECTORIZE_AVX512)
+  return "avx512";
+#elif defined(EIGEN_VECTORIZE_AVX2)
+  return "avx2";
+#elif defined(EIGEN_VECTORIZE_AVX)
+  return "avx";
+#else
+  return "sse";
+#endif
+}
+
+// Packed products of float on the oneDNN backend; false = not taken (run in Eigen).
+template <typename S>
+bool TryDnnl(const MatIn<S>&, bool, const MatIn<S>&, bool, MatOut<S>&, bool) {
+  return false;
+}
+
+template <>
+bool TryDnnl<float>(const MatIn<float>& a, bool transpose_a, const MatIn<float>& b,
+                    bool transpose_b, MatOut<float>& c, bool accumulate) {
+  if (g_backend.load(std::memory_order_relaxed) != GemmBackend::kOneDnn) return false;
+  const Index k = transpose_a ? a.rows() : a.cols();
+  auto* gemm = t_precision == GemmPrecision::kBf16 ? &onednn::Bf16Gemm : &onednn::Sgemm;
+  gemm(c.rows(), c.cols(), k, a.data(), a.outerStride(), transpose_a, b.data(), b.outerStride(),
+       transpose_b, c.data(), c.outerStride(), accumulate);
+  return true;
+}
+
 template <typename S>
 S* GrowAligned(S* old, Index* size, Index needed) {
   if (needed <= *size) return old;
@@ -87,6 +122,33 @@ S* GrowAligned(S* old, Index* size, Index needed) {
 }
 
 }  // namespace
+
+void SetGemmBackend(GemmBackend backend) { g_backend.store(backend); }
+
+GemmBackend CurrentGemmBackend() { return g_backend.load(); }
+
+std::string GemmDescription() {
+  if (CurrentGemmBackend() == GemmBackend::kOneDnn) return "onednn " + onednn::IsaName();
+  return std::string("eigen ") + EigenIsaName();
+}
+
+GemmPrecisionScope::GemmPrecisionScope(GemmPrecision precision) : saved_(t_precision) {
+  RGMT_CHECK(precision == GemmPrecision::kFp32 || CurrentGemmBackend() == GemmBackend::kOneDnn)
+      << "BF16 products run on the oneDNN backend only";
+  t_precision = precision;
+}
+
+GemmPrecisionScope::~GemmPrecisionScope() { t_precision = saved_; }
+
+GemmPrecision CurrentGemmPrecision() { return t_precision; }
+
+Status GemmPrecisionStatus(GemmPrecision precision) {
+  if (precision == GemmPrecision::kFp32) return OkStatus();
+  if (CurrentGemmBackend() != GemmBackend::kOneDnn) {
+    return FailedPreconditionError("BF16 products run on the oneDNN backend only (the backend is Eigen)");
+  }
+  return onednn::Bf16Status();
+}
 
 template <typename S>
 GemmScratch<S>::~GemmScratch() {
@@ -145,10 +207,11 @@ void MatMul(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpo
     if (!accumulate) c.setZero();
     return;
   }
-#if RGMT_NN_DIRECT_GEBP
   // Matrix-vector shapes and tiny products do not pack: Eigen's GEMV / lazy product.
-  const bool direct = m > 1 && n > 1 && m + n + k >= kLazyThreshold;
-  if (direct) {
+  const bool packed = m > 1 && n > 1 && m + n + k >= kLazyThreshold;
+  if (packed && TryDnnl<S>(a, transpose_a, b, transpose_b, c, accumulate)) return;
+#if RGMT_NN_DIRECT_GEBP
+  if (packed) {
     if (!accumulate) c.setZero();
     constexpr int kCol = Eigen::ColMajor;
     constexpr int kRow = Eigen::RowMajor;

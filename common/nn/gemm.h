@@ -1,15 +1,55 @@
-// Matrix products for the network: Eigen's own GEBP kernel, called single-threaded with
-// packing buffers owned by the calling thread, so that
-//  - a product allocates nothing once the thread's scratch is reserved (the no-malloc test),
-//  - no product ever starts Eigen's internal OpenMP threads (results do not depend on the
-//    thread count; parallelism is ours, over batch chunks, see parallel.h),
-//  - the depth blocking depends only on the depth, not on the batch size.
+// Matrix products for the network. Every product runs single-threaded on the calling thread
+// (parallelism is ours, over batch chunks, see parallel.h), so its bits depend on its shape,
+// its operands and the backend's instruction set, never on the thread count. Packed products
+// (both sides wider than one column) run on one of two backends (GemmBackend); matrix-vector
+// and tiny products always run in Eigen.
+//  - oneDNN (the default): oneDNN's sgemm, whose JIT kernels target the CPU it runs on
+//    (AVX2, AVX-512, ...), chosen at run time, so one portable binary uses each node's best
+//    instructions. May allocate packing buffers inside a product.
+//  - Eigen: Eigen's GEBP kernel compiled for the binary's target (x86-64-v3), with packing
+//    buffers owned by the calling thread: allocation-free once the thread's scratch is
+//    reserved (the no-malloc test), depth blocking set by the depth alone.
 #ifndef RGMT_COMMON_NN_GEMM_H_
 #define RGMT_COMMON_NN_GEMM_H_
+
+#include <string>
 
 #include "common/nn/types.h"
 
 namespace rgmt::nn {
+
+enum class GemmBackend { kOneDnn, kEigen };
+
+// The backend of every packed MatMul<float> in this process (default kOneDnn). Thread-safe;
+// set it before the products whose bits must agree.
+void SetGemmBackend(GemmBackend backend);
+GemmBackend CurrentGemmBackend();
+// The backend and the instruction set its products run on, e.g. "onednn avx512_core_bf16",
+// "eigen avx2".
+std::string GemmDescription();
+
+// The precision of the calling thread's packed MatMul<float> products: kFp32, or kBf16 (both
+// inputs rounded to bfloat16, products summed in FP32, the output FP32; oneDNN backend only).
+enum class GemmPrecision { kFp32, kBf16 };
+
+// Sets the calling thread's precision for its lifetime (nestable; CHECKs that kBf16 has the
+// oneDNN backend). nn/parallel.h sets it per chunk from ParallelOptions::precision.
+class GemmPrecisionScope {
+ public:
+  explicit GemmPrecisionScope(GemmPrecision precision);
+  ~GemmPrecisionScope();
+  GemmPrecisionScope(const GemmPrecisionScope&) = delete;
+  GemmPrecisionScope& operator=(const GemmPrecisionScope&) = delete;
+
+ private:
+  GemmPrecision saved_;
+};
+
+GemmPrecision CurrentGemmPrecision();
+
+// OK where products at `precision` run with the current backend on this CPU; else
+// kFailedPrecondition saying why (BF16 on the Eigen backend, or a CPU without oneDNN's BF16).
+Status GemmPrecisionStatus(GemmPrecision precision);
 
 // Packing buffers of one thread. Grows on demand (the only allocation); Reserve() ahead of
 // an allocation-free section.
@@ -40,8 +80,9 @@ template <typename S>
 GemmScratch<S>& ThreadGemmScratch();
 
 // c = op(a) * op(b), or c += op(a) * op(b) when `accumulate`; op(x) = x^T when the flag is
-// set. Shapes are CHECKed. Single-threaded; allocation-free when the thread's scratch has
-// been reserved for the shape. c must not alias a or b.
+// set. Shapes are CHECKed. Single-threaded; with the Eigen backend (and for double),
+// allocation-free when the thread's scratch has been reserved for the shape. c must not alias
+// a or b.
 template <typename S>
 void MatMul(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b,
             MatOut<S> c, bool accumulate);

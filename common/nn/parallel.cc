@@ -59,6 +59,7 @@ void ForEachSlotChunk(Index total, const ParallelOptions& options,
   auto run_slot = [&](int s) {
     const Index first = s * total / slots;
     const Index last = (s + 1) * total / slots;
+    const GemmPrecisionScope precision(options.precision);
     for (Index begin = first; begin < last; begin += chunk) fn(ThreadId(), s, begin, std::min(chunk, last - begin));
   };
 #ifdef _OPENMP
@@ -93,10 +94,12 @@ void ForEachChunk(Index total, const ParallelOptions& options,
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
   for (Index c = 0; c < chunks; ++c) {
+    const GemmPrecisionScope precision(options.precision);
     fn(ThreadId(), c * chunk, std::min(chunk, total - c * chunk));
   }
 #else
   (void)threads;
+  const GemmPrecisionScope precision(options.precision);
   for (Index c = 0; c < chunks; ++c) fn(0, c * chunk, std::min(chunk, total - c * chunk));
 #endif
 }

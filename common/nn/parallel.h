@@ -10,6 +10,7 @@
 #include <functional>
 #include <vector>
 
+#include "common/nn/gemm.h"
 #include "common/nn/types.h"
 
 namespace rgmt::nn {
@@ -21,6 +22,7 @@ struct ParallelOptions {
   int slots = 8;           // gradient accumulators (>= 1); with chunk_size, fixes the bits
   int threads = 0;         // OpenMP threads; 0 = omp_get_max_threads() (1 without OpenMP)
   SlotGroup* group = nullptr;  // ranks sharing the slots; nullptr = this process runs them all
+  GemmPrecision precision = GemmPrecision::kFp32;  // of the products inside each chunk's fn
 };
 
 // The processes that share the slots of one ForwardBackward (learner/learner_ranks.h: MPI).

@@ -145,4 +145,12 @@ Status ValidatePolicyConfig(const config::PolicyConfig& c, const PolicyIo& io) {
   return OkStatus();
 }
 
+GemmBackend GemmBackendOf(const config::RuntimeConfig& runtime) {
+  return runtime.gemm_backend() == config::GEMM_EIGEN ? GemmBackend::kEigen : GemmBackend::kOneDnn;
+}
+
+GemmPrecision LearnerPrecisionOf(const config::RuntimeConfig& runtime) {
+  return runtime.learner_precision() == config::BF16 ? GemmPrecision::kBf16 : GemmPrecision::kFp32;
+}
+
 }  // namespace rgmt::nn

@@ -9,6 +9,7 @@
 #ifndef RGMT_COMMON_NN_POLICY_CONFIG_H_
 #define RGMT_COMMON_NN_POLICY_CONFIG_H_
 
+#include "common/nn/gemm.h"
 #include "common/util/status.h"
 #include "proto/config.pb.h"
 
@@ -49,6 +50,10 @@ Status ValidatePolicyConfig(const config::PolicyConfig& config, const PolicyIo& 
 
 // Checks the sizes in `io` (all >= 1).
 Status ValidatePolicyIo(const PolicyIo& io);
+
+// runtime.gemm_backend and runtime.learner_precision in nn's terms (gemm.h).
+GemmBackend GemmBackendOf(const config::RuntimeConfig& runtime);
+GemmPrecision LearnerPrecisionOf(const config::RuntimeConfig& runtime);
 
 }  // namespace rgmt::nn
 

@@ -1,7 +1,7 @@
 // Policy steps per second per core of the batched environment (zero actions, the full
 // observation / reward / termination / reset pipeline) against bare mj_step calls on the
 // same model with the same substeps and the same PD, in one run; prints the ratio.
-//   build/bench/env_bench [--envs 16] [--steps 2000] [--set env.control.physics_dt_s=0.005 ...]
+//   build/bench/env_bench [--envs 16] [--steps 2000] [--config FILE] [--set env.control.physics_dt_s=0.005 ...]
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -31,12 +31,14 @@ int main(int argc, char** argv) {
   flags.AddInt("steps", &steps, "policy steps to time");
   flags.AddBool("randomize", &randomize, "domain randomization on");
   std::vector<std::string> sets;
+  std::string config_path;
+  flags.AddString("config", &config_path, "run config (default: the paper's)");
   flags.AddRepeated("set", &sets, "override one config field (e.g. env.control.physics_dt_s=0.005)");
   if (Status s = flags.Parse({argv + 1, argv + argc}); !s.ok() || flags.help_requested()) {
     std::cerr << (s.ok() ? flags.Help() : s.message() + "\n");
     return s.ok() ? 0 : 2;
   }
-  const bench::EnvSetup setup = bench::LoadEnvSetup(sets);
+  const bench::EnvSetup setup = bench::LoadEnvSetup(sets, config_path);
   if (setup.exit_code != 0) return setup.exit_code;
   const config::RunConfig* cfg = &setup.config;
   const auto& library = setup.library;

@@ -19,9 +19,10 @@ struct EnvSetup {
   int exit_code = 0;  // 2 for a bad override, 1 for a library that does not load; 0 = ok
 };
 
-inline EnvSetup LoadEnvSetup(const std::vector<std::string>& sets) {
+// The run config (`config_path`, "" = the paper's) with `sets` applied, and its motions.
+inline EnvSetup LoadEnvSetup(const std::vector<std::string>& sets, const std::string& config_path = "") {
   EnvSetup s;
-  StatusOr<config::RunConfig> cfg = config::LoadRunConfig("", sets);
+  StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!cfg.ok()) {
     std::cerr << cfg.status().message() << "\n";
     s.exit_code = 2;

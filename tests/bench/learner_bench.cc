@@ -33,8 +33,10 @@ using Clock = std::chrono::steady_clock;
 
 double Seconds(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-// GFLOP/s of nn::MatMul, 1024 x 1024 times 1024 x n, one thread: the roofline per thread.
-double MatMulGflops(Eigen::Index n) {
+// GFLOP/s of nn::MatMul, 1024 x 1024 times 1024 x n, one thread, at the learner's precision:
+// the roofline per thread.
+double MatMulGflops(Eigen::Index n, nn::GemmPrecision precision) {
+  const nn::GemmPrecisionScope scope(precision);
   const Eigen::MatrixXf a = Eigen::MatrixXf::Random(1024, 1024), x = Eigen::MatrixXf::Random(1024, n);
   Eigen::MatrixXf c(1024, n);
   nn::MatMul<float>(a, false, x, false, c, false);
@@ -97,6 +99,7 @@ int main(int argc, char** argv) {
     if (!ranks || ranks->rank() == 0) std::cerr << (s.ok() ? flags.Help() : s.message() + "\n");
     return s.ok() ? 0 : 2;
   }
+
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!cfg.ok()) {
     std::cerr << cfg.status().message() << "\n";
@@ -221,14 +224,15 @@ int main(int argc, char** argv) {
   const double passes = samples * cfg->ppo().num_epochs();
   const double gflop = passes * (l->policy().TrainMacsPerSample() + l->critic().TrainMacsPerSample()) * 2e-9;
   const int nranks = ranks ? ranks->size() : 1;
-  const double roof = MatMulGflops(cfg->runtime().learner_chunk_size()) * nthreads * nranks;
+  const double roof = MatMulGflops(cfg->runtime().learner_chunk_size(), nn::LearnerPrecisionOf(cfg->runtime())) * nthreads * nranks;
   const nn::ParallelOptions mb = nn::ForBatch({.chunk_size = cfg->runtime().learner_chunk_size(),
                                                .slots = cfg->runtime().learner_max_slots()},
                                               minibatch);
   std::printf("actor %lld params, critic %lld params; %d envs x %d steps, %d epochs x %d mini-batches of %lld "
-              "(%d slots); %d rank(s) x %d thread(s)\n",
+              "(%d slots); %d rank(s) x %d thread(s); products on %s%s\n",
               (long long)l->policy().num_params(), (long long)l->critic().num_params(), E, T, cfg->ppo().num_epochs(), K,
-              static_cast<long long>(minibatch), mb.slots, nranks, nthreads);
+              static_cast<long long>(minibatch), mb.slots, nranks, nthreads, nn::GemmDescription().c_str(),
+              cfg->runtime().learner_precision() == config::BF16 ? " (BF16)" : "");
   std::printf("update: %.0f rollout samples/s (%.0f sample-epochs/s, %.1f GFLOP/s network math), %.2f s per update\n",
               samples / secs, passes / secs, gflop / secs, secs / updates);
   auto pct = [&](double v) { return 100.0 * v / secs; };

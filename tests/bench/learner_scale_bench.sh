@@ -6,19 +6,22 @@
 #   2. the balance of 64 gradient slots of the paper's 24,576-sample mini-batch on one thread;
 #   3. the ranks' ordered slot sum at the paper's parameter count (2 ranks, shared memory).
 # Run it on a quiet machine.
-#   tests/bench/learner_scale_bench.sh [--envs 128] [--slots 64] [--config deploy/configs/stage1_paper.textproto]
+#   tests/bench/learner_scale_bench.sh [--envs 128] [--slots 64] [--set runtime.gemm_backend=GEMM_EIGEN]
+#                                      [--set runtime.learner_precision=BF16] [--config FILE]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 bench="${RGMT_BENCH_DIR:-$root/build/bench}/learner_bench"
 envs=128
 slots=64
 config="$root/deploy/configs/stage1_paper.textproto"
+sets=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --envs) envs="$2"; shift 2 ;;
     --slots) slots="$2"; shift 2 ;;
     --config) config="$2"; shift 2 ;;
-    -h|--help) sed -n '2,10p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --set) sets+=(--set "$2"); shift 2 ;;
+    -h|--help) sed -n '2,11p' "${BASH_SOURCE[0]}" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "learner_scale_bench: unknown argument '$1'" >&2; exit 2 ;;
   esac
 done
@@ -32,7 +35,7 @@ echo "== 1. paper-config update, --envs $envs"
 declare -A sps
 for case in "1x1" "1x2" "2x1"; do
   ranks="${case%x*}"; threads="${case#*x}"
-  cmd=("$bench" --config "$config" --envs "$envs" --updates 2 --threads "$threads")
+  cmd=("$bench" --config "$config" --envs "$envs" --updates 2 --threads "$threads" "${sets[@]}")
   [ "$ranks" == 2 ] && cmd=("${mpirun[@]}" "${cmd[@]}")
   out="$("${cmd[@]}" 2>&1 | grep -v '^I ')"
   echo "-- $ranks rank(s) x $threads thread(s)"
@@ -42,6 +45,6 @@ done
 awk -v a="${sps[1x1]}" -v b="${sps[1x2]}" -v c="${sps[2x1]}" 'BEGIN {
   printf "scaling 1 -> 2: threads x%.2f (efficiency %.0f%%), ranks x%.2f (efficiency %.0f%%)\n", b / a, 50 * b / a, c / a, 50 * c / a }'
 echo "== 2. balance: the paper mini-batch as $slots slots, one thread"
-"$bench" --config "$config" --envs 4096 --balance "$slots" --threads 1
+"$bench" --config "$config" --envs 4096 --balance "$slots" --threads 1 "${sets[@]}"
 echo "== 3. the ranks' slot sum (2 ranks)"
-"${mpirun[@]}" "$bench" --config "$config" --reduce --threads 1 2>&1 | grep -v '^I '
+"${mpirun[@]}" "$bench" --config "$config" --reduce --threads 1 "${sets[@]}" 2>&1 | grep -v '^I '

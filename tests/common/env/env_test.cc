@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -158,6 +159,31 @@ TEST(BatchedEnvTest, StepAllocatesNothing) {
   }
   EXPECT_EQ(g_allocations.load() - before, 0);
   EXPECT_GT(resets, 0);  // the path through episode resets was exercised too
+}
+
+// The parts of step_times() cover Step: each part that ran is counted, and their sum lies
+// within the wall time of the steps (the pipeline benchmark's time split reads them).
+TEST(BatchedEnvTest, StepTimesSplitTheStepsWallTime) {
+  auto env = MakeEnv(DefaultOptions(4, true), 1);
+  std::mt19937_64 rng(3);
+  const StepTimes before = env->step_times();
+  EXPECT_EQ(before.total(), 0);
+  int resets = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int t = 0; t < 80; ++t) {
+    env->Step(RandomActions(4, rng, 1.0f));
+    resets += static_cast<int>(env->result().finished.size());
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const StepTimes& times = env->step_times();
+  ASSERT_GT(resets, 0);
+  EXPECT_GT(times.physics_s, 0);
+  EXPECT_GT(times.task_s, 0);
+  EXPECT_GT(times.observation_s, 0);
+  EXPECT_GT(times.reset_s, 0);
+  EXPECT_LE(times.total(), wall);
+  // Physics is the larger part of a step (4 substeps of mj_step against one observation).
+  EXPECT_GT(times.physics_s, times.observation_s);
 }
 
 TEST(BatchedEnvTest, ReferenceEndIsATimeOutNotAFailure) {

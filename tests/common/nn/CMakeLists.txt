@@ -18,3 +18,8 @@ if(RGMT_PYTHON3)
 endif()
 
 rgmt_test(nn_no_malloc_test SOURCES no_malloc_test.cc LIBS rgmt_nn_nomalloc rgmt::util)
+
+rgmt_test(nn_gemm_test SOURCES gemm_test.cc LIBS rgmt::nn rgmt::util)
+# The same tests on an AVX2-only node: oneDNN capped at AVX2 must dispatch there and agree.
+add_test(NAME GemmTest.OnAnAvx2OnlyNode COMMAND nn_gemm_test)
+set_tests_properties(GemmTest.OnAnAvx2OnlyNode PROPERTIES ENVIRONMENT ONEDNN_MAX_CPU_ISA=AVX2 TIMEOUT 300)

@@ -40,6 +40,14 @@ using Eigen::VectorXf;
 #error "this test must be built with EIGEN_RUNTIME_NO_MALLOC"
 #endif
 
+// The allocation-free contract is the Eigen backend's (oneDNN may allocate packing buffers).
+class EigenBackend : public ::testing::Environment {
+ public:
+  void SetUp() override { SetGemmBackend(GemmBackend::kEigen); }
+};
+const ::testing::Environment* const kEigenBackend =
+    ::testing::AddGlobalTestEnvironment(new EigenBackend);
+
 // Forbids Eigen heap allocations and counts operator new while alive.
 class NoAllocScope {
  public:

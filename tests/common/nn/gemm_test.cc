@@ -1,0 +1,255 @@
+// nn::MatMul<float> on both backends: values against a double reference, the bits'
+// independence of the calling thread, and the run-time dispatch to the CPU's instructions.
+// Registered twice: as is, and with ONEDNN_MAX_CPU_ISA=AVX2 (an AVX2-only node).
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "common/nn/gemm.h"
+#include "common/nn/gemm_onednn.h"
+#include "common/nn/parallel.h"
+
+namespace rgmt::nn {
+namespace {
+
+using Eigen::MatrixXd;
+using Eigen::MatrixXf;
+
+class BackendScope {
+ public:
+  explicit BackendScope(GemmBackend b) : saved_(CurrentGemmBackend()) { SetGemmBackend(b); }
+  ~BackendScope() { SetGemmBackend(saved_); }
+
+ private:
+  GemmBackend saved_;
+};
+
+double RelativeError(const MatrixXf& got, const MatrixXd& want) {
+  return (got.cast<double>() - want).cwiseAbs().maxCoeff() / want.cwiseAbs().maxCoeff();
+}
+
+TEST(GemmTest, BothBackendsMatchADoubleProductForEveryTransposeAndAccumulate) {
+  const Index shapes[][3] = {{2, 2, 1},      {5, 3, 40},     {128, 96, 64},  {32, 16, 38},
+                             {29, 400, 64},  {300, 70, 200}, {1024, 96, 384}, {64, 128, 96}};
+  for (GemmBackend backend : {GemmBackend::kOneDnn, GemmBackend::kEigen}) {
+    BackendScope scope(backend);
+    for (const auto& s : shapes) {
+      const Index m = s[0], n = s[1], k = s[2];
+      for (int ta = 0; ta < 2; ++ta) {
+        for (int tb = 0; tb < 2; ++tb) {
+          const MatrixXf a = ta ? MatrixXf::Random(k, m) : MatrixXf::Random(m, k);
+          const MatrixXf b = tb ? MatrixXf::Random(n, k) : MatrixXf::Random(k, n);
+          const MatrixXd opa = ta ? MatrixXd(a.cast<double>().transpose()) : a.cast<double>();
+          const MatrixXd opb = tb ? MatrixXd(b.cast<double>().transpose()) : b.cast<double>();
+          const MatrixXf c0 = MatrixXf::Random(m, n);
+          const std::string where = GemmDescription() + " " + std::to_string(m) + "x" +
+                                    std::to_string(n) + "x" + std::to_string(k) + " ta " +
+                                    std::to_string(ta) + " tb " + std::to_string(tb);
+          MatrixXf c = c0;
+          MatMul<float>(a, ta, b, tb, c, /*accumulate=*/false);
+          EXPECT_LT(RelativeError(c, opa * opb), 1e-5) << where;
+          c = c0;
+          MatMul<float>(a, ta, b, tb, c, /*accumulate=*/true);
+          EXPECT_LT(RelativeError(c, c0.cast<double>() + opa * opb), 1e-5) << where;
+        }
+      }
+    }
+  }
+}
+
+TEST(GemmTest, OneDnnReadsAndWritesBlocksWithOuterStrides) {
+  BackendScope scope(GemmBackend::kOneDnn);
+  const MatrixXf big_a = MatrixXf::Random(90, 80), big_b = MatrixXf::Random(70, 60);
+  MatrixXf big_c = MatrixXf::Zero(100, 100);
+  MatMul<float>(big_a.block(3, 2, 50, 40), false, big_b.block(1, 4, 40, 55), false,
+                big_c.block(5, 6, 50, 55), false);
+  const MatrixXd want =
+      big_a.block(3, 2, 50, 40).cast<double>() * big_b.block(1, 4, 40, 55).cast<double>();
+  EXPECT_LT(RelativeError(big_c.block(5, 6, 50, 55), want), 1e-5);
+  // Nothing outside the block is written.
+  MatrixXf outside = big_c;
+  outside.block(5, 6, 50, 55).setZero();
+  EXPECT_EQ(outside.cwiseAbs().maxCoeff(), 0);
+}
+
+// oneDNN sizes its OpenMP team from the caller's thread count; MatMul runs each product on
+// the calling thread alone (and restores the count), so the bits are the same from any
+// context: one thread, four, or inside a parallel region.
+TEST(GemmTest, OneDnnBitsDoNotDependOnTheCallersThreadCount) {
+  BackendScope scope(GemmBackend::kOneDnn);
+  const MatrixXf a = MatrixXf::Random(1024, 512), b = MatrixXf::Random(512, 384);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  MatrixXf one(1024, 384);
+  MatMul<float>(a, false, b, false, one, false);
+  omp_set_num_threads(4);
+  MatrixXf four(1024, 384);
+  MatMul<float>(a, false, b, false, four, false);
+  EXPECT_EQ(omp_get_max_threads(), 4) << "MatMul must restore the caller's thread count";
+  MatrixXf inside(1024, 384);
+#pragma omp parallel num_threads(2)
+  {
+    if (omp_get_thread_num() == 1) MatMul<float>(a, false, b, false, inside, false);
+  }
+  omp_set_num_threads(saved);
+  EXPECT_EQ(std::memcmp(one.data(), four.data(), sizeof(float) * one.size()), 0);
+  EXPECT_EQ(std::memcmp(one.data(), inside.data(), sizeof(float) * one.size()), 0);
+}
+
+// The dispatch picks the widest instructions the CPU (and ONEDNN_MAX_CPU_ISA) allows.
+TEST(GemmTest, OneDnnDispatchesToTheInstructionsTheCpuHas) {
+  BackendScope scope(GemmBackend::kOneDnn);
+  const std::string description = GemmDescription();
+  const char* cap = std::getenv("ONEDNN_MAX_CPU_ISA");
+  __builtin_cpu_init();
+  const bool avx512 = __builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
+                      __builtin_cpu_supports("avx512vl") && __builtin_cpu_supports("avx512dq");
+  if (cap != nullptr && std::string(cap) == "AVX2") {
+    EXPECT_EQ(description, "onednn avx2");
+  } else if (avx512) {
+    EXPECT_EQ(description.rfind("onednn avx512_core", 0), 0u) << description;
+  } else if (__builtin_cpu_supports("avx2")) {
+    EXPECT_EQ(description.rfind("onednn avx2", 0), 0u) << description;
+  }
+  BackendScope eigen(GemmBackend::kEigen);
+  EXPECT_EQ(GemmDescription().rfind("eigen ", 0), 0u) << GemmDescription();
+}
+
+bool OnAnAvx2OnlyNode() {
+  const char* cap = std::getenv("ONEDNN_MAX_CPU_ISA");
+  return cap != nullptr && std::string(cap) == "AVX2";
+}
+
+TEST(Bf16Test, RoundsToNearestEvenAndKeepsNanAndInfinity) {
+  EXPECT_EQ(onednn::ToBf16(1.0f), 0x3f80);
+  EXPECT_EQ(onednn::ToBf16(-2.0f), 0xc000);
+  // 1 + 2^-8 lies halfway between 1 (0x3f80, even) and 1 + 2^-7 (0x3f81): to 0x3f80.
+  EXPECT_EQ(onednn::ToBf16(1.00390625f), 0x3f80);
+  // 1 + 3 * 2^-8 lies halfway between 0x3f81 and 0x3f82 (even): to 0x3f82.
+  EXPECT_EQ(onednn::ToBf16(1.01171875f), 0x3f82);
+  // Just above halfway rounds up.
+  EXPECT_EQ(onednn::ToBf16(1.0040f), 0x3f81);
+  EXPECT_EQ(onednn::ToBf16(std::numeric_limits<float>::infinity()), 0x7f80);
+  const uint16_t nan = onednn::ToBf16(std::numeric_limits<float>::quiet_NaN());
+  EXPECT_EQ(nan & 0x7f80, 0x7f80);
+  EXPECT_NE(nan & 0x007f, 0);
+  // The largest float rounds past the largest bfloat16: infinity.
+  EXPECT_EQ(onednn::ToBf16(std::numeric_limits<float>::max()), 0x7f80);
+}
+
+// The vector conversion (AVX512-BF16 where the CPU has it) gives ToBf16's bits, on the
+// values where rounding rules differ: ties, NaN, infinities, denormals, signed zeros.
+TEST(Bf16Test, TheVectorConversionIsTheScalarOne) {
+  std::vector<float> x = {1.00390625f, 1.01171875f, -1.00390625f, 0.0f, -0.0f,
+                          std::numeric_limits<float>::denorm_min(), -1e-40f, 1e-39f,
+                          std::numeric_limits<float>::min(), std::numeric_limits<float>::max(),
+                          std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
+                          std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::quiet_NaN()};
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<uint32_t> bits;
+  while (x.size() < 1000) {
+    const uint32_t u = bits(rng);
+    float f;
+    std::memcpy(&f, &u, sizeof(f));
+    x.push_back(f);
+  }
+  std::vector<uint16_t> out(x.size());
+  onednn::ToBf16(x.data(), static_cast<Index>(x.size()), out.data());
+  for (size_t i = 0; i < x.size(); ++i) {
+    uint32_t u;
+    std::memcpy(&u, &x[i], sizeof(u));
+    ASSERT_EQ(out[i], onednn::ToBf16(x[i])) << "value " << i << " bits " << std::hex << u;
+  }
+  EXPECT_EQ(onednn::ToBf16(std::numeric_limits<float>::denorm_min()), 0x0000);
+  EXPECT_EQ(onednn::ToBf16(-1e-40f), 0x8000);
+}
+
+double Bf16Round(float x) {
+  const uint32_t u = static_cast<uint32_t>(onednn::ToBf16(x)) << 16;
+  float f;
+  std::memcpy(&f, &u, sizeof(f));
+  return f;
+}
+
+// BF16 products are exact products of the rounded inputs summed in FP32: within FP32 sum error
+// of the double product of the rounded inputs, and visibly off the FP32 product.
+TEST(Bf16Test, ProductsAreTheRoundedInputsSummedInFp32) {
+  BackendScope scope(GemmBackend::kOneDnn);
+  if (OnAnAvx2OnlyNode()) {
+    const Status s = GemmPrecisionStatus(GemmPrecision::kBf16);
+    EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+    EXPECT_NE(s.message().find("avx2"), std::string::npos) << s.message();
+    return;
+  }
+  ASSERT_TRUE(GemmPrecisionStatus(GemmPrecision::kBf16).ok()) << GemmPrecisionStatus(GemmPrecision::kBf16).message();
+  const Index shapes[][3] = {{5, 3, 40}, {128, 96, 64}, {300, 70, 200}, {1024, 96, 384}};
+  for (const auto& s : shapes) {
+    const Index m = s[0], n = s[1], k = s[2];
+    for (int ta = 0; ta < 2; ++ta) {
+      for (int tb = 0; tb < 2; ++tb) {
+        const MatrixXf a = ta ? MatrixXf::Random(k, m) : MatrixXf::Random(m, k);
+        const MatrixXf b = tb ? MatrixXf::Random(n, k) : MatrixXf::Random(k, n);
+        const MatrixXd ra = a.unaryExpr([](float x) { return Bf16Round(x); }).cast<double>();
+        const MatrixXd rb = b.unaryExpr([](float x) { return Bf16Round(x); }).cast<double>();
+        const MatrixXd want = (ta ? MatrixXd(ra.transpose()) : ra) * (tb ? MatrixXd(rb.transpose()) : rb);
+        const MatrixXd fp32 = (ta ? MatrixXd(a.cast<double>().transpose()) : a.cast<double>()) *
+                              (tb ? MatrixXd(b.cast<double>().transpose()) : b.cast<double>());
+        const std::string where = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) +
+                                  " ta " + std::to_string(ta) + " tb " + std::to_string(tb);
+        const MatrixXf c0 = MatrixXf::Random(m, n);
+        MatrixXf c = c0, d = c0;
+        {
+          const GemmPrecisionScope bf16(GemmPrecision::kBf16);
+          MatMul<float>(a, ta, b, tb, c, /*accumulate=*/false);
+          MatMul<float>(a, ta, b, tb, d, /*accumulate=*/true);
+        }
+        EXPECT_LT(RelativeError(c, want), 2e-6) << where;
+        EXPECT_GT(RelativeError(c, fp32), 1e-4) << where;
+        EXPECT_LT(RelativeError(d, c0.cast<double>() + want), 2e-6) << where;
+      }
+    }
+  }
+}
+
+TEST(Bf16Test, PrecisionBelongsToTheThreadAndParallelOptionsSetItPerChunk) {
+  BackendScope scope(GemmBackend::kOneDnn);
+  EXPECT_EQ(CurrentGemmPrecision(), GemmPrecision::kFp32);
+  ParallelOptions options;
+  options.chunk_size = 1;
+  options.threads = 2;
+  options.precision = GemmPrecision::kBf16;
+  std::vector<int> seen(8, -1);
+  ForEachChunk(8, options, [&](int, Index begin, Index) {
+    seen[static_cast<size_t>(begin)] = CurrentGemmPrecision() == GemmPrecision::kBf16;
+  });
+  EXPECT_EQ(seen, std::vector<int>(8, 1));
+  options.slots = 4;
+  ForEachSlotChunk(8, options, [&](int, int, Index begin, Index) {
+    seen[static_cast<size_t>(begin)] = CurrentGemmPrecision() == GemmPrecision::kBf16 ? 2 : 0;
+  });
+  EXPECT_EQ(seen, std::vector<int>(8, 2));
+  // The caller's thread (and OpenMP's pool after the loop) are back at FP32.
+  EXPECT_EQ(CurrentGemmPrecision(), GemmPrecision::kFp32);
+  options.precision = GemmPrecision::kFp32;
+  ForEachChunk(8, options, [&](int, Index begin, Index) {
+    seen[static_cast<size_t>(begin)] = CurrentGemmPrecision() == GemmPrecision::kBf16;
+  });
+  EXPECT_EQ(seen, std::vector<int>(8, 0));
+}
+
+TEST(Bf16Test, TheEigenBackendRefusesBf16) {
+  BackendScope scope(GemmBackend::kEigen);
+  const Status s = GemmPrecisionStatus(GemmPrecision::kBf16);
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("oneDNN"), std::string::npos) << s.message();
+  EXPECT_TRUE(GemmPrecisionStatus(GemmPrecision::kFp32).ok());
+}
+
+}  // namespace
+}  // namespace rgmt::nn
