@@ -14,6 +14,8 @@
 #include "common/nn/gemm.h"
 #include "common/nn/gemm_onednn.h"
 #include "common/nn/parallel.h"
+#include "common/nn/policy.h"
+#include "tests/common/nn/test_configs.h"
 
 namespace rgmt::nn {
 namespace {
@@ -76,6 +78,38 @@ TEST(GemmTest, OneDnnReadsAndWritesBlocksWithOuterStrides) {
   MatrixXf outside = big_c;
   outside.block(5, 6, 50, 55).setZero();
   EXPECT_EQ(outside.cwiseAbs().maxCoeff(), 0);
+}
+
+// The training pass of the paper's policy (every layer's forward, dW and dx products, blocks
+// of the parameter vector, the dx rows of a slice) agrees across the backends in float.
+TEST(GemmTest, BothBackendsGiveThePolicysTrainingPassWithinFloatError) {
+  const PolicyIo io;
+  const Policy policy(testing::PaperConfig(), io, 3);
+  const Index batch = 96;
+  const MatrixXf obs = testing::RandomObs(io, batch, 8).cast<float>();
+  const MatrixXf target = MatrixXf::Random(io.action_dim, batch);
+  const Policy::LossFn loss = [&](Index begin, const MatIn<float>& mean, const VecIn<float>&,
+                                  MatOut<float> dmean, VecOut<float> dlog_std) {
+    const MatrixXf d = mean - target.middleCols(begin, mean.cols());
+    dmean += d / batch;
+    dlog_std.array() += 1.0f / batch;
+    return 0.5 * d.squaredNorm() / batch;
+  };
+  ParallelOptions options;
+  options.chunk_size = 32;
+  options.slots = 3;
+  Eigen::VectorXf grads[2];
+  double losses[2];
+  for (int b = 0; b < 2; ++b) {
+    BackendScope scope(b == 0 ? GemmBackend::kEigen : GemmBackend::kOneDnn);
+    Policy::Workspace ws;
+    grads[b] = Eigen::VectorXf::Zero(policy.num_params());
+    losses[b] = policy.ForwardBackward(obs, loss, grads[b], options, &ws);
+  }
+  EXPECT_NEAR(losses[1], losses[0], 1e-5 * std::abs(losses[0]));
+  const double rel = (grads[1] - grads[0]).norm() / grads[0].norm();
+  EXPECT_LT(rel, 1e-4);
+  EXPECT_GT(grads[0].cwiseAbs().maxCoeff(), 0);
 }
 
 // oneDNN sizes its OpenMP team from the caller's thread count; MatMul runs each product on
