@@ -38,6 +38,23 @@ struct ActorTimes {
   }
 };
 
+// Whether a peer is gone: its topic has had no matched writer for longer than the limit
+// (runtime.peer_lost_s), counted from the last poll that saw one.
+class PeerWatch {
+ public:
+  explicit PeerWatch(double limit_s) : limit_s_(limit_s), last_seen_(protocol::SteadySeconds()) {}
+  // Polls `matched` writers at `now`; true once there were none for longer than the limit.
+  bool Lost(int matched, double now) {
+    if (matched > 0) last_seen_ = now;
+    return now - last_seen_ > limit_s_;
+  }
+  double since(double now) const { return now - last_seen_; }
+
+ private:
+  double limit_s_;
+  double last_seen_;
+};
+
 }  // namespace
 
 void PackTrajectory(const Trajectory& t, int actor_id, int env_offset, int64_t sampling_version,
@@ -375,6 +392,14 @@ Status ActorService::Run() {
     RGMT_RETURN_IF_ERROR(publish(&m.chunk_out, chunk, "a chunk"));
     return publish(&m.report_out, report, "episodes");
   };
+  PeerWatch learner_watch(cfg.runtime().peer_lost_s());
+  auto learner_gone = [&]() -> Status {
+    const double now = protocol::SteadySeconds();
+    if (!learner_watch.Lost(m.weights_in->NumMatched(), now)) return OkStatus();
+    return UnavailableError(me + ": the learner is gone: no writer of its weights on the bus for " +
+                            std::to_string(static_cast<int>(learner_watch.since(now))) +
+                            " s (runtime.peer_lost_s); exiting");
+  };
   ActorTimes times;
   struct LogTimesOnReturn {
     const ActorTimes& times;
@@ -425,6 +450,7 @@ Status ActorService::Run() {
       double resend_at = sent_at + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
       while (!got) {
         if (m.Stopped()) return OkStatus();
+        RGMT_RETURN_IF_ERROR(learner_gone());
         if (m.weights_in->Take(Seconds(0.05), &next)) {
           got = next.version() != used || next.header().sender() != used_sender;
         }
@@ -462,6 +488,7 @@ Status ActorService::Run() {
       wire::SamplingTable t;
       if (m.table_in->TakeLatest(&t)) install_table(t);
     } else {
+      RGMT_RETURN_IF_ERROR(learner_gone());
       if (m.weights_in->TakeLatest(&next) &&
           (next.version() != weights.version() || next.header().sender() != weights.header().sender())) {
         weights = next;

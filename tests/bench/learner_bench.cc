@@ -164,6 +164,7 @@ int main(int argc, char** argv) {
     p.threads = 1;
     p.chunk_size = cfg->runtime().learner_chunk_size();
     p.slots = 1;
+    p.precision = nn::LearnerPrecisionOf(cfg->runtime());
     const Eigen::MatrixXf obs = Eigen::MatrixXf::Random(o.io.obs_dim(), minibatch);
     nn::Policy::Workspace ws;
     Eigen::VectorXf grads = Eigen::VectorXf::Zero(l->policy().num_params());

@@ -12,7 +12,7 @@
 //  4. the learner's paper-config update rate for 1 and 2 threads and 2 MPI ranks, and the
 //     "actors absorbed" figure: update samples/s over (3).
 //   runtime_bench [--iterations=12] [--actors=1,2] [--ingest_actors=1,2,4] [--ingest_s=8]
-//                 [--learner_envs=128] [--skip=e2e,ingest,actor,learner]
+//                 [--learner_envs=128] [--skip=e2e,ingest,actor,learner] [--gemm_backend=GEMM_EIGEN]
 #include <unistd.h>
 
 #include <algorithm>
@@ -30,6 +30,7 @@
 #include "common/config/config.h"
 #include "common/env/layout.h"
 #include "common/motion/library.h"
+#include "common/nn/gemm.h"
 #include "common/protocol/protocol.h"
 #include "common/store/run_db.h"
 #include "learner/learner_ranks.h"
@@ -209,7 +210,12 @@ double PaperActor() {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     rates.push_back(t.num_envs * t.horizon / s);
   }
-  Say("  " + F("%.0f", Median(rates)) + " samples/s per actor (median of 3 horizons, one thread)");
+  const env::StepTimes& e = worker->env().step_times();
+  const double busy = e.total() + worker->inference_s() + worker->record_s();
+  Say("  " + F("%.0f", Median(rates)) + " samples/s per actor (median of 3 horizons, one thread, products on " +
+      nn::GemmDescription() + "); of its time: physics " + F("%.0f", 100 * e.physics_s / busy) + " %, inference " +
+      F("%.0f", 100 * worker->inference_s() / busy) + " %, the rest of the env " +
+      F("%.0f", 100 * (e.total() - e.physics_s) / busy) + " %");
   return Median(rates);
 }
 
@@ -253,6 +259,9 @@ int main(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv);
   auto get = [&](const std::string& k, const std::string& d) { return flags.count(k) ? flags[k] : d; };
   const std::string skip = get("skip", "");
+  // The products of this process (section 3): runtime.gemm_backend's values.
+  nn::SetGemmBackend(get("gemm_backend", "GEMM_ONEDNN") == "GEMM_EIGEN" ? nn::GemmBackend::kEigen
+                                                                          : nn::GemmBackend::kOneDnn);
   if (skip.find("e2e") == std::string::npos) EndToEnd(Ints(get("actors", "1,2")), std::stoi(get("iterations", "12")));
   if (skip.find("ingest") == std::string::npos) Ingest(Ints(get("ingest_actors", "1,2,4")), std::stod(get("ingest_s", "8")));
   double actor_sps = 0;

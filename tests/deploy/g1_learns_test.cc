@@ -13,6 +13,15 @@
 // MPJPE 41.5 mm; after 500 updates already 199 frames, 33.1 mm); the zero residual falls at
 // frame 67. Seed 2 needs longer: 63 frames after 500 updates, 145 after 1000 (a resumed
 // run), hence 1000. What moves the policy here is the number of KL-bounded updates.
+//
+// The run uses the Eigen products (runtime.gemm_backend GEMM_EIGEN): their bits are those of
+// the binary's x86-64-v3 target on every machine, so CI runs this one realization wherever it
+// runs. oneDNN's bits follow the CPU's instruction set, so one seed's outcome there depends on
+// the CI machine: on this AVX-512 machine (2026-12-22) seeds 1, 2, 3 stood 93, 111 and 199
+// frames after 1000 updates (a chaotic 4 s stand from frame 0; every seed passes 1.3x the
+// zero residual, one of three passes 2x). That the oneDNN training pass computes what Eigen's
+// does is GemmTest.BothBackendsGiveThePolicysTrainingPassWithinFloatError; its learning, with
+// 3 training seeds, is tests/bench/learn_bench.sh (docs/training.md).
 
 #include <gtest/gtest.h>
 
@@ -69,7 +78,7 @@ TEST(G1LearnsTest, StandsFromFrameZeroTwiceAsLongAsAZeroResidual) {
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(
       std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto",
       {"runtime.num_actors=1", "motions.library=" + dir.File("stand.motionlib"), "eval.every_updates=0",
-       "runtime.checkpoint_every=1000"});
+       "runtime.checkpoint_every=1000", "runtime.gemm_backend=GEMM_EIGEN"});
   ASSERT_TRUE(cfg.ok()) << cfg.status().message();
   TrainOptions o;
   o.config = *cfg;

@@ -750,6 +750,39 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
   }
 }
 
+// An actor whose learner dies (SIGKILL, nothing restarts it) sees the weights topic lose its
+// last writer and exits 1 after runtime.peer_lost_s, naming the learner, instead of resending
+// its chunk forever (the sync wait) and holding its node's job until the time limit.
+TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("peerlost");
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set", "runtime.peer_lost_s=3"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ChildProcess coordinator, learner, actor;
+  const std::string actor_log = dir.File("actor_stderr.log");
+  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()}))));
+  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "100000",
+                                                               "--quiet"}))));
+  ASSERT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"})), actor_log));
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) { return LastIteration(db) >= 2; }))
+      << "no progress";
+  learner.Kill();
+  const double killed_at = Now();
+  // Lost after the DDS lease (runtime.lease_duration_s, 2 s) and then peer_lost_s (3 s).
+  EXPECT_EQ(actor.Wait(60), 1);
+  const double took = Now() - killed_at;
+  EXPECT_GE(took, 3.0);
+  EXPECT_LT(took, 30.0);
+  const StatusOr<std::string> text = ReadFile(actor_log);
+  ASSERT_TRUE(text.ok());
+  EXPECT_NE(text->find("the learner is gone: no writer of its weights on the bus for"), std::string::npos) << *text;
+  EXPECT_NE(text->find("(runtime.peer_lost_s)"), std::string::npos) << *text;
+  coordinator.Kill();
+}
+
 // Bad start-up input exits 2 with a message and leaves nothing running.
 TEST_F(RuntimeTest, StageTwoWithoutABaseIsRefusedAtStartUp) {
   testing::TempDir dir;
