@@ -104,6 +104,8 @@ struct LearnerService::Impl {
     }
   }
 
+  double last_republish_s = -1e9;  // GatherBatch: weights sent again for a stale chunk
+
   Status PublishWeights() {
     wire::PolicyWeights w;
     stamper->Stamp(protocol::kWeightsTopic, w.mutable_header());
@@ -162,6 +164,16 @@ struct LearnerService::Impl {
             RGMT_LOG(INFO) << "learner: dropped a chunk of actor " << c.actor_id() << " at version "
                            << c.policy_version() << " (learner at " << version << "; " << stale_chunks
                            << " dropped so far)";
+          }
+          // Sync: an older chunk means its actor never got this version's weights (seen after
+          // a pause longer than the DDS lease: the rematched reader is not always given the
+          // last sample again). Publishing them again, at most once a second, gets it going.
+          if (sync && lag > 0 && now - last_republish_s >= 1.0) {
+            last_republish_s = now;
+            RGMT_LOG(INFO) << "learner: weights of version " << version << " sent again for actor " << c.actor_id();
+            if (Status s = PublishWeights(); !s.ok()) {
+              RGMT_LOG(WARNING) << "learner: publishing weights again: " << s.message();
+            }
           }
         } else {
           ingest.chunks += 1;
@@ -241,6 +253,12 @@ StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(const LearnerSe
   m.liveness = protocol::LivenessTracker(cfg.runtime().actor_timeout_s());
   m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(), protocol::MakeSenderId("learner"));
   RGMT_RETURN_IF_ERROR(MakeDirs(dir + "/checkpoints"));
+  // A learner killed while writing a checkpoint leaves its temp file; this one is the folder's
+  // only writer.
+  RGMT_ASSIGN_OR_RETURN(const int stale, RemoveStaleTempFiles(dir + "/checkpoints"));
+  if (stale > 0) {
+    RGMT_LOG(INFO) << "learner: removed " << stale << " temp file(s) of an interrupted checkpoint";
+  }
   std::string cfg_text;
   google::protobuf::TextFormat::PrintToString(cfg, &cfg_text);
   RGMT_RETURN_IF_ERROR(WriteFileAtomic(dir + "/config.textproto", cfg_text));

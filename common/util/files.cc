@@ -76,6 +76,22 @@ Status WriteFileAtomic(const std::string& path, std::string_view bytes) {
   return OkStatus();
 }
 
+StatusOr<int> RemoveStaleTempFiles(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  int removed = 0;
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const size_t tmp = name.rfind(".tmp");
+    if (name.size() < 2 || name[0] != '.' || tmp == std::string::npos || tmp + 4 == name.size() || tmp < 2) continue;
+    if (name.find_first_not_of("0123456789", tmp + 4) != std::string::npos) continue;
+    if (fs::remove(it->path(), ec)) ++removed;
+    if (ec) break;
+  }
+  if (ec) return InternalError(dir + ": cannot clear stale temp files: " + ec.message());
+  return removed;
+}
+
 Status MakeDirs(const std::string& path) {
   std::error_code ec;
   std::filesystem::create_directories(path, ec);

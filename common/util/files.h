@@ -16,6 +16,10 @@ StatusOr<std::string> ReadFile(const std::string& path);
 // of the folder. On any failure the temp file is removed and `path` is left as it was.
 Status WriteFileAtomic(const std::string& path, std::string_view bytes);
 
+// Removes the temp files WriteFileAtomic left in folder `dir` when its process was killed
+// mid-write (".<name>.tmp<digits>"); for a folder only this process writes. Returns how many.
+StatusOr<int> RemoveStaleTempFiles(const std::string& dir);
+
 // Creates `path` and its parents if missing (like mkdir -p).
 Status MakeDirs(const std::string& path);
 

@@ -521,6 +521,10 @@ TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
   if (actor_log.ok() && actor_log->find("new writers") != std::string::npos) {
     std::cerr << "stall: the actor sent its chunk again after the thaw\n";
   }
+  StatusOr<std::string> learner_log = ReadFile(dir.File("logs/learner.log"));
+  if (learner_log.ok() && learner_log->find("sent again for actor") != std::string::npos) {
+    std::cerr << "stall: the learner sent its weights again for the thawed actor's old chunk\n";
+  }
 }
 
 // Chaos at small scale: while `rgmt train` runs N updates, SIGKILL hits an actor, the
