@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <condition_variable>
 #include <mutex>
 #include <thread>
@@ -30,7 +31,11 @@ struct ActorTimes {
   std::string Line(const std::string& me, const RolloutWorker& w) const {
     const env::StepTimes& e = w.env().step_times();
     const double wall = std::max(1e-9, protocol::SteadySeconds() - start);
-    auto pct = [&](double v) { return std::to_string(static_cast<int>(1000 * v / wall + 0.5) / 10.0).substr(0, 4); };
+    auto pct = [&](double v) {
+      char buf[16];
+      std::snprintf(buf, sizeof(buf), "%.1f", 100 * v / wall);
+      return std::string(buf);
+    };
     return me + ": time split over " + std::to_string(static_cast<int>(wall)) + " s: physics " + pct(e.physics_s) +
            "%, task " + pct(e.task_s) + "%, observation " + pct(e.observation_s) + "%, reset " + pct(e.reset_s) +
            "%, inference " + pct(w.inference_s()) + "%, record " + pct(w.record_s()) + "%, pack " + pct(pack_s) +
