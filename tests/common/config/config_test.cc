@@ -102,6 +102,10 @@ TEST(ConfigTest, CrossFieldRules) {
             std::string::npos);
   EXPECT_NE(Error("runtime { sync: false }").find("runtime.max_policy_lag (0) must be >= 1 in async mode"),
             std::string::npos);
+  EXPECT_NE(Error("runtime { gemm_backend: GEMM_EIGEN learner_precision: BF16 }")
+                .find("runtime.learner_precision (BF16) needs runtime.gemm_backend GEMM_ONEDNN"),
+            std::string::npos);
+  EXPECT_NE(Error("runtime { gemm_backend: GEMM_BACKEND_UNSET }").find("runtime.gemm_backend"), std::string::npos);
 }
 
 // Found by fuzzing (tests/fuzz/regressions/config): zero heads were refused by their bound

@@ -155,10 +155,8 @@ TEST(GemmTest, OneDnnDispatchesToTheInstructionsTheCpuHas) {
   EXPECT_EQ(GemmDescription().rfind("eigen ", 0), 0u) << GemmDescription();
 }
 
-bool OnAnAvx2OnlyNode() {
-  const char* cap = std::getenv("ONEDNN_MAX_CPU_ISA");
-  return cap != nullptr && std::string(cap) == "AVX2";
-}
+// oneDNN here dispatches below AVX-512 (an AVX2 CPU, or ONEDNN_MAX_CPU_ISA=AVX2): no BF16.
+bool OnAnAvx2OnlyNode() { return onednn::IsaName().rfind("avx512", 0) != 0; }
 
 TEST(Bf16Test, RoundsToNearestEvenAndKeepsNanAndInfinity) {
   EXPECT_EQ(onednn::ToBf16(1.0f), 0x3f80);
