@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <type_traits>
 
 #include "common/nn/gemm_onednn.h"
 
@@ -98,19 +99,18 @@ const char* EigenIsaName() {
 
 // Packed products of float on the oneDNN backend; false = not taken (run in Eigen).
 template <typename S>
-bool TryDnnl(const MatIn<S>&, bool, const MatIn<S>&, bool, MatOut<S>&, bool) {
-  return false;
-}
-
-template <>
-bool TryDnnl<float>(const MatIn<float>& a, bool transpose_a, const MatIn<float>& b,
-                    bool transpose_b, MatOut<float>& c, bool accumulate) {
-  if (g_backend.load(std::memory_order_relaxed) != GemmBackend::kOneDnn) return false;
-  const Index k = transpose_a ? a.rows() : a.cols();
-  auto* gemm = t_precision == GemmPrecision::kBf16 ? &onednn::Bf16Gemm : &onednn::Sgemm;
-  gemm(c.rows(), c.cols(), k, a.data(), a.outerStride(), transpose_a, b.data(), b.outerStride(),
-       transpose_b, c.data(), c.outerStride(), accumulate);
-  return true;
+bool TryDnnl(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b,
+             MatOut<S>& c, bool accumulate) {
+  if constexpr (!std::is_same_v<S, float>) {
+    return false;
+  } else {
+    if (g_backend.load(std::memory_order_relaxed) != GemmBackend::kOneDnn) return false;
+    const Index k = transpose_a ? a.rows() : a.cols();
+    auto* gemm = t_precision == GemmPrecision::kBf16 ? &onednn::Bf16Gemm : &onednn::Sgemm;
+    gemm(c.rows(), c.cols(), k, a.data(), a.outerStride(), transpose_a, b.data(),
+         b.outerStride(), transpose_b, c.data(), c.outerStride(), accumulate);
+    return true;
+  }
 }
 
 template <typename S>

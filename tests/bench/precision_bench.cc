@@ -12,13 +12,12 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
-#include <random>
 
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 
-#include "common/env/env.h"
+#include "actor/rollout_worker.h"
 #include "common/env/layout.h"
 #include "common/motion/library.h"
 #include "common/motion/motion_view.h"
@@ -39,50 +38,30 @@ using Eigen::VectorXf;
 
 double Seconds(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
-struct Batch {
-  MatrixXf obs, critic_obs, actions;
-  VectorXf reward;
-};
-
-// E x T transitions of the real env with actions ~ N(mean, std) of `policy`.
-Batch Collect(const config::RunConfig& cfg, std::shared_ptr<const motion::MotionLibrary> library,
-              nn::Policy& policy, int envs, int steps) {
-  env::EnvOptions o;
-  o.env = cfg.env();
-  o.sampling = cfg.sampling();
-  o.num_envs = envs;
-  o.seed = cfg.seed();
-  auto clips = motion::AllClips(*library);
-  auto batched = env::BatchedEnv::Create(o, library, clips, clips).value();
-  const Index n = static_cast<Index>(envs) * steps;
-  Batch b;
-  b.obs.resize(batched->actor_obs().rows(), n);
-  b.critic_obs.resize(batched->critic_obs().rows(), n);
-  b.actions.resize(env::kActionDim, n);
-  b.reward.resize(n);
-  MatrixXf mean(env::kActionDim, envs), act(env::kActionDim, envs);
-  const VectorXf stdv = policy.log_std().array().exp();
-  std::mt19937 rng(7);
-  std::normal_distribution<float> normal(0.f, 1.f);
-  for (int t = 0; t < steps; ++t) {
-    const Index c0 = static_cast<Index>(t) * envs;
-    b.obs.middleCols(c0, envs) = batched->actor_obs();
-    b.critic_obs.middleCols(c0, envs) = batched->critic_obs();
-    policy.ForwardInference(batched->actor_obs(), mean);
-    for (Index i = 0; i < act.size(); ++i) act.data()[i] = mean.data()[i] + stdv(i % env::kActionDim) * normal(rng);
-    b.actions.middleCols(c0, envs) = act;
-    batched->Step(act);
-    b.reward.segment(c0, envs) = batched->result().reward;
-  }
-  return b;
+// E x T transitions of the real env with actions ~ N(mean, std) of `policy`: an actor's
+// horizon (RolloutWorker::Collect).
+actor::Trajectory Collect(const config::RunConfig& cfg, std::shared_ptr<const motion::MotionLibrary> library,
+                          const nn::Policy& policy, int envs, int steps) {
+  actor::WorkerOptions wo;
+  wo.env.env = cfg.env();
+  wo.env.sampling = cfg.sampling();
+  wo.env.num_envs = envs;
+  wo.env.seed = cfg.seed();
+  wo.horizon = steps;
+  const std::vector<motion::ClipRef> clips = motion::AllClips(*library);
+  auto worker = actor::RolloutWorker::Create(wo, library, clips, {}, policy).value();
+  actor::Trajectory t;
+  worker->Collect(&t);
+  return t;
 }
 
 struct Grads {
   VectorXf actor, critic;
 };
 
-Grads Gradients(const nn::Policy& policy, const nn::Critic& critic, const Batch& b, nn::ParallelOptions options) {
-  const Index n = b.obs.cols();
+Grads Gradients(const nn::Policy& policy, const nn::Critic& critic, const actor::Trajectory& b,
+                nn::ParallelOptions options) {
+  const Index n = b.actor_obs.cols();
   const float inv_n = 1.0f / static_cast<float>(n);
   // -log N(a | mean, std) / n: dmean = (mean - a) / std^2 / n, dlog_std = (1 - z^2) / n.
   const nn::Policy::LossFn nll = [&](Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>& log_std,
@@ -107,7 +86,7 @@ Grads Gradients(const nn::Policy& policy, const nn::Critic& critic, const Batch&
   Grads g{VectorXf::Zero(policy.num_params()), VectorXf::Zero(critic.num_params())};
   nn::Policy::Workspace pws;
   nn::Critic::Workspace cws;
-  policy.ForwardBackward(b.obs, nll, g.actor, options, &pws);
+  policy.ForwardBackward(b.actor_obs, nll, g.actor, options, &pws);
   critic.ForwardBackward(b.critic_obs, mse, g.critic, options, &cws);
   return g;
 }
@@ -162,16 +141,16 @@ int Run(int argc, char** argv) {
     }
     policy = std::move(loaded).value();
   }
-  const Batch b = Collect(cfg, setup.library, *policy, static_cast<int>(envs), static_cast<int>(steps));
+  const actor::Trajectory b = Collect(cfg, setup.library, *policy, static_cast<int>(envs), static_cast<int>(steps));
   const nn::Critic critic(policy->config(), b.critic_obs.rows(), cfg.seed() + 1);
   std::printf("precision_bench: actor %lld, critic %lld parameters; batch %lld (%lld envs x %lld steps) of the G1 "
               "env, policy %s; products on %s\n",
-              (long long)policy->num_params(), (long long)critic.num_params(), (long long)b.obs.cols(),
+              (long long)policy->num_params(), (long long)critic.num_params(), (long long)b.actor_obs.cols(),
               (long long)envs, (long long)steps, checkpoint.empty() ? "fresh" : checkpoint.c_str(),
               nn::GemmDescription().c_str());
   nn::ParallelOptions options;
   options.chunk_size = chunk;
-  options.slots = static_cast<int>((b.obs.cols() + chunk - 1) / chunk);
+  options.slots = static_cast<int>((b.actor_obs.cols() + chunk - 1) / chunk);
   options.threads = 1;
   const Grads fp32 = Gradients(*policy, critic, b, options);
   options.precision = nn::GemmPrecision::kBf16;
@@ -195,7 +174,7 @@ int Run(int argc, char** argv) {
         Gradients(*policy, critic, b, options);
         best = std::min(best, Seconds(t0));
       }
-      rate[p] = static_cast<double>(b.obs.cols()) / best;
+      rate[p] = static_cast<double>(b.actor_obs.cols()) / best;
     }
     std::printf("forward+backward (actor + critic), %d thread(s): FP32 %.0f samples/s, BF16 %.0f samples/s: x%.2f\n",
                 threads, rate[0], rate[1], rate[1] / rate[0]);

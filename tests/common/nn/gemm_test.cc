@@ -32,6 +32,9 @@ class BackendScope {
   GemmBackend saved_;
 };
 
+// op(x) in double: x^T when `transpose`.
+MatrixXd Op(const MatrixXd& x, bool transpose) { return transpose ? MatrixXd(x.transpose()) : x; }
+
 double RelativeError(const MatrixXf& got, const MatrixXd& want) {
   return (got.cast<double>() - want).cwiseAbs().maxCoeff() / want.cwiseAbs().maxCoeff();
 }
@@ -47,8 +50,7 @@ TEST(GemmTest, BothBackendsMatchADoubleProductForEveryTransposeAndAccumulate) {
         for (int tb = 0; tb < 2; ++tb) {
           const MatrixXf a = ta ? MatrixXf::Random(k, m) : MatrixXf::Random(m, k);
           const MatrixXf b = tb ? MatrixXf::Random(n, k) : MatrixXf::Random(k, n);
-          const MatrixXd opa = ta ? MatrixXd(a.cast<double>().transpose()) : a.cast<double>();
-          const MatrixXd opb = tb ? MatrixXd(b.cast<double>().transpose()) : b.cast<double>();
+          const MatrixXd opa = Op(a.cast<double>(), ta), opb = Op(b.cast<double>(), tb);
           const MatrixXf c0 = MatrixXf::Random(m, n);
           const std::string where = GemmDescription() + " " + std::to_string(m) + "x" +
                                     std::to_string(n) + "x" + std::to_string(k) + " ta " +
@@ -229,9 +231,8 @@ TEST(Bf16Test, ProductsAreTheRoundedInputsSummedInFp32) {
         const MatrixXf b = tb ? MatrixXf::Random(n, k) : MatrixXf::Random(k, n);
         const MatrixXd ra = a.unaryExpr([](float x) { return Bf16Round(x); }).cast<double>();
         const MatrixXd rb = b.unaryExpr([](float x) { return Bf16Round(x); }).cast<double>();
-        const MatrixXd want = (ta ? MatrixXd(ra.transpose()) : ra) * (tb ? MatrixXd(rb.transpose()) : rb);
-        const MatrixXd fp32 = (ta ? MatrixXd(a.cast<double>().transpose()) : a.cast<double>()) *
-                              (tb ? MatrixXd(b.cast<double>().transpose()) : b.cast<double>());
+        const MatrixXd want = Op(ra, ta) * Op(rb, tb);
+        const MatrixXd fp32 = Op(a.cast<double>(), ta) * Op(b.cast<double>(), tb);
         const std::string where = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) +
                                   " ta " + std::to_string(ta) + " tb " + std::to_string(tb);
         const MatrixXf c0 = MatrixXf::Random(m, n);
