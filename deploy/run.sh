@@ -4,7 +4,7 @@
 # learner and 2 actor processes over Fast DDS shared memory; about 8 minutes on 2 cores),
 # then evaluates the result from frame 0 with the paper's metrics, without and with domain
 # randomisation. Extra arguments go to `rgmt train`.
-#   RGMT_DEMO_ITERATIONS  updates to run now (default 1500, about 8 minutes on 2 cores)
+#   RGMT_DEMO_ITERATIONS  updates to run now (default 1500, about 5 minutes on 2 cores)
 #   RGMT_RUN_DIR          run folder (default runs/demo; an existing run is resumed, so a
 #                         second call trains RGMT_DEMO_ITERATIONS more updates)
 set -euo pipefail
