@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The main job on embedded defaults: installs what is missing, builds, and runs a small local
 # Stage I training on the shipped motions (deploy/configs/small.textproto: a coordinator, a
-# learner and 2 actor processes over Fast DDS shared memory; about 8 minutes on 2 cores),
+# learner and 2 actor processes over Fast DDS shared memory; about 5 minutes on 2 cores),
 # then evaluates the result from frame 0 with the paper's metrics, without and with domain
 # randomisation. Extra arguments go to `rgmt train`.
 #   RGMT_DEMO_ITERATIONS  updates to run now (default 1500, about 5 minutes on 2 cores)
