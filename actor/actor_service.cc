@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "common/config/variant.h"
+#include "common/env/reward.h"
 #include "common/motion/library.h"
 #include "common/protocol/protocol.h"
 #include "common/util/log.h"
@@ -88,7 +89,11 @@ void PackTrajectory(const Trajectory& t, int actor_id, int env_offset, int64_t s
   protocol::PackArray(t.bin.data(), t.bin.size(), c->mutable_bin());
   protocol::PackArray(t.last_critic_obs.data(), t.last_critic_obs.size(), c->mutable_last_critic_obs());
   c->clear_term_sum();
-  for (double v : t.term_sum) c->add_term_sum(v);
+  c->clear_term_names();
+  for (const env::RewardTermSpec& term : env::RewardTerms()) {
+    c->add_term_sum(t.term_sum[term.term]);
+    c->add_term_names(term.name);
+  }
   c->set_term_count(t.term_count);
   c->clear_episodes();
   for (const env::EpisodeStats& e : t.episodes) {

@@ -488,7 +488,7 @@ Status LearnerService::Run() {
         succ += e.timed_out() ? 1 : 0;
         ended += 1;
       }
-      for (int k = 0; k < std::min<int>(env::kNumRewardTerms, c.term_sum_size()); ++k) terms[k] += c.term_sum(k);
+      env::AddTermsByName(c.term_names(), c.term_sum(), terms.data());
       term_count += c.term_count();
       offset += n;
     }

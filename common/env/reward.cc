@@ -35,11 +35,31 @@ void YawQuat(const double q[4], double out[4]) {
 
 }  // namespace
 
+const std::array<RewardTermSpec, kNumRewardTerms>& RewardTerms() {
+  using C = config::RewardConfig;
+  static const std::array<RewardTermSpec, kNumRewardTerms> kTable = {{
+      {kAnchorOrientation, "anchor_ori", &C::anchor_orientation_weight, &C::anchor_orientation_sigma},
+      {kBodyPosition, "body_pos", &C::body_position_weight, &C::body_position_sigma},
+      {kBodyOrientation, "body_ori", &C::body_orientation_weight, &C::body_orientation_sigma},
+      {kBodyLinearVelocity, "body_lin_vel", &C::body_linear_velocity_weight, &C::body_linear_velocity_sigma},
+      {kBodyAngularVelocity, "body_ang_vel", &C::body_angular_velocity_weight, &C::body_angular_velocity_sigma},
+      {kActionRate, "action_rate", &C::action_rate_weight, nullptr},
+      {kJointLimit, "joint_limit", &C::joint_limit_weight, nullptr},
+      {kUndesiredContacts, "undesired_contacts", &C::undesired_contacts_weight, nullptr},
+      {kFeetSlip, "feet_slip", &C::feet_slip_weight, nullptr},
+  }};
+  return kTable;
+}
+
 const char* RewardTermName(int term) {
-  static const char* kNames[kNumRewardTerms] = {
-      "anchor_ori", "body_pos", "body_ori", "body_lin_vel", "body_ang_vel",
-      "action_rate", "joint_limit", "undesired_contacts", "feet_slip"};
-  return term >= 0 && term < kNumRewardTerms ? kNames[term] : "?";
+  return term >= 0 && term < kNumRewardTerms ? RewardTerms()[static_cast<size_t>(term)].name : "?";
+}
+
+int RewardTermIndex(std::string_view name) {
+  for (const RewardTermSpec& t : RewardTerms()) {
+    if (name == t.name) return t.term;
+  }
+  return -1;
 }
 
 int AnchorIndex() {
@@ -77,8 +97,8 @@ void ComputeRewardTerms(const RewardInputs& in, const config::RewardConfig& cfg,
   RelativeReference(robot, ref, &rel);
   const int a = AnchorIndex();
   const double n = sim::kNumTracked;
-  auto track = [](double err_sq, double sigma) { return std::exp(-err_sq / (sigma * sigma)); };
 
+  // Mean squared errors of the tracking terms; each becomes exp(-err / sigma^2) below.
   const double anchor = QuatAngle(robot.quat[a].data(), ref.quat[a].data());
   double pos = 0, ori = 0, lin = 0, ang = 0;
   for (int b = 0; b < sim::kNumTracked; ++b) {
@@ -88,11 +108,11 @@ void ComputeRewardTerms(const RewardInputs& in, const config::RewardConfig& cfg,
     lin += Sq3(robot.lin_vel[b], ref.lin_vel[b]);
     ang += Sq3(robot.ang_vel[b], ref.ang_vel[b]);
   }
-  terms[kAnchorOrientation] = track(anchor * anchor, cfg.anchor_orientation_sigma());
-  terms[kBodyPosition] = track(pos / n, cfg.body_position_sigma());
-  terms[kBodyOrientation] = track(ori / n, cfg.body_orientation_sigma());
-  terms[kBodyLinearVelocity] = track(lin / n, cfg.body_linear_velocity_sigma());
-  terms[kBodyAngularVelocity] = track(ang / n, cfg.body_angular_velocity_sigma());
+  terms[kAnchorOrientation] = anchor * anchor;
+  terms[kBodyPosition] = pos / n;
+  terms[kBodyOrientation] = ori / n;
+  terms[kBodyLinearVelocity] = lin / n;
+  terms[kBodyAngularVelocity] = ang / n;
 
   double rate = 0, limit = 0;
   for (int j = 0; j < sim::kNumJoints; ++j) {
@@ -104,16 +124,16 @@ void ComputeRewardTerms(const RewardInputs& in, const config::RewardConfig& cfg,
   terms[kJointLimit] = limit;
   terms[kUndesiredContacts] = in.undesired_contacts;
   terms[kFeetSlip] = in.feet_slip;
+  for (const RewardTermSpec& t : RewardTerms()) {
+    if (t.sigma == nullptr) continue;
+    const double sigma = (cfg.*t.sigma)();
+    terms[t.term] = std::exp(-terms[t.term] / (sigma * sigma));
+  }
 }
 
 double WeightedReward(const double* t, const config::RewardConfig& c, double step_dt_s) {
-  const double sum = c.anchor_orientation_weight() * t[kAnchorOrientation] +
-                     c.body_position_weight() * t[kBodyPosition] +
-                     c.body_orientation_weight() * t[kBodyOrientation] +
-                     c.body_linear_velocity_weight() * t[kBodyLinearVelocity] +
-                     c.body_angular_velocity_weight() * t[kBodyAngularVelocity] +
-                     c.action_rate_weight() * t[kActionRate] + c.joint_limit_weight() * t[kJointLimit] +
-                     c.undesired_contacts_weight() * t[kUndesiredContacts] + c.feet_slip_weight() * t[kFeetSlip];
+  double sum = 0;
+  for (const RewardTermSpec& term : RewardTerms()) sum += (c.*term.weight)() * t[term.term];
   return c.scale_by_step_dt() ? sum * step_dt_s : sum;
 }
 

@@ -6,6 +6,7 @@
 #define RGMT_COMMON_ENV_REWARD_H_
 
 #include <array>
+#include <string_view>
 
 #include "common/sim/model.h"
 #include "proto/config.pb.h"
@@ -25,8 +26,35 @@ enum RewardTerm {
   kNumRewardTerms,
 };
 
-// Short names for logs ("anchor_ori", "body_pos", ...).
+// One row per term, in RewardTerm order: the one list that the logs' names, the weights and
+// kernel widths read from the config, the weighted sum and the names a TrajectoryChunk's
+// term sums travel under follow. A tracking term is exp(-err^2 / sigma^2) (sigma != null);
+// a penalty is its raw value (sigma == null).
+struct RewardTermSpec {
+  RewardTerm term;
+  const char* name;  // "reward/<name>" in the logs; the chunks' term_names
+  double (config::RewardConfig::*weight)() const;
+  double (config::RewardConfig::*sigma)() const;
+};
+const std::array<RewardTermSpec, kNumRewardTerms>& RewardTerms();
+
+// RewardTerms()[term].name, or "?" out of range.
 const char* RewardTermName(int term);
+// The term called `name`, or -1.
+int RewardTermIndex(std::string_view name);
+// Adds sums[i] to terms[RewardTermIndex(names[i])] (kNumRewardTerms values): term sums sent
+// by name, so a sender with other or reordered terms is never mislabelled. Returns how many
+// names this build has no term for (skipped).
+template <class Names, class Sums>
+int AddTermsByName(const Names& names, const Sums& sums, double* terms) {
+  int skipped = 0;
+  for (int i = 0; i < static_cast<int>(names.size()) && i < static_cast<int>(sums.size()); ++i) {
+    const int k = RewardTermIndex(names[i]);
+    if (k < 0) ++skipped;
+    else terms[k] += sums[i];
+  }
+  return skipped;
+}
 
 // Poses and velocities of the tracked bodies (sim::kTrackedBodies order), world frame.
 struct BodyState {
@@ -56,7 +84,7 @@ struct RewardInputs {
   double feet_slip = 0;                 // already summed over feet in contact (m/s)
 };
 
-// Computes every term into `terms` (kNumRewardTerms values).
+// Computes every term into `terms` (kNumRewardTerms values, RewardTerms() order).
 void ComputeRewardTerms(const RewardInputs& in, const config::RewardConfig& cfg, double* terms);
 
 // sum_i w_i terms_i (* step_dt_s when cfg.scale_by_step_dt()).

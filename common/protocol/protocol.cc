@@ -150,8 +150,12 @@ Status CheckChunk(const wire::TrajectoryChunk& c) {
     std::memcpy(&v, c.reward().data() + i, 4);
     if (!std::isfinite(v)) return InvalidArgumentError("reward[" + N(static_cast<int64_t>(i / 4)) + "] is not finite");
   }
-  if (c.term_sum_size() != 0 && c.term_sum_size() != 9) {
-    return InvalidArgumentError("term_sum has " + N(c.term_sum_size()) + " values, must be 9");
+  if (c.term_names_size() != c.term_sum_size()) {
+    return InvalidArgumentError("term_sum has " + N(c.term_sum_size()) + " values for " + N(c.term_names_size()) +
+                                " term_names");
+  }
+  for (int i = 0; i < c.term_names_size(); ++i) {
+    if (c.term_names(i).empty()) return InvalidArgumentError("term_names[" + N(i) + "] is empty");
   }
   return CheckEpisodes(c.episodes());
 }

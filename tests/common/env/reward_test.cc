@@ -4,6 +4,9 @@
 #include <mujoco/mujoco.h>
 
 #include <cmath>
+#include <set>
+#include <string>
+#include <vector>
 
 #include "common/config/config.h"
 #include "tests/common/env/env_testing.h"
@@ -55,6 +58,56 @@ TEST(RewardTest, ExactlyOnTheReferenceGivesOneAndZero) {
   for (int t = kActionRate; t < kNumRewardTerms; ++t) EXPECT_DOUBLE_EQ(terms[t], 0.0) << RewardTermName(t);
   // Weighted: (0.5 + 4 * 1.0) * 0.02.
   EXPECT_NEAR(WeightedReward(terms, Defaults(), 0.02), 4.5 * 0.02, 1e-12);
+}
+
+// The table is the one list of terms: in enum order, each name once, and the names map back.
+TEST(RewardTest, TheTableListsEveryTermOnceInEnumOrder) {
+  std::set<std::string> names;
+  for (int k = 0; k < kNumRewardTerms; ++k) {
+    const RewardTermSpec& t = RewardTerms()[static_cast<size_t>(k)];
+    EXPECT_EQ(t.term, k);
+    EXPECT_NE(t.weight, nullptr) << t.name;
+    EXPECT_TRUE(names.insert(t.name).second) << t.name;
+    EXPECT_EQ(RewardTermIndex(t.name), k);
+    EXPECT_STREQ(RewardTermName(k), t.name);
+  }
+  // The five tracking terms carry a kernel width, the four penalties none.
+  for (int k = 0; k < kNumRewardTerms; ++k) {
+    EXPECT_EQ(RewardTerms()[static_cast<size_t>(k)].sigma != nullptr, k <= kBodyAngularVelocity) << RewardTermName(k);
+  }
+  EXPECT_EQ(RewardTermIndex("no_such_term"), -1);
+  EXPECT_STREQ(RewardTermName(kNumRewardTerms), "?");
+}
+
+// Sums travel by name: reordered names land on their own terms, unknown ones are skipped.
+TEST(RewardTest, TermSumsAddByName) {
+  double terms[kNumRewardTerms] = {};
+  const std::vector<std::string> names = {"feet_slip", "not_a_term", "anchor_ori"};
+  const std::vector<double> sums = {3.0, 7.0, 5.0};
+  EXPECT_EQ(AddTermsByName(names, sums, terms), 1);
+  EXPECT_EQ(AddTermsByName(names, sums, terms), 1);
+  EXPECT_DOUBLE_EQ(terms[kFeetSlip], 6.0);
+  EXPECT_DOUBLE_EQ(terms[kAnchorOrientation], 10.0);
+  for (int k = kBodyPosition; k < kFeetSlip; ++k) EXPECT_EQ(terms[k], 0.0) << RewardTermName(k);
+}
+
+// The weighted sum reads each term's weight through the table: moving one weight moves the
+// reward by exactly that term's value.
+TEST(RewardTest, EachWeightScalesItsOwnTerm) {
+  double terms[kNumRewardTerms];
+  for (int k = 0; k < kNumRewardTerms; ++k) terms[k] = 0.25 * (k + 1);
+  const config::RewardConfig base = Defaults();
+  for (int k = 0; k < kNumRewardTerms; ++k) {
+    config::RewardConfig c = base;
+    c.set_scale_by_step_dt(false);
+    const double before = WeightedReward(terms, c, 0.02);
+    // RewardConfig's fields 1..9 are the weights, in term order.
+    const google::protobuf::FieldDescriptor* f = c.GetDescriptor()->FindFieldByNumber(k + 1);
+    ASSERT_NE(f, nullptr);
+    ASSERT_NE(f->name().find("_weight"), std::string::npos) << f->name();
+    c.GetReflection()->SetDouble(&c, f, c.GetReflection()->GetDouble(c, f) + 1.0);
+    EXPECT_NEAR(WeightedReward(terms, c, 0.02) - before, terms[k], 1e-12) << f->name();
+  }
 }
 
 TEST(RewardTest, PerturbedStateMatchesHandComputedValues) {

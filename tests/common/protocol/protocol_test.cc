@@ -79,6 +79,16 @@ TEST(ProtocolTest, ChunkSizesMustAgree) {
   c = GoodChunk();
   c.add_episodes()->set_role(2);
   EXPECT_EQ(CheckChunk(c).message(), "episodes[0].role (2) must be 0 or 1");
+  // Reward terms travel by name: one name per sum.
+  c = GoodChunk();
+  c.add_term_sum(1.0);
+  c.add_term_sum(2.0);
+  c.add_term_names("body_pos");
+  EXPECT_EQ(CheckChunk(c).message(), "term_sum has 2 values for 1 term_names");
+  c.add_term_names("");
+  EXPECT_EQ(CheckChunk(c).message(), "term_names[1] is empty");
+  (*c.mutable_term_names())[1] = "a_term_of_another_build";
+  EXPECT_TRUE(CheckChunk(c).ok());
 }
 
 TEST(ProtocolTest, WeightsAndTablesFitTheReceiver) {
