@@ -27,6 +27,12 @@
 namespace rgmt::deploy {
 namespace {
 
+// " (DDS domain N)" for a DDS transport, "" in process.
+std::string BusDomainNote(const config::RuntimeConfig& runtime, const std::string& run_id) {
+  const StatusOr<bus::DdsBusOptions> o = bus::DdsBusOptionsFromConfig(runtime, run_id);
+  return o.ok() ? " (DDS domain " + std::to_string(o->domain_id) + ")" : "";
+}
+
 using Clock = std::chrono::steady_clock;
 
 struct Child {
@@ -301,7 +307,7 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   RGMT_LOG(INFO) << "started coordinator, learner"
                  << (options.learner_ranks > 1 ? " (" + std::to_string(options.learner_ranks) + " MPI ranks)" : "")
                  << " and " << num_actors << " actor(s) on bus topics " << bus::FullTopicName(bus::BusRunId(cfg.runtime(), cfg.run_id()), "*")
-                 << "; logs in " << dir << "/logs";
+                 << BusDomainNote(cfg.runtime(), cfg.run_id()) << "; logs in " << dir << "/logs";
 
   std::unique_ptr<store::RunDb> db;
   int64_t shown_iteration = -1;

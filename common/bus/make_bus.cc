@@ -28,6 +28,12 @@ std::string BusRunId(const config::RuntimeConfig& runtime, const std::string& ru
   return runtime.run_nonce().empty() ? run_id : run_id + "." + runtime.run_nonce();
 }
 
+int RunDomainId(const std::string& bus_run_id) {
+  uint32_t h = 2166136261u;
+  for (unsigned char c : bus_run_id) h = (h ^ c) * 16777619u;
+  return 1 + static_cast<int>(h % 99u);
+}
+
 std::string NewRunNonce() {
   unsigned char bytes[6] = {};
   bool got = false;
@@ -53,7 +59,7 @@ StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& run
   RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   DdsBusOptions o;
   o.run_id = BusRunId(runtime, run_id);
-  o.domain_id = runtime.dds_domain_id();
+  o.domain_id = runtime.dds_domain_id() >= 0 ? runtime.dds_domain_id() : RunDomainId(o.run_id);
   switch (runtime.transport()) {
     case config::TRANSPORT_UNSET:
     case config::SHM:

@@ -16,11 +16,16 @@ namespace rgmt::bus {
 // is empty. Every bus of MakeBus / DdsBusOptionsFromConfig has it as its run_id().
 std::string BusRunId(const config::RuntimeConfig& runtime, const std::string& run_id);
 
+// The DDS domain of a run whose runtime.dds_domain_id is -1: 1 + (FNV-1a of `bus_run_id`)
+// mod 99. Every process of the run (and a tool given its run id and nonce) derives the same.
+int RunDomainId(const std::string& bus_run_id);
+
 // A fresh nonce for runtime.run_nonce: 12 hex digits from /dev/urandom (the clock and pid if
 // that cannot be read).
 std::string NewRunNonce();
 
-// The DdsBusOptions of `runtime` for BusRunId(runtime, run_id): dds_domain_id, transport (SHM or UDP; unset
+// The DdsBusOptions of `runtime` for BusRunId(runtime, run_id): dds_domain_id (or, at -1,
+// RunDomainId(BusRunId(...))), transport (SHM or UDP; unset
 // is SHM), discovery_server (UDP), shm_segment_mb, lease_duration_s. The environment can
 // narrow it for tests: RGMT_DDS_LOCALHOST_ONLY=1 pins UDP to 127.0.0.1.
 // kInvalidArgument for INPROCESS (no DDS) or options that do not validate.

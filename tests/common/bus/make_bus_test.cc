@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <set>
+#include <string>
 #include <thread>
 
 #include "common/bus/in_memory_bus.h"
@@ -12,6 +14,28 @@
 
 namespace rgmt::bus {
 namespace {
+
+// Unset (-1), the domain follows the bus run id: the same for every process of a run, in
+// 1..99 (never the tests' 100..199), and runs with other nonces spread over the range.
+TEST(MakeBusTest, AnUnsetDomainIsDerivedFromTheBusRunId) {
+  config::RuntimeConfig rt;
+  EXPECT_EQ(rt.dds_domain_id(), -1);
+  rt.set_run_nonce("a1b2c3");
+  StatusOr<DdsBusOptions> o = DdsBusOptionsFromConfig(rt, "small");
+  ASSERT_TRUE(o.ok()) << o.status().ToString();
+  EXPECT_EQ(o->domain_id, RunDomainId("small.a1b2c3"));
+  EXPECT_EQ(DdsBusOptionsFromConfig(rt, "small")->domain_id, o->domain_id);
+  std::set<int> seen;
+  for (int i = 0; i < 200; ++i) {
+    const int d = RunDomainId("small." + std::to_string(i));
+    EXPECT_GE(d, 1);
+    EXPECT_LE(d, 99);
+    seen.insert(d);
+  }
+  EXPECT_GT(seen.size(), 60u);  // 200 draws over 99 values: ~86 distinct
+  rt.set_dds_domain_id(0);
+  EXPECT_EQ(DdsBusOptionsFromConfig(rt, "small")->domain_id, 0);
+}
 
 TEST(MakeBusTest, OptionsFollowTheRuntimeConfig) {
   config::RuntimeConfig rt;
