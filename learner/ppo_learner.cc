@@ -27,10 +27,6 @@ void Gather(std::span<const float> src, const std::vector<int32_t>& idx, Eigen::
   for (size_t k = 0; k < idx.size(); ++k) (*dst)[static_cast<Eigen::Index>(k)] = src[idx[k]];
 }
 
-// Per-chunk statistics written by the concurrent loss callbacks, summed afterwards.
-struct ChunkStats {
-  double surrogate = 0, entropy = 0, kl = 0, clipped = 0, value = 0, l_con = 0;
-};
 
 // The running input statistics Checkpoint() writes; nothing changes on error.
 Status ReadMoments(const nn::WeightsFile& file, const std::string& source, nn::RunningMoments* actor,
@@ -160,58 +156,116 @@ Status PpoLearner::InitFromBase(const nn::WeightsFile& base, const std::string& 
   return OkStatus();
 }
 
+// Per-slot statistics written by the concurrent loss callbacks, summed afterwards.
+struct PpoLearner::ChunkStats {
+  double surrogate = 0, entropy = 0, kl = 0, clipped = 0, value = 0, l_con = 0;
+};
+
+// Wall time split into the UpdateStats.seconds_* buckets.
+class PpoLearner::UpdateTimer {
+ public:
+  UpdateTimer() : start_(Clock::now()), mark_(start_) {}
+  // Adds the time since the last lap to *into.
+  void Lap(double* into) {
+    const Clock::time_point now = Clock::now();
+    *into += std::chrono::duration<double>(now - mark_).count();
+    mark_ = now;
+  }
+  double Total() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  Clock::time_point start_, mark_;
+};
+
+// What steps 3 and 4 share: the role indices, the mini-batch plan (STAR's or the plain
+// partition), pi_ref's actions on the consolidation states, and the epochs' sums.
+struct PpoLearner::UpdatePlan {
+  std::vector<int32_t> acq, con;
+  int K = 1;
+  double lambda = 0;
+  std::unique_ptr<StarPlan> star;
+  std::unique_ptr<StarMiniBatchSampler> star_sampler;
+  bool use_lcon = false;
+  Eigen::MatrixXf ref_mean;            // pi_ref's actions, one column per consolidation index
+  std::vector<int32_t> con_column;     // storage index -> column of ref_mean, or -1
+  std::vector<MiniBatch> all_acq_batches;  // kept for the inspection file only
+  // Mini-batch buffers, resized per step.
+  Eigen::MatrixXf obs_b, crit_b, act_b, mean_b, std_b, con_obs_b, con_ref_b;
+  Eigen::VectorXf oldlp_b, adv_b, ret_b, val_b;
+  Eigen::VectorXf actor_grads, critic_grads;
+  // Sums over the mini-batch steps.
+  double sum_kl = 0, sum_surr = 0, sum_value = 0, sum_entropy = 0, sum_clipped = 0, sum_lcon = 0, sum_norm = 0;
+  double sum_lr = 0;
+  int64_t clip_den = 0;
+  int steps = 0;
+};
+
 UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
                                std::span<const double> acq_bin_probs) {
-  RolloutStorage& s = storage_;
-  const config::PpoConfig& ppo = options_.config.ppo();
-  const int N = s.size();
   UpdateStats st;
+  UpdateTimer timer;
+  ValuesAndGae(last_critic_obs, &st);                             // 1
+  UpdatePlan plan;
+  plan.lambda = PaceWeight(&st);                                  // 2
+  PlanMiniBatches(acq_bin_probs, &plan, &st);                     // 3
+  ConsolidationTargets(&plan);
+  timer.Lap(&st.seconds_prepare);
   std::mt19937_64 rng(SplitMix64(options_.config.seed() * 0x5851f42d4c957f2dULL + static_cast<uint64_t>(version_)));
-
-  using TimerClock = std::chrono::steady_clock;
-  const TimerClock::time_point t_start = TimerClock::now();
-  TimerClock::time_point t_mark = t_start;
-  // Adds the time since the last mark to *into.
-  auto lap = [&](double* into) {
-    const TimerClock::time_point now = TimerClock::now();
-    *into += std::chrono::duration<double>(now - t_mark).count();
-    t_mark = now;
-  };
-  // 1. Values and GAE.
-  {
-    Eigen::MatrixXf v(1, N), last(1, s.num_envs());
-    critic_->ForwardParallel(s.critic_obs(), v, parallel_, &critic_ws_);
-    critic_->ForwardParallel(last_critic_obs, last, parallel_, &critic_ws_);
-    std::span<float> values = s.mutable_values();
-    for (int i = 0; i < N; ++i) values[i] = v(0, i);
-    s.SetLastValues(last.row(0).transpose());
+  for (int epoch = 0; epoch < options_.config.ppo().num_epochs(); ++epoch) {  // 4
+    RunEpoch(epoch, &rng, &plan, &timer, &st);
   }
-  RGMT_CHECK(s.complete()) << "Update on a rollout with unwritten steps or envs";
-  const GaeStats gae = ComputeGae(GaeInputsFrom(s), GaeOptions::FromConfig(ppo), s.advantages(), s.returns());
-  st.failures = gae.failures;
-  st.timeouts = gae.timeouts;
-  st.diverged = gae.diverged;
+  ++version_;
+  st.update = version_;
+  Summarize(plan, &st);
+  timer.Lap(&st.seconds_prepare);  // the statistics after the steps
+  UpdateInputNormalization();
+  timer.Lap(&st.seconds_normalization);
+  if (options_.inspect_update == version_ && !options_.inspect_path.empty()) WriteInspection(plan, st);
+  st.seconds_total = timer.Total();
+  return st;
+}
 
-  // 2. PACE counts and lambda_con.
+void PpoLearner::ValuesAndGae(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs, UpdateStats* st) {
+  RolloutStorage& s = storage_;
+  const int N = s.size();
+  Eigen::MatrixXf v(1, N), last(1, s.num_envs());
+  critic_->ForwardParallel(s.critic_obs(), v, parallel_, &critic_ws_);
+  critic_->ForwardParallel(last_critic_obs, last, parallel_, &critic_ws_);
+  std::span<float> values = s.mutable_values();
+  for (int i = 0; i < N; ++i) values[i] = v(0, i);
+  s.SetLastValues(last.row(0).transpose());
+  RGMT_CHECK(s.complete()) << "Update on a rollout with unwritten steps or envs";
+  const GaeStats gae = ComputeGae(GaeInputsFrom(s), GaeOptions::FromConfig(options_.config.ppo()), s.advantages(),
+                                  s.returns());
+  st->failures = gae.failures;
+  st->timeouts = gae.timeouts;
+  st->diverged = gae.diverged;
+}
+
+double PpoLearner::PaceWeight(UpdateStats* st) {
+  const RolloutStorage& s = storage_;
   const std::vector<uint8_t> valid = ValidTransitions(s);
   const RoleCounts all = CountRoleSamples(s.roles());
   const RoleCounts counts = CountRoleSamples(s.roles(), valid);
-  st.acquisition_samples = all.acquisition;
-  st.consolidation_samples = all.consolidation;
-  st.valid_acquisition = counts.acquisition;
-  st.valid_consolidation = counts.consolidation;
+  st->acquisition_samples = all.acquisition;
+  st->consolidation_samples = all.consolidation;
+  st->valid_acquisition = counts.acquisition;
+  st->valid_consolidation = counts.consolidation;
   const double lambda = settings_.has_consolidation_envs ? weight_.Update(counts) : 0.0;
-  st.lambda_con = lambda;
-  st.rho = weight_.rho();
-  st.rho_bar = weight_.rho_bar();
+  st->lambda_con = lambda;
+  st->rho = weight_.rho();
+  st->rho_bar = weight_.rho_bar();
+  return lambda;
+}
 
-  // 3. Advantage normalisation and mini-batches.
-  const std::vector<int32_t> acq = s.RoleIndices(Role::kAcquisition);
-  const std::vector<int32_t> con = s.RoleIndices(Role::kConsolidation);
-  const int K = ppo.num_mini_batches();
-  std::unique_ptr<StarPlan> plan;
-  std::unique_ptr<StarMiniBatchSampler> star_sampler;
-  if (settings_.use_star && !acq.empty()) {
+void PpoLearner::PlanMiniBatches(std::span<const double> acq_bin_probs, UpdatePlan* plan, UpdateStats* st) {
+  RolloutStorage& s = storage_;
+  const int N = s.size();
+  plan->acq = s.RoleIndices(Role::kAcquisition);
+  plan->con = s.RoleIndices(Role::kConsolidation);
+  plan->K = options_.config.ppo().num_mini_batches();
+  if (settings_.use_star && !plan->acq.empty()) {
     // w = B p_b over the acquisition table; consolidation transitions (not in D, their bins
     // index the consolidation layout) are mapped to bin 0 and never read.
     std::vector<int32_t> acq_bins(s.bins().begin(), s.bins().end());
@@ -220,180 +274,187 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
     }
     std::vector<float> w(static_cast<size_t>(N), 1.0f);
     DifficultyWeights(acq_bins, acq_bin_probs, options_.num_acquisition_bins, w);
-    plan = std::make_unique<StarPlan>(
+    plan->star = std::make_unique<StarPlan>(
         PlanStar(StarInputsFrom(s, w), StarOptions::FromConfig(options_.config.star()), s.normalized_advantages()));
-    star_sampler = std::make_unique<StarMiniBatchSampler>(*plan, K);
-    st.star_pool = static_cast<int64_t>(plan->pool.size());
+    plan->star_sampler = std::make_unique<StarMiniBatchSampler>(*plan->star, plan->K);
+    st->star_pool = static_cast<int64_t>(plan->star->pool.size());
   } else {
     NormalizeAdvantages(s.advantages(), s.roles(), static_cast<uint8_t>(Role::kAcquisition),
                         options_.config.star().advantage_eps(), s.normalized_advantages());
   }
+}
 
-  // pi_ref's actions on the consolidation states, once per update.
-  Eigen::MatrixXf ref_mean;
-  std::vector<int32_t> con_column(static_cast<size_t>(N), -1);
-  const bool use_lcon = lambda > 0 && !con.empty() && reference_ != nullptr;
-  if (use_lcon) {
-    Eigen::MatrixXf con_obs;
-    Gather(s.actor_obs(), con, &con_obs);
-    ref_mean.resize(policy_->action_dim(), static_cast<Eigen::Index>(con.size()));
-    reference_->ForwardParallel(con_obs, ref_mean, parallel_, &reference_ws_);
-    for (size_t k = 0; k < con.size(); ++k) con_column[con[k]] = static_cast<int32_t>(k);
+void PpoLearner::ConsolidationTargets(UpdatePlan* plan) {
+  const RolloutStorage& s = storage_;
+  plan->con_column.assign(static_cast<size_t>(s.size()), -1);
+  plan->use_lcon = plan->lambda > 0 && !plan->con.empty() && reference_ != nullptr;
+  if (!plan->use_lcon) return;
+  Eigen::MatrixXf con_obs;
+  Gather(s.actor_obs(), plan->con, &con_obs);
+  plan->ref_mean.resize(policy_->action_dim(), static_cast<Eigen::Index>(plan->con.size()));
+  reference_->ForwardParallel(con_obs, plan->ref_mean, parallel_, &reference_ws_);
+  for (size_t k = 0; k < plan->con.size(); ++k) plan->con_column[plan->con[k]] = static_cast<int32_t>(k);
+}
+
+void PpoLearner::RunEpoch(int epoch, std::mt19937_64* rng, UpdatePlan* plan, UpdateTimer* timer, UpdateStats* st) {
+  std::vector<MiniBatch> acq_batches, con_batches;
+  if (plan->star_sampler) plan->star_sampler->NextEpoch(epoch, *rng, &acq_batches);
+  else PartitionMiniBatches(plan->acq, plan->K, epoch, *rng, &acq_batches);
+  PartitionMiniBatches(plan->con, plan->K, epoch, *rng, &con_batches);
+  if (options_.inspect_update == version_ + 1) {
+    plan->all_acq_batches.insert(plan->all_acq_batches.end(), acq_batches.begin(), acq_batches.end());
   }
+  for (int k = 0; k < plan->K; ++k) {
+    const std::vector<int32_t>& ia = acq_batches[k].indices;
+    const std::vector<int32_t>& ic = con_batches[k].indices;
+    if (ia.empty() && (ic.empty() || !plan->use_lcon)) continue;
+    plan->actor_grads.setZero(policy_->num_params());
+    plan->critic_grads.setZero(critic_->num_params());
+    const double kl = ia.empty() ? 0.0 : AcquisitionGradients(ia, plan, timer, st);
+    if (plan->use_lcon && !ic.empty()) ConsolidationGradients(ic, plan, timer, st);
+    OptimizerStep(!ia.empty(), kl, plan);
+    timer->Lap(&st->seconds_optimizer);
+  }
+}
 
-  lap(&st.seconds_prepare);
-  // 4. Epochs of mini-batch steps.
-  Eigen::VectorXf actor_grads(policy_->num_params()), critic_grads(critic_->num_params());
-  Eigen::MatrixXf obs_b, crit_b, act_b, mean_b, std_b, con_obs_b, con_ref_b;
-  Eigen::VectorXf oldlp_b, adv_b, ret_b, val_b;
+double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePlan* p, UpdateTimer* timer,
+                                        UpdateStats* st) {
+  const RolloutStorage& s = storage_;
+  const config::PpoConfig& ppo = options_.config.ppo();
+  const double M = static_cast<double>(ia.size());
+  const nn::ParallelOptions par = nn::ForBatch(parallel_, static_cast<Eigen::Index>(ia.size()));
+  std::vector<ChunkStats> cs(static_cast<size_t>(par.slots));
+  auto stats_of = [&](Eigen::Index begin) -> ChunkStats& {
+    return cs[static_cast<size_t>(nn::SlotOf(begin, static_cast<Eigen::Index>(ia.size()), par.slots))];
+  };
+  Gather(s.actor_obs(), ia, &p->obs_b);
+  Gather(s.critic_obs(), ia, &p->crit_b);
+  Gather(s.actions(), ia, &p->act_b);
+  Gather(s.action_mean(), ia, &p->mean_b);
+  Gather(s.action_std(), ia, &p->std_b);
+  Gather(s.log_prob(), ia, &p->oldlp_b);
+  Gather(s.normalized_advantages(), ia, &p->adv_b);
+  Gather(s.returns(), ia, &p->ret_b);
+  Gather(s.values(), ia, &p->val_b);
+  timer->Lap(&st->seconds_gather);
   const double clip = ppo.clip_param();
   const double value_clip = ppo.clipped_value_loss() ? ppo.value_clip() : 0.0;
-  double sum_kl = 0, sum_surr = 0, sum_value = 0, sum_entropy = 0, sum_clipped = 0, sum_lcon = 0, sum_norm = 0;
-  double sum_lr = 0;
-  int64_t clip_den = 0;
-  int steps = 0;
-  std::vector<MiniBatch> acq_batches, con_batches, all_acq_batches;
-  // As many gradient slots as the batch has chunks, at most learner_max_slots: the bits
-  // depend on the batch size and config only, and small batches drain no idle slots.
-  auto SlotsFor = [&](Eigen::Index n) { return nn::ForBatch(parallel_, n); };
-  // Per-slot statistics, summed in slot order (over the ranks: each slot lives on one).
-  auto sum_over_ranks = [&](std::vector<ChunkStats>* cs) {
-    if (parallel_.group == nullptr) return;
-    std::vector<double> flat;
-    for (const ChunkStats& c : *cs) flat.insert(flat.end(), {c.surrogate, c.entropy, c.kl, c.clipped, c.value, c.l_con});
-    nn::SumDisjoint(&flat, parallel_);
-    for (size_t i = 0; i < cs->size(); ++i) {
-      const double* f = &flat[6 * i];
-      (*cs)[i] = {f[0], f[1], f[2], f[3], f[4], f[5]};
+  const Eigen::VectorXf old_log_std = p->std_b.col(0).array().log().matrix();
+  auto ppo_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>& log_std,
+                      nn::MatOut<float> dmean, nn::VecOut<float> dlog_std) -> double {
+    const Eigen::Index n = mean.cols();
+    const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(1.0 / M));
+    const double surr = nn::PpoSurrogateLoss<float>(mean, log_std, p->act_b.middleCols(begin, n),
+                                                    p->oldlp_b.segment(begin, n), p->adv_b.segment(begin, n), w, clip,
+                                                    dmean, dlog_std);
+    const double ent = nn::EntropyLoss<float>(log_std, -ppo.entropy_coef() * n / M, dlog_std);
+    Eigen::VectorXf logp(n), klv(n);
+    nn::GaussianLogProb<float>(mean, log_std, p->act_b.middleCols(begin, n), logp);
+    nn::GaussianKl<float>(p->mean_b.middleCols(begin, n), old_log_std, mean, log_std, klv);
+    ChunkStats& c = stats_of(begin);
+    c.surrogate += surr;
+    c.entropy += nn::GaussianEntropy<float>(log_std) * n / M;
+    c.kl += klv.cast<double>().sum() / M;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      c.clipped += std::fabs(std::exp(static_cast<double>(logp[i]) - p->oldlp_b[begin + i]) - 1.0) > clip;
     }
+    return surr + ent;
   };
-  for (int epoch = 0; epoch < ppo.num_epochs(); ++epoch) {
-    acq_batches.clear();
-    con_batches.clear();
-    if (star_sampler) star_sampler->NextEpoch(epoch, rng, &acq_batches);
-    else PartitionMiniBatches(acq, K, epoch, rng, &acq_batches);
-    PartitionMiniBatches(con, K, epoch, rng, &con_batches);
-    if (options_.inspect_update == version_ + 1) all_acq_batches.insert(all_acq_batches.end(), acq_batches.begin(), acq_batches.end());
-    for (int k = 0; k < K; ++k) {
-      const std::vector<int32_t>& ia = acq_batches[k].indices;
-      const std::vector<int32_t>& ic = con_batches[k].indices;
-      if (ia.empty() && (ic.empty() || !use_lcon)) continue;
-      actor_grads.setZero();
-      critic_grads.setZero();
-      const double M = static_cast<double>(ia.size());
-      const nn::ParallelOptions acq_par = SlotsFor(static_cast<Eigen::Index>(ia.size()));
-      std::vector<ChunkStats> cs(static_cast<size_t>(acq_par.slots));
-      auto stats_of = [&](Eigen::Index begin) -> ChunkStats& {
-        return cs[static_cast<size_t>(nn::SlotOf(begin, static_cast<Eigen::Index>(ia.size()), acq_par.slots))];
-      };
-      double kl = 0;
-      if (!ia.empty()) {
-        Gather(s.actor_obs(), ia, &obs_b);
-        Gather(s.critic_obs(), ia, &crit_b);
-        Gather(s.actions(), ia, &act_b);
-        Gather(s.action_mean(), ia, &mean_b);
-        Gather(s.action_std(), ia, &std_b);
-        Gather(s.log_prob(), ia, &oldlp_b);
-        Gather(s.normalized_advantages(), ia, &adv_b);
-        Gather(s.returns(), ia, &ret_b);
-        Gather(s.values(), ia, &val_b);
-        lap(&st.seconds_gather);
-        const Eigen::VectorXf old_log_std = std_b.col(0).array().log().matrix();
-        auto ppo_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>& log_std,
-                            nn::MatOut<float> dmean, nn::VecOut<float> dlog_std) -> double {
-          const Eigen::Index n = mean.cols();
-          const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(1.0 / M));
-          const double surr = nn::PpoSurrogateLoss<float>(mean, log_std, act_b.middleCols(begin, n),
-                                                          oldlp_b.segment(begin, n), adv_b.segment(begin, n), w, clip,
-                                                          dmean, dlog_std);
-          const double ent = nn::EntropyLoss<float>(log_std, -ppo.entropy_coef() * n / M, dlog_std);
-          Eigen::VectorXf logp(n), klv(n);
-          nn::GaussianLogProb<float>(mean, log_std, act_b.middleCols(begin, n), logp);
-          nn::GaussianKl<float>(mean_b.middleCols(begin, n), old_log_std, mean, log_std, klv);
-          ChunkStats& c = stats_of(begin);
-          c.surrogate += surr;
-          c.entropy += nn::GaussianEntropy<float>(log_std) * n / M;
-          c.kl += klv.cast<double>().sum() / M;
-          for (Eigen::Index i = 0; i < n; ++i) {
-            c.clipped += std::fabs(std::exp(static_cast<double>(logp[i]) - oldlp_b[begin + i]) - 1.0) > clip;
-          }
-          return surr + ent;
-        };
-        policy_->ForwardBackward(obs_b, ppo_loss, actor_grads, acq_par, &policy_ws_);
-        auto value_loss = [&](Eigen::Index begin, const nn::VecIn<float>& value, nn::VecOut<float> dvalue) -> double {
-          const Eigen::Index n = value.size();
-          const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(ppo.value_loss_coef() / M));
-          const double l = nn::ValueLoss<float>(value, val_b.segment(begin, n), ret_b.segment(begin, n), w,
-                                                value_clip, dvalue);
-          stats_of(begin).value += ppo.value_loss_coef() > 0 ? l / ppo.value_loss_coef() : 0;
-          return l;
-        };
-        critic_->ForwardBackward(crit_b, value_loss, critic_grads, acq_par, &critic_ws_);
-        sum_over_ranks(&cs);
-        lap(&st.seconds_forward_backward);
-        for (const ChunkStats& c : cs) {
-          sum_surr += c.surrogate;
-          sum_value += c.value;
-          sum_entropy += c.entropy;
-          kl += c.kl;
-          sum_clipped += c.clipped;
-        }
-        clip_den += static_cast<int64_t>(ia.size());
-      }
-      if (use_lcon && !ic.empty()) {
-        Gather(s.actor_obs(), ic, &con_obs_b);
-        lap(&st.seconds_gather);
-        con_ref_b.resize(policy_->action_dim(), static_cast<Eigen::Index>(ic.size()));
-        for (size_t j = 0; j < ic.size(); ++j) con_ref_b.col(static_cast<Eigen::Index>(j)) = ref_mean.col(con_column[ic[j]]);
-        const double Mc = static_cast<double>(ic.size());
-        const Eigen::Index n_con = con_obs_b.cols();
-        const nn::ParallelOptions con_par = SlotsFor(con_obs_b.cols());
-        std::vector<double> lcon(static_cast<size_t>(con_par.slots), 0.0);
-        auto con_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>&,
-                            nn::MatOut<float> dmean, nn::VecOut<float>) -> double {
-          const Eigen::Index n = mean.cols();
-          const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(lambda / Mc));
-          const double l = nn::ConsolidationLoss<float>(mean, con_ref_b.middleCols(begin, n), w, dmean);
-          lcon[static_cast<size_t>(nn::SlotOf(begin, n_con, con_par.slots))] += l / lambda;
-          return l;
-        };
-        policy_->ForwardBackward(con_obs_b, con_loss, actor_grads, con_par, &consolidation_ws_);
-        nn::SumDisjoint(&lcon, parallel_);
-        lap(&st.seconds_forward_backward);
-        for (double v : lcon) sum_lcon += v;
-      }
-      std::vector<nn::VecOut<float>> grads{actor_grads, critic_grads};
-      sum_norm += nn::ClipGradNorm(grads, ppo.max_grad_norm(), options_.config.runtime().threads());
-      if (!ia.empty() && ppo.schedule() == config::ADAPTIVE_KL) {
-        const double lr = schedule_.Update(kl);
-        actor_adam_->set_learning_rate(lr);
-        critic_adam_->set_learning_rate(lr);
-      }
-      sum_kl += kl;
-      sum_lr += actor_adam_->learning_rate();
-      actor_adam_->Step(policy_->params(), actor_grads);
-      critic_adam_->Step(critic_->params(), critic_grads);
-      lap(&st.seconds_optimizer);
-      ++steps;
-    }
+  policy_->ForwardBackward(p->obs_b, ppo_loss, p->actor_grads, par, &policy_ws_);
+  auto value_loss = [&](Eigen::Index begin, const nn::VecIn<float>& value, nn::VecOut<float> dvalue) -> double {
+    const Eigen::Index n = value.size();
+    const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(ppo.value_loss_coef() / M));
+    const double l = nn::ValueLoss<float>(value, p->val_b.segment(begin, n), p->ret_b.segment(begin, n), w,
+                                          value_clip, dvalue);
+    stats_of(begin).value += ppo.value_loss_coef() > 0 ? l / ppo.value_loss_coef() : 0;
+    return l;
+  };
+  critic_->ForwardBackward(p->crit_b, value_loss, p->critic_grads, par, &critic_ws_);
+  SumOverRanks(&cs);
+  timer->Lap(&st->seconds_forward_backward);
+  double kl = 0;
+  for (const ChunkStats& c : cs) {
+    p->sum_surr += c.surrogate;
+    p->sum_value += c.value;
+    p->sum_entropy += c.entropy;
+    kl += c.kl;
+    p->sum_clipped += c.clipped;
   }
-  ++version_;
-  st.update = version_;
-  const double n_steps = std::max(1, steps);
-  st.policy_loss = sum_surr / n_steps;
-  st.value_loss = sum_value / n_steps;
-  st.entropy = sum_entropy / n_steps;
-  st.kl = sum_kl / n_steps;
-  st.l_con = sum_lcon / n_steps;
-  st.grad_norm = sum_norm / n_steps;
-  st.clip_fraction = clip_den ? sum_clipped / static_cast<double>(clip_den) : 0.0;
-  st.learning_rate = actor_adam_->learning_rate();
-  st.mean_learning_rate = steps > 0 ? sum_lr / steps : st.learning_rate;
-  st.action_std = policy_->log_std().array().exp().mean();
+  p->clip_den += static_cast<int64_t>(ia.size());
+  return kl;
+}
+
+void PpoLearner::ConsolidationGradients(const std::vector<int32_t>& ic, UpdatePlan* p, UpdateTimer* timer,
+                                        UpdateStats* st) {
+  Gather(storage_.actor_obs(), ic, &p->con_obs_b);
+  timer->Lap(&st->seconds_gather);
+  p->con_ref_b.resize(policy_->action_dim(), static_cast<Eigen::Index>(ic.size()));
+  for (size_t j = 0; j < ic.size(); ++j) {
+    p->con_ref_b.col(static_cast<Eigen::Index>(j)) = p->ref_mean.col(p->con_column[ic[j]]);
+  }
+  const double lambda = p->lambda;
+  const double Mc = static_cast<double>(ic.size());
+  const Eigen::Index n_con = p->con_obs_b.cols();
+  const nn::ParallelOptions par = nn::ForBatch(parallel_, n_con);
+  std::vector<double> lcon(static_cast<size_t>(par.slots), 0.0);
+  auto con_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>&,
+                      nn::MatOut<float> dmean, nn::VecOut<float>) -> double {
+    const Eigen::Index n = mean.cols();
+    const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(lambda / Mc));
+    const double l = nn::ConsolidationLoss<float>(mean, p->con_ref_b.middleCols(begin, n), w, dmean);
+    lcon[static_cast<size_t>(nn::SlotOf(begin, n_con, par.slots))] += l / lambda;
+    return l;
+  };
+  policy_->ForwardBackward(p->con_obs_b, con_loss, p->actor_grads, par, &consolidation_ws_);
+  nn::SumDisjoint(&lcon, parallel_);
+  timer->Lap(&st->seconds_forward_backward);
+  for (double v : lcon) p->sum_lcon += v;
+}
+
+void PpoLearner::OptimizerStep(bool has_acquisition, double kl, UpdatePlan* p) {
+  const config::PpoConfig& ppo = options_.config.ppo();
+  std::vector<nn::VecOut<float>> grads{p->actor_grads, p->critic_grads};
+  p->sum_norm += nn::ClipGradNorm(grads, ppo.max_grad_norm(), options_.config.runtime().threads());
+  if (has_acquisition && ppo.schedule() == config::ADAPTIVE_KL) {
+    const double lr = schedule_.Update(kl);
+    actor_adam_->set_learning_rate(lr);
+    critic_adam_->set_learning_rate(lr);
+  }
+  p->sum_kl += kl;
+  p->sum_lr += actor_adam_->learning_rate();
+  actor_adam_->Step(policy_->params(), p->actor_grads);
+  critic_adam_->Step(critic_->params(), p->critic_grads);
+  ++p->steps;
+}
+
+void PpoLearner::SumOverRanks(std::vector<ChunkStats>* cs) const {
+  if (parallel_.group == nullptr) return;
+  std::vector<double> flat;
+  for (const ChunkStats& c : *cs) flat.insert(flat.end(), {c.surrogate, c.entropy, c.kl, c.clipped, c.value, c.l_con});
+  nn::SumDisjoint(&flat, parallel_);
+  for (size_t i = 0; i < cs->size(); ++i) {
+    const double* f = &flat[6 * i];
+    (*cs)[i] = {f[0], f[1], f[2], f[3], f[4], f[5]};
+  }
+}
+
+void PpoLearner::Summarize(const UpdatePlan& p, UpdateStats* st) const {
+  const RolloutStorage& s = storage_;
+  const double n_steps = std::max(1, p.steps);
+  st->policy_loss = p.sum_surr / n_steps;
+  st->value_loss = p.sum_value / n_steps;
+  st->entropy = p.sum_entropy / n_steps;
+  st->kl = p.sum_kl / n_steps;
+  st->l_con = p.sum_lcon / n_steps;
+  st->grad_norm = p.sum_norm / n_steps;
+  st->clip_fraction = p.clip_den ? p.sum_clipped / static_cast<double>(p.clip_den) : 0.0;
+  st->learning_rate = actor_adam_->learning_rate();
+  st->mean_learning_rate = p.steps > 0 ? p.sum_lr / p.steps : st->learning_rate;
+  st->action_std = policy_->log_std().array().exp().mean();
 
   // Explained variance and means over the acquisition transitions.
   double sr = 0, sr2 = 0, sd = 0, sd2 = 0, sv = 0, sa = 0;
-  for (int32_t i : acq) {
+  for (int32_t i : p.acq) {
     const double r = s.returns()[i], v = s.values()[i];
     sr += r;
     sr2 += r * r;
@@ -402,32 +463,25 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
     sv += v;
     sa += s.advantages()[i];
   }
-  if (!acq.empty()) {
-    const double n = static_cast<double>(acq.size());
-    const double var_r = sr2 / n - (sr / n) * (sr / n);
-    const double var_d = sd2 / n - (sd / n) * (sd / n);
-    st.explained_variance = var_r > 1e-12 ? 1.0 - var_d / var_r : 0.0;
-    st.mean_return = sr / n;
-    st.mean_value = sv / n;
-    st.mean_advantage = sa / n;
-  }
+  if (p.acq.empty()) return;
+  const double n = static_cast<double>(p.acq.size());
+  const double var_r = sr2 / n - (sr / n) * (sr / n);
+  const double var_d = sd2 / n - (sd / n) * (sd / n);
+  st->explained_variance = var_r > 1e-12 ? 1.0 - var_d / var_r : 0.0;
+  st->mean_return = sr / n;
+  st->mean_value = sv / n;
+  st->mean_advantage = sa / n;
+}
 
-  lap(&st.seconds_prepare);  // the statistics after the steps
-  UpdateInputNormalization();
-  lap(&st.seconds_normalization);
-
-  if (options_.inspect_update == version_ && !options_.inspect_path.empty()) {
-    std::string json = "{\"update\": " + std::to_string(version_) + ", \"rho\": " + std::to_string(st.rho) +
-                       ", \"rho_bar\": " + std::to_string(st.rho_bar) + ", \"lambda_con\": " +
-                       std::to_string(st.lambda_con) + ", \"losses\": {\"policy\": " + std::to_string(st.policy_loss) +
-                       ", \"value\": " + std::to_string(st.value_loss) + ", \"entropy\": " +
-                       std::to_string(st.entropy) + ", \"l_con\": " + std::to_string(st.l_con) + ", \"kl\": " +
-                       std::to_string(st.kl) + "}, \"star\": " +
-                       (plan ? StarPlanToJson(*plan, all_acq_batches) : std::string("null")) + "}\n";
-    (void)WriteFileAtomic(options_.inspect_path, json);
-  }
-  st.seconds_total = std::chrono::duration<double>(TimerClock::now() - t_start).count();
-  return st;
+void PpoLearner::WriteInspection(const UpdatePlan& p, const UpdateStats& st) const {
+  const std::string json =
+      "{\"update\": " + std::to_string(version_) + ", \"rho\": " + std::to_string(st.rho) +
+      ", \"rho_bar\": " + std::to_string(st.rho_bar) + ", \"lambda_con\": " + std::to_string(st.lambda_con) +
+      ", \"losses\": {\"policy\": " + std::to_string(st.policy_loss) + ", \"value\": " +
+      std::to_string(st.value_loss) + ", \"entropy\": " + std::to_string(st.entropy) + ", \"l_con\": " +
+      std::to_string(st.l_con) + ", \"kl\": " + std::to_string(st.kl) + "}, \"star\": " +
+      (p.star ? StarPlanToJson(*p.star, p.all_acq_batches) : std::string("null")) + "}\n";
+  (void)WriteFileAtomic(options_.inspect_path, json);
 }
 
 nn::WeightsFile PpoLearner::Checkpoint() const {

@@ -22,8 +22,10 @@
 #include <Eigen/Core>
 
 #include <memory>
+#include <random>
 #include <span>
 #include <string>
+#include <vector>
 
 #include "common/nn/adam.h"
 #include "common/nn/critic.h"
@@ -124,9 +126,35 @@ class PpoLearner {
   void UpdateInputNormalization();
 
  private:
+  struct ChunkStats;
+  class UpdateTimer;
+  struct UpdatePlan;
+
   // Stage II: running statistics that go on from the base's normalisation, as if it came
   // from `count` samples.
   void MomentsFromNetworks(double count);
+
+  // Update's steps, in the order of the file comment.
+  // 1. Values of the storage and of `last_critic_obs`, then GAE.
+  void ValuesAndGae(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs, UpdateStats* st);
+  // 2. PACE's counts over valid transitions; returns lambda_con (0 without consolidation envs).
+  double PaceWeight(UpdateStats* st);
+  // 3. Role indices and STAR's plan (or the plain advantage normalisation); pi_ref's actions on
+  //    the consolidation states when L_con applies.
+  void PlanMiniBatches(std::span<const double> acq_bin_probs, UpdatePlan* plan, UpdateStats* st);
+  void ConsolidationTargets(UpdatePlan* plan);
+  // 4. One epoch of mini-batch steps: the acquisition loss's gradients (returns the batch's KL
+  //    to the acting policy), L_con's, then clipping, the adaptive rate and Adam.
+  void RunEpoch(int epoch, std::mt19937_64* rng, UpdatePlan* plan, UpdateTimer* timer, UpdateStats* st);
+  double AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePlan* plan, UpdateTimer* timer, UpdateStats* st);
+  void ConsolidationGradients(const std::vector<int32_t>& ic, UpdatePlan* plan, UpdateTimer* timer,
+                              UpdateStats* st);
+  void OptimizerStep(bool has_acquisition, double kl, UpdatePlan* plan);
+  // The per-slot sums of every rank (no-op on one process).
+  void SumOverRanks(std::vector<ChunkStats>* cs) const;
+  // 5. Means over the steps, explained variance; the inspection file.
+  void Summarize(const UpdatePlan& plan, UpdateStats* st) const;
+  void WriteInspection(const UpdatePlan& plan, const UpdateStats& st) const;
 
   explicit PpoLearner(const LearnerOptions& options, VariantSettings settings);
 
