@@ -2,6 +2,7 @@
 
 #include <google/protobuf/text_format.h>
 
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -293,128 +294,168 @@ StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(const LearnerSe
   return std::unique_ptr<LearnerService>(new LearnerService(std::move(impl)));
 }
 
-Status LearnerService::Run() {
-  Impl& m = *impl_;
-  const config::RunConfig& cfg = m.options.config;
-  const std::string& dir = m.options.run_dir;
+namespace {
+
+// One update's batch as it went into the storage: its size and what its episodes and reward
+// terms say.
+struct BatchSummary {
+  int envs = 0;
+  double ep_len = 0, ep_ret = 0, succ = 0, ended = 0, acq_reward = 0;
+  int64_t acq_steps = 0, term_count = 0;
+  std::array<double, env::kNumRewardTerms> terms{};
+};
+
+struct EvalPoint {
+  double success = std::nan(""), mpjpe = std::nan("");
+};
+
+// Where one update's wall time went: waiting for its batch, and the update with its weights.
+struct UpdateTiming {
+  double wait_s = 0, update_s = 0;
+  int64_t samples = 0;
+  double samples_per_s() const { return samples / std::max(1e-9, wait_s + update_s); }
+};
+
+}  // namespace
+
+// LearnerService::Run's phases; they share the Impl's state.
+struct LearnerService::Phases {
+  explicit Phases(Impl& impl) : m(impl), cfg(impl.options.config), dir(impl.options.run_dir) {}
+
+  Impl& m;
+  const config::RunConfig& cfg;
+  const std::string& dir;
+  LearnerRanks* ranks = nullptr;
+  int num_bins = 1;
+  wire::SamplingTable first_table;
+  std::vector<motion::ClipRef> generalist_clips, specialist_clips;
+  int64_t last_checkpoint = -1;
 
   // 1. The coordinator's first table: the clip sets and the acquisition bins (STAR's B).
-  double last_note = protocol::SteadySeconds();
-  const double wait_from = last_note;
-  while (m.latest_table.header().sequence() == 0) {
-    if (m.Stopped()) return OkStatus();
-    if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
-      return UnavailableError("learner: no sampling table from the coordinator in " + std::to_string(static_cast<int>(waited)) +
-                              " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for a fresh participant");
+  // false (with OK) when stopped first.
+  StatusOr<bool> WaitForFirstTable() {
+    double last_note = protocol::SteadySeconds();
+    const double wait_from = last_note;
+    while (m.latest_table.header().sequence() == 0) {
+      if (m.Stopped()) return false;
+      if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
+        return UnavailableError("learner: no sampling table from the coordinator in " +
+                                std::to_string(static_cast<int>(waited)) +
+                                " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
+                                "a fresh participant");
+      }
+      m.PollSideChannels(protocol::SteadySeconds());
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      if (protocol::SteadySeconds() - last_note > 10) {
+        last_note = protocol::SteadySeconds();
+        RGMT_LOG(INFO) << "learner: waiting for the coordinator's sampling table";
+      }
     }
-    m.PollSideChannels(protocol::SteadySeconds());
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    if (protocol::SteadySeconds() - last_note > 10) {
-      last_note = protocol::SteadySeconds();
-      RGMT_LOG(INFO) << "learner: waiting for the coordinator's sampling table";
+    first_table = m.latest_table;
+    num_bins = std::max(1, first_table.probabilities_size());
+    return true;
+  }
+
+  // 2. The learner, restored (--resume), initialised from pi_base (Stage II) or fresh; the
+  // target version; the other ranks; run.db and the metrics logs.
+  Status BuildLearner() {
+    LearnerOptions lo;
+    lo.config = cfg;
+    lo.io = m.io;
+    lo.critic_dim = m.critic_dim;
+    lo.num_envs = std::max(1, cfg.runtime().num_actors()) * cfg.runtime().envs_per_actor();
+    lo.num_acquisition_bins = num_bins;
+    lo.inspect_update = m.options.inspect_update;
+    lo.inspect_path = dir + "/inspect_" + std::to_string(m.options.inspect_update) + ".json";
+    ranks = m.options.ranks != nullptr && m.options.ranks->size() > 1 ? m.options.ranks : nullptr;
+    lo.group = ranks;
+    RGMT_ASSIGN_OR_RETURN(m.learner, PpoLearner::Create(lo));
+    PpoLearner& learner = *m.learner;
+    const std::string latest = LatestCheckpointPath(dir);
+    if (m.options.resume && std::filesystem::exists(latest)) {
+      RGMT_ASSIGN_OR_RETURN(nn::WeightsFile ckpt, nn::ReadWeightsFile(latest));
+      RGMT_RETURN_IF_ERROR(learner.Restore(ckpt, latest));
+      RGMT_LOG(INFO) << "learner: resumed from " << latest << " at update " << learner.version();
+    } else if (!m.options.from_checkpoint.empty()) {
+      RGMT_ASSIGN_OR_RETURN(nn::WeightsFile base, nn::ReadWeightsFile(m.options.from_checkpoint));
+      RGMT_RETURN_IF_ERROR(learner.InitFromBase(base, m.options.from_checkpoint));
+      RGMT_LOG(INFO) << "learner: initialised from pi_base " << m.options.from_checkpoint;
+    } else if (m.options.resume) {
+      RGMT_LOG(INFO) << "learner: no checkpoint in " << dir << ": starting fresh";
     }
+    last_checkpoint = std::filesystem::exists(latest) ? learner.version() : -1;
+    m.target = m.options.until >= 0        ? m.options.until
+               : m.options.iterations >= 0 ? learner.version() + m.options.iterations
+                                           : cfg.ppo().max_iterations();
+    if (ranks != nullptr) {
+      ranks->SendInit(lo, learner);
+      RGMT_LOG(INFO) << "learner: " << ranks->size() << " MPI ranks share each update's gradient slots";
+    }
+    RGMT_ASSIGN_OR_RETURN(m.db, store::RunDb::Open(dir + "/run.db", store::Mode::kReadWrite));
+    RGMT_ASSIGN_OR_RETURN(m.logger, metrics_log::MetricsLogger::Create({dir, true, true, false}));
+    PlanEvaluation();
+    return OkStatus();
   }
-  const wire::SamplingTable first_table = m.latest_table;
-  const int num_bins = std::max(1, first_table.probabilities_size());
-
-  LearnerOptions lo;
-  lo.config = cfg;
-  lo.io = m.io;
-  lo.critic_dim = m.critic_dim;
-  lo.num_envs = std::max(1, cfg.runtime().num_actors()) * cfg.runtime().envs_per_actor();
-  lo.num_acquisition_bins = num_bins;
-  lo.inspect_update = m.options.inspect_update;
-  lo.inspect_path = dir + "/inspect_" + std::to_string(m.options.inspect_update) + ".json";
-  LearnerRanks* ranks = m.options.ranks != nullptr && m.options.ranks->size() > 1 ? m.options.ranks : nullptr;
-  lo.group = ranks;
-  RGMT_ASSIGN_OR_RETURN(m.learner, PpoLearner::Create(lo));
-  PpoLearner& learner = *m.learner;
-
-  const std::string latest = LatestCheckpointPath(dir);
-  if (m.options.resume && std::filesystem::exists(latest)) {
-    RGMT_ASSIGN_OR_RETURN(nn::WeightsFile ckpt, nn::ReadWeightsFile(latest));
-    RGMT_RETURN_IF_ERROR(learner.Restore(ckpt, latest));
-    RGMT_LOG(INFO) << "learner: resumed from " << latest << " at update " << learner.version();
-  } else if (!m.options.from_checkpoint.empty()) {
-    RGMT_ASSIGN_OR_RETURN(nn::WeightsFile base, nn::ReadWeightsFile(m.options.from_checkpoint));
-    RGMT_RETURN_IF_ERROR(learner.InitFromBase(base, m.options.from_checkpoint));
-    RGMT_LOG(INFO) << "learner: initialised from pi_base " << m.options.from_checkpoint;
-  } else if (m.options.resume) {
-    RGMT_LOG(INFO) << "learner: no checkpoint in " << dir << ": starting fresh";
-  }
-  m.target = m.options.until >= 0        ? m.options.until
-             : m.options.iterations >= 0 ? learner.version() + m.options.iterations
-                                         : cfg.ppo().max_iterations();
-  if (ranks != nullptr) {
-    ranks->SendInit(lo, learner);
-    RGMT_LOG(INFO) << "learner: " << ranks->size() << " MPI ranks share each update's gradient slots";
-  }
-
-  RGMT_ASSIGN_OR_RETURN(m.db, store::RunDb::Open(dir + "/run.db", store::Mode::kReadWrite));
-  RGMT_ASSIGN_OR_RETURN(m.logger, metrics_log::MetricsLogger::Create({dir, true, true, false}));
 
   // Evaluation during training (Sec. "Acquisition and Retention Training Dynamics"): every
   // eval.every_updates, the current policy on a fixed sample of clips. Generalist = the
   // consolidation set D_m (Stage I: the whole library), specialist = the acquisition set D_c.
-  auto sample_clips = [&](const google::protobuf::RepeatedField<int32_t>& from) {
-    std::vector<motion::ClipRef> out;
-    const size_t n = static_cast<size_t>(from.size());
-    const size_t k = std::min<size_t>(n, static_cast<size_t>(cfg.eval().clips_per_set()));
-    for (size_t i = 0; i < k; ++i) out.push_back(m.all[from[static_cast<int>(i * n / std::max<size_t>(k, 1))]]);
-    return out;
-  };
-  const bool stage2 = m.settings.init_from_base;
-  const std::vector<motion::ClipRef> generalist_clips =
-      sample_clips(stage2 ? first_table.consolidation_clips() : first_table.acquisition_clips());
-  const std::vector<motion::ClipRef> specialist_clips =
-      stage2 ? sample_clips(first_table.acquisition_clips()) : std::vector<motion::ClipRef>{};
-  struct EvalPoint {
-    double success = std::nan(""), mpjpe = std::nan("");
-  };
-  auto evaluate = [&](const std::vector<motion::ClipRef>& clips) -> StatusOr<EvalPoint> {
+  void PlanEvaluation() {
+    auto sample_clips = [&](const google::protobuf::RepeatedField<int32_t>& from) {
+      std::vector<motion::ClipRef> out;
+      const size_t n = static_cast<size_t>(from.size());
+      const size_t k = std::min<size_t>(n, static_cast<size_t>(cfg.eval().clips_per_set()));
+      for (size_t i = 0; i < k; ++i) out.push_back(m.all[from[static_cast<int>(i * n / std::max<size_t>(k, 1))]]);
+      return out;
+    };
+    const bool stage2 = m.settings.init_from_base;
+    generalist_clips = sample_clips(stage2 ? first_table.consolidation_clips() : first_table.acquisition_clips());
+    specialist_clips = stage2 ? sample_clips(first_table.acquisition_clips()) : std::vector<motion::ClipRef>{};
+  }
+
+  StatusOr<EvalPoint> Evaluate(const std::vector<motion::ClipRef>& clips) const {
     EvalPoint p;
     if (clips.empty()) return p;
     eval::EvalOptions eo = eval::EvalOptions::FromConfig(cfg);
     eo.seeds = {cfg.seed()};
-    RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs, eval::EvaluateClips(learner.policy(), m.library, clips, eo));
+    RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> rs,
+                          eval::EvaluateClips(m.learner->policy(), m.library, clips, eo));
     std::vector<metrics::RolloutMetrics> mm;
     for (const eval::RolloutResult& r : rs) mm.push_back(r.metrics);
     const metrics::Summary sum = metrics::Summarize(mm);
     p.success = sum.success_rate / 100.0;
     p.mpjpe = sum.mpjpe_mm;
     return p;
-  };
-  int64_t last_checkpoint = std::filesystem::exists(latest) ? learner.version() : -1;
-  auto write_checkpoint = [&]() -> Status {
+  }
+
+  Status WriteCheckpoint() {
+    const PpoLearner& learner = *m.learner;
     const nn::WeightsFile ckpt = learner.Checkpoint();
     Status s = nn::WriteWeightsFile(CheckpointPath(dir, learner.version()), ckpt);
-    if (s.ok()) s = nn::WriteWeightsFile(latest, ckpt);
+    if (s.ok()) s = nn::WriteWeightsFile(LatestCheckpointPath(dir), ckpt);
     if (!s.ok()) {
-      return Status(s.code(), "the checkpoint of update " + std::to_string(learner.version()) +
-                                  " was not written (" +
-                                  (last_checkpoint >= 0 ? "latest.rgmtw is still update " + std::to_string(last_checkpoint)
-                                                        : std::string("there is no earlier one")) +
+      return Status(s.code(), "the checkpoint of update " + std::to_string(learner.version()) + " was not written (" +
+                                  (last_checkpoint >= 0
+                                       ? "latest.rgmtw is still update " + std::to_string(last_checkpoint)
+                                       : std::string("there is no earlier one")) +
                                   "): " + s.message());
     }
     last_checkpoint = learner.version();
     return OkStatus();
-  };
+  }
+
   // A write that failed (a full disk): the run is told to stop, so the actors and the
   // coordinator end cleanly; the error names what was kept.
-  auto stop_on = [&](Status s) -> Status {
+  Status StopOn(Status s) {
     if (s.ok()) return s;
     RGMT_LOG(ERROR) << "learner: " << s.message() << "; ending the run";
     (void)m.PublishControl(wire::RunControl::STOP);
     (void)m.control_out->raw().Flush(Seconds(2));
     return s;
-  };
+  }
 
-  RGMT_LOG(INFO) << "learner: " << config::Variant_Name(cfg.variant()) << ", " << learner.policy().num_params()
-                 << " actor parameters, " << num_bins << " acquisition bins, updates " << learner.version() << " -> "
-                 << m.target << ", " << (cfg.runtime().sync() ? "sync" : "async");
-  RGMT_RETURN_IF_ERROR(m.PublishWeights());
-
-  if (m.options.ingest_only) {
+  // --ingest-only: one batch's worth of chunks, counted, then STOP.
+  Status IngestOnly() {
     std::vector<wire::TrajectoryChunk> batch;
     const double t0 = protocol::SteadySeconds();
     m.GatherBatch(&batch, true);
@@ -424,103 +465,141 @@ Status LearnerService::Run() {
     return m.logger->Close();
   }
 
-  std::vector<wire::TrajectoryChunk> batch;
-  bool first = true;
-  auto last_done = std::chrono::steady_clock::now();
-  while (learner.version() < m.target) {
-    if (!m.GatherBatch(&batch, first)) break;
-    first = false;
-    const auto t1 = std::chrono::steady_clock::now();
-
-    // Into the storage, in actor order.
-    int E = 0;
-    for (const wire::TrajectoryChunk& c : batch) E += c.num_envs();
-    learner.SetNumEnvs(E);
+  // 3. The batch into the storage, in actor order; the state after each env's last step into
+  // *last_critic.
+  BatchSummary IntoStorage(const std::vector<wire::TrajectoryChunk>& batch, Eigen::MatrixXf* last_critic) {
+    BatchSummary b;
+    for (const wire::TrajectoryChunk& c : batch) b.envs += c.num_envs();
+    PpoLearner& learner = *m.learner;
+    learner.SetNumEnvs(b.envs);
     RolloutStorage& storage = learner.storage();
     storage.Clear();
-    Eigen::MatrixXf last_critic(m.critic_dim, E);
-    double ep_len = 0, ep_ret = 0, succ = 0, ended = 0, acq_reward = 0;
-    int64_t acq_steps = 0, term_count = 0;
-    std::array<double, env::kNumRewardTerms> terms{};
+    last_critic->resize(m.critic_dim, b.envs);
     int offset = 0;
     for (const wire::TrajectoryChunk& c : batch) {
-      const int n = c.num_envs(), T = c.horizon();
-      const auto obs = FloatMatrix(c.actor_obs(), c.obs_dim(), n * T);
-      const auto cobs = FloatMatrix(c.critic_obs(), c.critic_dim(), n * T);
-      const auto act = FloatMatrix(c.actions(), c.action_dim(), n * T);
-      const auto mean = FloatMatrix(c.mean(), c.action_dim(), n * T);
-      const auto stdv = FloatMatrix(c.std(), c.action_dim(), n * T);
-      const auto logp = FloatVector(c.log_prob(), n * T);
-      const auto rew = FloatVector(c.reward(), n * T);
-      const std::vector<int64_t> versions(static_cast<size_t>(n), c.policy_version());
-      const Eigen::VectorXf zeros = Eigen::VectorXf::Zero(n);
-      for (int t = 0; t < T; ++t) {
-        const Eigen::Index c0 = static_cast<Eigen::Index>(t) * n;
-        const size_t o = static_cast<size_t>(c0);
-        StepBatch b{obs.middleCols(c0, n),
-                    cobs.middleCols(c0, n),
-                    act.middleCols(c0, n),
-                    mean.middleCols(c0, n),
-                    stdv.middleCols(c0, n),
-                    logp.segment(c0, n),
-                    zeros,
-                    rew.segment(c0, n),
-                    Bytes(c.failure(), o, n),
-                    Bytes(c.timeout(), o, n),
-                    Bytes(c.diverged(), o, n),
-                    Bytes(c.role(), o, n),
-                    Ints(c.clip(), o, n),
-                    Ints(c.bin(), o, n),
-                    versions};
-        storage.AddEnvs(t, offset, b);
-        for (int e = 0; e < n; ++e) {
-          if (static_cast<uint8_t>(c.role()[o + e]) == static_cast<uint8_t>(Role::kAcquisition)) {
-            acq_reward += rew[c0 + e];
-            ++acq_steps;
-          }
-        }
-      }
-      last_critic.middleCols(offset, n) = FloatMatrix(c.last_critic_obs(), c.critic_dim(), n);
+      AddChunk(c, offset, &storage, &b);
+      last_critic->middleCols(offset, c.num_envs()) = FloatMatrix(c.last_critic_obs(), c.critic_dim(), c.num_envs());
       for (const wire::EpisodeSummary& e : c.episodes()) {
         if (e.role() != 0) continue;
-        ep_len += e.length();
-        ep_ret += e.return_sum();
-        succ += e.timed_out() ? 1 : 0;
-        ended += 1;
+        b.ep_len += e.length();
+        b.ep_ret += e.return_sum();
+        b.succ += e.timed_out() ? 1 : 0;
+        b.ended += 1;
       }
-      env::AddTermsByName(c.term_names(), c.term_sum(), terms.data());
-      term_count += c.term_count();
-      offset += n;
+      env::AddTermsByName(c.term_names(), c.term_sum(), b.terms.data());
+      b.term_count += c.term_count();
+      offset += c.num_envs();
     }
+    return b;
+  }
 
-    // STAR's table: the one the chunks' starts were drawn from.
-    std::vector<double> probs;
+  static void AddChunk(const wire::TrajectoryChunk& c, int offset, RolloutStorage* storage, BatchSummary* b) {
+    const int n = c.num_envs(), T = c.horizon();
+    const auto obs = FloatMatrix(c.actor_obs(), c.obs_dim(), n * T);
+    const auto cobs = FloatMatrix(c.critic_obs(), c.critic_dim(), n * T);
+    const auto act = FloatMatrix(c.actions(), c.action_dim(), n * T);
+    const auto mean = FloatMatrix(c.mean(), c.action_dim(), n * T);
+    const auto stdv = FloatMatrix(c.std(), c.action_dim(), n * T);
+    const auto logp = FloatVector(c.log_prob(), n * T);
+    const auto rew = FloatVector(c.reward(), n * T);
+    const std::vector<int64_t> versions(static_cast<size_t>(n), c.policy_version());
+    const Eigen::VectorXf zeros = Eigen::VectorXf::Zero(n);
+    for (int t = 0; t < T; ++t) {
+      const Eigen::Index c0 = static_cast<Eigen::Index>(t) * n;
+      const size_t o = static_cast<size_t>(c0);
+      StepBatch step{obs.middleCols(c0, n),    cobs.middleCols(c0, n),  act.middleCols(c0, n),
+                     mean.middleCols(c0, n),   stdv.middleCols(c0, n),  logp.segment(c0, n),
+                     zeros,                    rew.segment(c0, n),      Bytes(c.failure(), o, n),
+                     Bytes(c.timeout(), o, n), Bytes(c.diverged(), o, n), Bytes(c.role(), o, n),
+                     Ints(c.clip(), o, n),     Ints(c.bin(), o, n),     versions};
+      storage->AddEnvs(t, offset, step);
+      for (int e = 0; e < n; ++e) {
+        if (static_cast<uint8_t>(c.role()[o + e]) == static_cast<uint8_t>(Role::kAcquisition)) {
+          b->acq_reward += rew[c0 + e];
+          ++b->acq_steps;
+        }
+      }
+    }
+  }
+
+  // STAR's table: the one the chunks' starts were drawn from (uniform if it is gone).
+  std::vector<double> TableOf(const std::vector<wire::TrajectoryChunk>& batch) const {
     const wire::SamplingTable* table = &m.latest_table;
     if (auto it = m.tables.find(batch.front().sampling_version()); it != m.tables.end()) table = &it->second;
-    probs.assign(table->probabilities().begin(), table->probabilities().end());
+    std::vector<double> probs(table->probabilities().begin(), table->probabilities().end());
     if (static_cast<int>(probs.size()) != num_bins) probs.assign(num_bins, 1.0 / num_bins);
+    return probs;
+  }
 
-    if (ranks != nullptr) ranks->SendUpdate(learner, last_critic, probs);
-    const UpdateStats st = learner.Update(last_critic, probs);
-    RGMT_RETURN_IF_ERROR(m.PublishWeights());
-    const auto t2 = std::chrono::steady_clock::now();
-    const double wait_s = std::chrono::duration<double>(t1 - last_done).count();
-    const double update_s = std::chrono::duration<double>(t2 - t1).count();
-    last_done = t2;
-    const int64_t samples = static_cast<int64_t>(E) * cfg.ppo().horizon();
-    const double sps = samples / std::max(1e-9, wait_s + update_s);
+  // 4. After the update: metrics.csv / TensorBoard (with the in-run evaluation when due),
+  // run.db's row and the progress line.
+  Status Record(const UpdateStats& st, const BatchSummary& b, const UpdateTiming& timing, size_t actors) {
     const double nan = std::nan("");
-    const double mean_len = ended ? ep_len / ended : nan, mean_ret = ended ? ep_ret / ended : nan;
-    const double success = ended ? succ / ended : nan;
+    const double mean_len = b.ended ? b.ep_len / b.ended : nan, mean_ret = b.ended ? b.ep_ret / b.ended : nan;
+    const double success = b.ended ? b.succ / b.ended : nan;
+    EvalPoint gen, spec;
+    const int every = cfg.eval().every_updates();
+    if (every > 0 && st.update % every == 0) {
+      RGMT_ASSIGN_OR_RETURN(gen, Evaluate(generalist_clips));
+      RGMT_ASSIGN_OR_RETURN(spec, Evaluate(specialist_clips));
+    }
+    RGMT_RETURN_IF_ERROR(LogMetrics(st, b, timing, actors, gen, spec));
+    store::IterationRow row;
+    row.iteration = st.update;
+    row.wall_time = protocol::UnixTime();
+    row.samples = timing.samples;
+    row.samples_per_s = timing.samples_per_s();
+    row.policy_loss = st.policy_loss;
+    row.value_loss = st.value_loss;
+    row.entropy = st.entropy;
+    row.kl = st.kl;
+    row.lr = st.mean_learning_rate;
+    row.clip_fraction = st.clip_fraction;
+    row.explained_variance = st.explained_variance;
+    if (b.ended) {
+      row.mean_episode_length = mean_len;
+      row.mean_return = mean_ret;
+      row.success_rate = success;
+    }
+    row.rho = st.rho;
+    row.rho_bar = st.rho_bar;
+    row.lambda_con = st.lambda_con;
+    row.l_con = st.l_con;
+    row.acquisition_samples = st.acquisition_samples;
+    row.consolidation_samples = st.consolidation_samples;
+    if (!std::isnan(gen.success)) {
+      row.generalist_success = gen.success;
+      row.generalist_mpjpe = gen.mpjpe;
+    }
+    if (!std::isnan(spec.success)) {
+      row.specialist_success = spec.success;
+      row.specialist_mpjpe = spec.mpjpe;
+    }
+    if (Status w = m.db->UpsertIteration(row); !w.ok()) {
+      return StopOn(Status(w.code(), "run.db: update " + std::to_string(st.update) + " not recorded: " + w.message()));
+    }
+    if (m.options.progress) {
+      m.options.progress("update " + std::to_string(st.update) + "/" + std::to_string(m.target) + " | " +
+                         Fmt("%.0f", timing.samples_per_s()) + " samples/s | ep_len " + Fmt("%.1f", mean_len) +
+                         " | return " + Fmt("%.3f", mean_ret) + " | clip_end " + Fmt("%.2f", success) +
+                         " | rho_bar " + Fmt("%.3f", st.rho_bar) + " | lambda " + Fmt("%.2f", st.lambda_con) +
+                         " | kl " + Fmt("%.4f", st.kl) + " | lr " + Fmt("%.1e", st.mean_learning_rate) + " | std " +
+                         Fmt("%.3f", st.action_std) + " | actors " + std::to_string(actors));
+    }
+    return OkStatus();
+  }
 
+  Status LogMetrics(const UpdateStats& st, const BatchSummary& b, const UpdateTiming& timing, size_t actors,
+                    const EvalPoint& gen, const EvalPoint& spec) {
+    const double nan = std::nan("");
     metrics_log::MetricsLogger& log = *m.logger;
-    log.Log("episode/length", mean_len);
-    log.Log("episode/return", mean_ret);
-    log.Log("episode/success_rate", success);
-    log.Log("episode/count", ended);
-    log.Log("train/reward_per_step", acq_steps ? acq_reward / acq_steps : nan);
-    for (int k = 0; k < env::kNumRewardTerms; ++k) {
-      log.Log(std::string("reward/") + env::RewardTermName(k), term_count ? terms[k] / term_count : nan);
+    log.Log("episode/length", b.ended ? b.ep_len / b.ended : nan);
+    log.Log("episode/return", b.ended ? b.ep_ret / b.ended : nan);
+    log.Log("episode/success_rate", b.ended ? b.succ / b.ended : nan);
+    log.Log("episode/count", b.ended);
+    log.Log("train/reward_per_step", b.acq_steps ? b.acq_reward / b.acq_steps : nan);
+    for (const env::RewardTermSpec& t : env::RewardTerms()) {
+      log.Log(std::string("reward/") + t.name, b.term_count ? b.terms[t.term] / b.term_count : nan);
     }
     log.Log("loss/policy", st.policy_loss);
     log.Log("loss/value", st.value_loss);
@@ -541,79 +620,69 @@ Status LearnerService::Run() {
     log.Log("samples/valid_acquisition", static_cast<double>(st.valid_acquisition));
     log.Log("samples/valid_consolidation", static_cast<double>(st.valid_consolidation));
     log.Log("star/pool", static_cast<double>(st.star_pool));
-    log.Log("perf/samples_per_s", sps);
-    log.Log("perf/wait_s", wait_s);
-    log.Log("perf/update_s", update_s);
+    log.Log("perf/samples_per_s", timing.samples_per_s());
+    log.Log("perf/wait_s", timing.wait_s);
+    log.Log("perf/update_s", timing.update_s);
     log.Log("perf/forward_backward_s", st.seconds_forward_backward);
     log.Log("perf/gather_s", st.seconds_gather);
     log.Log("perf/optimizer_s", st.seconds_optimizer);
     log.Log("perf/prepare_s", st.seconds_prepare);
-    log.Log("runtime/actors", static_cast<double>(batch.size()));
+    log.Log("runtime/actors", static_cast<double>(actors));
     log.Log("runtime/stale_chunks", static_cast<double>(m.stale_chunks));
     log.Log("runtime/refused_chunks", static_cast<double>(m.chunks_in->refusals().total()));
-    EvalPoint gen, spec;
-    const int every = cfg.eval().every_updates();
-    if (every > 0 && st.update % every == 0) {
-      RGMT_ASSIGN_OR_RETURN(gen, evaluate(generalist_clips));
-      RGMT_ASSIGN_OR_RETURN(spec, evaluate(specialist_clips));
-    }
     log.Log("eval/generalist_success", gen.success);
     log.Log("eval/generalist_mpjpe_mm", gen.mpjpe);
     log.Log("eval/specialist_success", spec.success);
     log.Log("eval/specialist_mpjpe_mm", spec.mpjpe);
-    RGMT_RETURN_IF_ERROR(log.Commit(st.update));
-
-    store::IterationRow row;
-    row.iteration = st.update;
-    row.wall_time = protocol::UnixTime();
-    row.samples = samples;
-    row.samples_per_s = sps;
-    row.policy_loss = st.policy_loss;
-    row.value_loss = st.value_loss;
-    row.entropy = st.entropy;
-    row.kl = st.kl;
-    row.lr = st.mean_learning_rate;
-    row.clip_fraction = st.clip_fraction;
-    row.explained_variance = st.explained_variance;
-    if (ended) {
-      row.mean_episode_length = mean_len;
-      row.mean_return = mean_ret;
-      row.success_rate = success;
-    }
-    row.rho = st.rho;
-    row.rho_bar = st.rho_bar;
-    row.lambda_con = st.lambda_con;
-    row.l_con = st.l_con;
-    row.acquisition_samples = st.acquisition_samples;
-    row.consolidation_samples = st.consolidation_samples;
-    if (!std::isnan(gen.success)) {
-      row.generalist_success = gen.success;
-      row.generalist_mpjpe = gen.mpjpe;
-    }
-    if (!std::isnan(spec.success)) {
-      row.specialist_success = spec.success;
-      row.specialist_mpjpe = spec.mpjpe;
-    }
-    if (Status w = m.db->UpsertIteration(row); !w.ok()) {
-      return stop_on(Status(w.code(), "run.db: update " + std::to_string(st.update) + " not recorded: " + w.message()));
-    }
-
-    if (m.options.progress) {
-      m.options.progress("update " + std::to_string(st.update) + "/" + std::to_string(m.target) + " | " +
-                         Fmt("%.0f", sps) + " samples/s | ep_len " + Fmt("%.1f", mean_len) + " | return " +
-                         Fmt("%.3f", mean_ret) + " | clip_end " + Fmt("%.2f", success) + " | rho_bar " +
-                         Fmt("%.3f", st.rho_bar) + " | lambda " + Fmt("%.2f", st.lambda_con) + " | kl " +
-                         Fmt("%.4f", st.kl) + " | lr " + Fmt("%.1e", st.mean_learning_rate) + " | std " +
-                         Fmt("%.3f", st.action_std) + " | actors " +
-                         std::to_string(batch.size()));
-    }
-    if (st.update % cfg.runtime().checkpoint_every() == 0) RGMT_RETURN_IF_ERROR(stop_on(write_checkpoint()));
+    return log.Commit(st.update);
   }
-  RGMT_RETURN_IF_ERROR(stop_on(write_checkpoint()));
-  RGMT_RETURN_IF_ERROR(m.PublishControl(wire::RunControl::STOP));
-  (void)m.control_out->raw().Flush(Seconds(2));
-  RGMT_LOG(INFO) << "learner: stopped at update " << learner.version();
-  return m.logger->Close();
+
+  // 5. The last checkpoint and STOP.
+  Status Finish() {
+    RGMT_RETURN_IF_ERROR(StopOn(WriteCheckpoint()));
+    RGMT_RETURN_IF_ERROR(m.PublishControl(wire::RunControl::STOP));
+    (void)m.control_out->raw().Flush(Seconds(2));
+    RGMT_LOG(INFO) << "learner: stopped at update " << m.learner->version();
+    return m.logger->Close();
+  }
+};
+
+Status LearnerService::Run() {
+  Impl& m = *impl_;
+  Phases p(m);
+  RGMT_ASSIGN_OR_RETURN(const bool started, p.WaitForFirstTable());
+  if (!started) return OkStatus();
+  RGMT_RETURN_IF_ERROR(p.BuildLearner());
+  PpoLearner& learner = *m.learner;
+  RGMT_LOG(INFO) << "learner: " << config::Variant_Name(p.cfg.variant()) << ", " << learner.policy().num_params()
+                 << " actor parameters, " << p.num_bins << " acquisition bins, updates " << learner.version()
+                 << " -> " << m.target << ", " << (p.cfg.runtime().sync() ? "sync" : "async");
+  RGMT_RETURN_IF_ERROR(m.PublishWeights());
+  if (m.options.ingest_only) return p.IngestOnly();
+
+  std::vector<wire::TrajectoryChunk> batch;
+  Eigen::MatrixXf last_critic;
+  bool first = true;
+  auto last_done = std::chrono::steady_clock::now();
+  while (learner.version() < m.target) {
+    if (!m.GatherBatch(&batch, first)) break;
+    first = false;
+    const auto t1 = std::chrono::steady_clock::now();
+    const BatchSummary b = p.IntoStorage(batch, &last_critic);
+    const std::vector<double> probs = p.TableOf(batch);
+    if (p.ranks != nullptr) p.ranks->SendUpdate(learner, last_critic, probs);
+    const UpdateStats st = learner.Update(last_critic, probs);
+    RGMT_RETURN_IF_ERROR(m.PublishWeights());
+    const auto t2 = std::chrono::steady_clock::now();
+    UpdateTiming timing;
+    timing.wait_s = std::chrono::duration<double>(t1 - last_done).count();
+    timing.update_s = std::chrono::duration<double>(t2 - t1).count();
+    timing.samples = static_cast<int64_t>(b.envs) * p.cfg.ppo().horizon();
+    last_done = t2;
+    RGMT_RETURN_IF_ERROR(p.Record(st, b, timing, batch.size()));
+    if (st.update % p.cfg.runtime().checkpoint_every() == 0) RGMT_RETURN_IF_ERROR(p.StopOn(p.WriteCheckpoint()));
+  }
+  return p.Finish();
 }
 
 }  // namespace rgmt::learner

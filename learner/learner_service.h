@@ -70,6 +70,7 @@ class LearnerService {
 
  private:
   struct Impl;
+  struct Phases;  // Run's steps
   explicit LearnerService(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
