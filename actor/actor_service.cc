@@ -253,93 +253,115 @@ ActorCounters ActorService::counters() const {
   return c;
 }
 
-Status ActorService::Run() {
-  Impl& m = *impl_;
-  const config::RunConfig& cfg = m.options.config;
-  const int id = m.options.actor_id;
-  const std::string me = "actor " + std::to_string(id);
-  std::thread heartbeat([&m] { m.HeartbeatLoop(); });
-  struct JoinHeartbeat {
-    Impl& m;
-    std::thread& t;
-    ~JoinHeartbeat() {
-      m.state.store(wire::Heartbeat::STOPPING);
-      {
-        std::lock_guard<std::mutex> lock(m.mu);
-        m.heartbeat_done = true;
+// ActorService::Run's steps; they share the Impl's state and the worker they build.
+struct ActorService::Loop {
+  explicit Loop(Impl& impl)
+      : m(impl),
+        cfg(impl.options.config),
+        id(impl.options.actor_id),
+        me("actor " + std::to_string(impl.options.actor_id)),
+        learner_watch(impl.options.config.runtime().peer_lost_s()) {}
+
+  Impl& m;
+  const config::RunConfig& cfg;
+  const int id;
+  const std::string me;
+  wire::SamplingTable table, built;  // the installed table; the one the worker was built for
+  wire::PolicyWeights weights;       // the installed weights
+  std::unique_ptr<RolloutWorker> worker;
+  int num_bins = 0;
+  int64_t first_env_index = 0;
+  Eigen::VectorXf params;
+  int64_t ignored_tables = 0;
+  Trajectory traj;
+  wire::TrajectoryChunk chunk;
+  wire::EpisodeReport report;
+  double round_trip_s = 0;  // sync: chunk published -> next weights, the last time
+  int64_t resent = 0;
+  PeerWatch learner_watch;
+  ActorTimes times;
+
+  // 1. The first sampling table (clip sets) and weights; false (with OK) when stopped first.
+  StatusOr<bool> WaitForFirstInputs() {
+    bool have_table = false, have_weights = false;
+    double last_note = protocol::SteadySeconds();
+    const double wait_from = last_note;
+    while (!(have_table && have_weights)) {
+      if (m.Stopped()) return false;
+      if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
+        return UnavailableError(me + ": no " + (have_table ? "" : "sampling table from the coordinator ") +
+                                (have_table || have_weights ? "" : "and no ") +
+                                (have_weights ? "" : "weights from the learner ") + "in " +
+                                std::to_string(static_cast<int>(waited)) +
+                                " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
+                                "a fresh participant");
       }
-      m.cv.notify_all();
-      t.join();
+      if (!have_table) have_table = m.table_in->Take(Seconds(0.02), &table);
+      if (!have_weights) have_weights = m.weights_in->Take(Seconds(0.02), &weights);
+      if (protocol::SteadySeconds() - last_note > 10) {
+        last_note = protocol::SteadySeconds();
+        RGMT_LOG(INFO) << me << ": waiting for " << (have_table ? "" : "the coordinator's sampling table ")
+                       << (have_table || have_weights ? "" : "and ") << (have_weights ? "" : "the learner's weights")
+                       << " (matched writers: sampling table " << m.table_in->NumMatched() << ", weights "
+                       << m.weights_in->NumMatched() << "; received: " << m.table_in->counters().received << ", "
+                       << m.weights_in->counters().received << ")";
+      }
     }
-  } join_heartbeat{m, heartbeat};
+    // Queues hold a few messages (so a refused stranger cannot push a real one out): start
+    // from the newest.
+    m.table_in->TakeLatest(&table);
+    m.weights_in->TakeLatest(&weights);
+    return true;
+  }
 
-  // 1. The first sampling table (clip sets) and weights.
-  wire::SamplingTable table, built;
-  wire::PolicyWeights weights;
-  bool have_table = false, have_weights = false;
-  double last_note = protocol::SteadySeconds();
-  const double wait_from = last_note;
-  while (!(have_table && have_weights)) {
-    if (m.Stopped()) return OkStatus();
-    if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
-      return UnavailableError(me + ": no " + (have_table ? "" : "sampling table from the coordinator ") +
-                              (have_table || have_weights ? "" : "and no ") + (have_weights ? "" : "weights from the learner ") +
-                              "in " + std::to_string(static_cast<int>(waited)) +
-                              " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for a fresh participant");
+  // 2. The rollout worker for the first table's clip sets, with the first weights installed.
+  Status BuildWorker() {
+    built = table;
+    std::vector<motion::ClipRef> acq, con;
+    for (int32_t c : table.acquisition_clips()) acq.push_back(m.all_clips[c]);
+    for (int32_t c : table.consolidation_clips()) con.push_back(m.all_clips[c]);
+    if (m.split.acquisition > 0 && acq.empty()) {
+      return FailedPreconditionError(me + ": the sampling table has no acquisition clips for its " +
+                                     std::to_string(m.split.acquisition) + " acquisition envs");
     }
-    if (!have_table) have_table = m.table_in->Take(Seconds(0.02), &table);
-    if (!have_weights) have_weights = m.weights_in->Take(Seconds(0.02), &weights);
-    if (protocol::SteadySeconds() - last_note > 10) {
-      last_note = protocol::SteadySeconds();
-      RGMT_LOG(INFO) << me << ": waiting for " << (have_table ? "" : "the coordinator's sampling table ")
-                     << (have_table || have_weights ? "" : "and ") << (have_weights ? "" : "the learner's weights")
-                     << " (matched writers: sampling table " << m.table_in->NumMatched() << ", weights "
-                     << m.weights_in->NumMatched() << "; received: " << m.table_in->counters().received << ", "
-                     << m.weights_in->counters().received << ")";
+    if (m.split.consolidation > 0 && con.empty()) {
+      return FailedPreconditionError(me + ": the sampling table has no consolidation clips for its " +
+                                     std::to_string(m.split.consolidation) + " consolidation envs");
     }
+    WorkerOptions wo;
+    wo.env.env = cfg.env();
+    wo.env.sampling = cfg.sampling();
+    wo.env.num_envs = cfg.runtime().envs_per_actor();
+    wo.env.num_consolidation = m.split.consolidation;
+    wo.env.seed = cfg.seed() + 1000003ULL * static_cast<uint64_t>(weights.version());
+    wo.env.first_env_index = static_cast<int64_t>(id) * wo.env.num_envs;
+    wo.env.randomization_strength = env::RampStrength(cfg.env().randomization(), weights.version());
+    wo.horizon = cfg.ppo().horizon();
+    first_env_index = wo.env.first_env_index;
+    nn::SetGemmBackend(nn::GemmBackendOf(cfg.runtime()));
+    RGMT_ASSIGN_OR_RETURN(worker, RolloutWorker::Create(wo, m.library, std::move(acq), std::move(con), *m.prototype));
+    num_bins = m.split.acquisition > 0 ? worker->env().acquisition_sampler().layout().num_bins() : 0;
+    RGMT_RETURN_IF_ERROR(m.MatchesBuilt(table, built, num_bins));
+    params.resize(m.prototype->num_params());
+    InstallWeights(weights);
+    InstallTable(table);
+    RGMT_LOG(INFO) << me << ": " << m.split.acquisition << " acquisition + " << m.split.consolidation
+                   << " consolidation envs, weights version " << weights.version() << ", "
+                   << (cfg.runtime().sync() ? "sync"
+                                            : "async (max lag " + std::to_string(cfg.runtime().max_policy_lag()) + ")");
+    return OkStatus();
   }
-  // Queues hold a few messages (so a refused stranger cannot push a real one out): start
-  // from the newest.
-  m.table_in->TakeLatest(&table);
-  m.weights_in->TakeLatest(&weights);
-  built = table;
-  std::vector<motion::ClipRef> acq, con;
-  for (int32_t c : table.acquisition_clips()) acq.push_back(m.all_clips[c]);
-  for (int32_t c : table.consolidation_clips()) con.push_back(m.all_clips[c]);
-  if (m.split.acquisition > 0 && acq.empty()) {
-    return FailedPreconditionError(me + ": the sampling table has no acquisition clips for its " +
-                                   std::to_string(m.split.acquisition) + " acquisition envs");
-  }
-  if (m.split.consolidation > 0 && con.empty()) {
-    return FailedPreconditionError(me + ": the sampling table has no consolidation clips for its " +
-                                   std::to_string(m.split.consolidation) + " consolidation envs");
-  }
-  WorkerOptions wo;
-  wo.env.env = cfg.env();
-  wo.env.sampling = cfg.sampling();
-  wo.env.num_envs = cfg.runtime().envs_per_actor();
-  wo.env.num_consolidation = m.split.consolidation;
-  wo.env.seed = cfg.seed() + 1000003ULL * static_cast<uint64_t>(weights.version());
-  wo.env.first_env_index = static_cast<int64_t>(id) * wo.env.num_envs;
-  wo.env.randomization_strength = env::RampStrength(cfg.env().randomization(), weights.version());
-  wo.horizon = cfg.ppo().horizon();
-  nn::SetGemmBackend(nn::GemmBackendOf(cfg.runtime()));
-  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<RolloutWorker> worker,
-                        RolloutWorker::Create(wo, m.library, std::move(acq), std::move(con), *m.prototype));
-  const int num_bins = m.split.acquisition > 0 ? worker->env().acquisition_sampler().layout().num_bins() : 0;
-  RGMT_RETURN_IF_ERROR(m.MatchesBuilt(table, built, num_bins));
 
-  Eigen::VectorXf params(m.prototype->num_params());
-  auto install_weights = [&](const wire::PolicyWeights& w) {
+  void InstallWeights(const wire::PolicyWeights& w) {
     protocol::UnpackArray(w.params(), params.data(), static_cast<size_t>(params.size()));
     worker->SetWeights(params, w.version());
     m.version.store(w.version());
     std::lock_guard<std::mutex> lock(m.mu);
     ++m.counters.weights_installed;
-  };
-  int64_t ignored_tables = 0;
+  }
+
   // Returns false (and keeps the old one) for a table that does not fit this actor.
-  auto install_table = [&](const wire::SamplingTable& t) {
+  bool InstallTable(const wire::SamplingTable& t) {
     const Status s = m.MatchesBuilt(t, built, num_bins);
     if (!s.ok()) {
       // Tables come several times a second: log the 1st, 10th, 100th, ...
@@ -356,75 +378,60 @@ Status ActorService::Run() {
     std::lock_guard<std::mutex> lock(m.mu);
     ++m.counters.tables_installed;
     return true;
-  };
-  install_weights(weights);
-  install_table(table);
-  RGMT_LOG(INFO) << me << ": " << m.split.acquisition << " acquisition + " << m.split.consolidation
-                 << " consolidation envs, weights version " << weights.version() << ", "
-                 << (cfg.runtime().sync() ? "sync" : "async (max lag " + std::to_string(cfg.runtime().max_policy_lag()) + ")");
+  }
 
-  Trajectory traj;
-  wire::TrajectoryChunk chunk;
-  wire::EpisodeReport report;
-  const bool sync = cfg.runtime().sync();
-  const double table_wait_s = cfg.runtime().actor_timeout_s();
-  double round_trip_s = 0;  // sync: chunk published -> next weights, the last time
-  int64_t resent = 0;
   // Writers made anew: a reader that dropped this actor's writers (a pause or a cut longer
   // than the DDS lease) may never match or ack the old ones again.
-  auto renew_writers = [&]() -> Status {
+  Status RenewWriters() {
     using bus::QosKind;
     RGMT_ASSIGN_OR_RETURN(m.chunk_out, bus::TypedPublisher<wire::TrajectoryChunk>::Create(
                                            *m.bus, protocol::kTrajectoryTopic, QosKind::kStream));
     RGMT_ASSIGN_OR_RETURN(m.report_out, bus::TypedPublisher<wire::EpisodeReport>::Create(
                                             *m.bus, protocol::kEpisodeTopic, QosKind::kStream));
     return OkStatus();
-  };
+  }
+
   // Publishes the chunk, then the report. Back-pressure: a full learner queue makes Publish
   // wait; it is retried until there is room, on new writers after runtime.sync_resend_s.
   // kCancelled when the actor is stopped meanwhile.
-  auto send = [&]() -> Status {
+  Status Send() {
     auto publish = [&](auto* out, const auto& msg, const char* what) -> Status {
       double since = protocol::SteadySeconds();
       for (;;) {
         const Status s = (*out)->Publish(msg, Seconds(1.0));
         if (s.ok()) return OkStatus();
-        if (s.code() != StatusCode::kDeadlineExceeded) return InternalError(me + ": publishing " + what + ": " + s.message());
+        if (s.code() != StatusCode::kDeadlineExceeded) {
+          return InternalError(me + ": publishing " + what + ": " + s.message());
+        }
         if (m.Stopped()) return CancelledError("stopped");
         if (protocol::SteadySeconds() - since > cfg.runtime().sync_resend_s()) {
           RGMT_LOG(WARNING) << me << ": " << what << " not taken for " << cfg.runtime().sync_resend_s()
                             << " s; sending on new writers";
-          RGMT_RETURN_IF_ERROR(renew_writers());
+          RGMT_RETURN_IF_ERROR(RenewWriters());
           since = protocol::SteadySeconds();
         }
       }
     };
     RGMT_RETURN_IF_ERROR(publish(&m.chunk_out, chunk, "a chunk"));
     return publish(&m.report_out, report, "episodes");
-  };
-  PeerWatch learner_watch(cfg.runtime().peer_lost_s());
-  auto learner_gone = [&]() -> Status {
+  }
+
+  Status LearnerGone() {
     const double now = protocol::SteadySeconds();
     if (!learner_watch.Lost(m.weights_in->NumMatched(), now)) return OkStatus();
     return UnavailableError(me + ": the learner is gone: no writer of its weights on the bus for " +
                             std::to_string(static_cast<int>(learner_watch.since(now))) +
                             " s (runtime.peer_lost_s); exiting");
-  };
-  ActorTimes times;
-  struct LogTimesOnReturn {
-    const ActorTimes& times;
-    const std::string& me;
-    const RolloutWorker& worker;
-    ~LogTimesOnReturn() { RGMT_LOG(INFO) << times.Line(me, worker); }
-  } log_times{times, me, *worker};
-  for (;;) {
-    if (m.Stopped()) break;
+  }
+
+  // 3. One horizon collected, packed and sent; false (with OK) when stopped meanwhile.
+  StatusOr<bool> CollectAndSend() {
     m.state.store(wire::Heartbeat::COLLECTING);
     const double t0 = protocol::SteadySeconds();
     worker->Collect(&traj);
     const double t_pack = protocol::SteadySeconds();
     m.steps_per_s.store(traj.num_envs * traj.horizon / std::max(1e-9, t_pack - t0));
-    PackTrajectory(traj, id, static_cast<int>(wo.env.first_env_index), table.through_version(), &chunk);
+    PackTrajectory(traj, id, static_cast<int>(first_env_index), table.through_version(), &chunk);
     m.stamper->Stamp(protocol::kTrajectoryTopic, chunk.mutable_header());
     report.set_actor_id(id);
     report.set_policy_version(traj.policy_version);
@@ -434,91 +441,143 @@ Status ActorService::Run() {
     m.state.store(wire::Heartbeat::WAITING);
     const double t_send = protocol::SteadySeconds();
     times.pack_s += t_send - t_pack;
-    if (Status s = send(); !s.ok()) return s.code() == StatusCode::kCancelled ? OkStatus() : s;
-    const double t_wait = protocol::SteadySeconds();
-    times.bus_s += t_wait - t_send;
+    if (Status s = Send(); !s.ok()) return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
+    times.bus_s += protocol::SteadySeconds() - t_send;
     m.chunks.fetch_add(1);
-    {
-      std::lock_guard<std::mutex> lock(m.mu);
-      ++m.counters.chunks;
-      m.counters.last_version = traj.policy_version;
-    }
+    std::lock_guard<std::mutex> lock(m.mu);
+    ++m.counters.chunks;
+    m.counters.last_version = traj.policy_version;
+    return true;
+  }
 
-    // Next weights and table.
+  // 4 (sync). New weights are the learner's receipt for the chunk. A chunk (or report) can be
+  // lost without an error: a peer that was paused or cut off longer than its DDS lease drops
+  // this writer, and data sent before it rediscovers it goes nowhere; sync PPO would then
+  // wait forever. So without new weights after runtime.sync_resend_s (or 4 round trips, if
+  // longer), the chunk and the report are sent again; receivers keep one per actor and
+  // version. Then the table with the episodes of the version before. false when stopped.
+  StatusOr<bool> NextInputsSync() {
+    const int64_t used = weights.version();
+    const std::string used_sender = weights.header().sender();
     wire::PolicyWeights next;
-    if (sync) {
-      const int64_t used = weights.version();
-      const std::string used_sender = weights.header().sender();
-      bool got = false;
-      // New weights are the learner's receipt for the chunk. A chunk (or report) can be lost
-      // without an error: a peer that was paused or cut off longer than its DDS lease drops
-      // this writer, and data sent before it rediscovers it goes nowhere; sync PPO would then
-      // wait forever. So without new weights after runtime.sync_resend_s (or 4 round trips,
-      // if longer), the chunk and the report are sent again; receivers keep one per actor
-      // and version.
-      const double sent_at = protocol::SteadySeconds();
-      double resend_at = sent_at + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
-      while (!got) {
-        if (m.Stopped()) return OkStatus();
-        RGMT_RETURN_IF_ERROR(learner_gone());
-        if (m.weights_in->Take(Seconds(0.05), &next)) {
-          got = next.version() != used || next.header().sender() != used_sender;
-        }
-        if (!got && protocol::SteadySeconds() > resend_at) {
-          ++resent;
-          RGMT_LOG(WARNING) << me << ": no new weights " << protocol::SteadySeconds() - sent_at
-                            << " s after the chunk of version " << used << "; sending it again on new writers ("
-                            << resent << " resent so far)";
-          RGMT_RETURN_IF_ERROR(renew_writers());
-          if (Status s = send(); !s.ok()) return s.code() == StatusCode::kCancelled ? OkStatus() : s;
-          resend_at = protocol::SteadySeconds() + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
-        }
+    bool got = false;
+    const double sent_at = protocol::SteadySeconds();
+    double resend_at = sent_at + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+    while (!got) {
+      if (m.Stopped()) return false;
+      RGMT_RETURN_IF_ERROR(LearnerGone());
+      if (m.weights_in->Take(Seconds(0.05), &next)) {
+        got = next.version() != used || next.header().sender() != used_sender;
       }
-      round_trip_s = protocol::SteadySeconds() - sent_at;
+      if (!got && protocol::SteadySeconds() > resend_at) {
+        ++resent;
+        RGMT_LOG(WARNING) << me << ": no new weights " << protocol::SteadySeconds() - sent_at
+                          << " s after the chunk of version " << used << "; sending it again on new writers ("
+                          << resent << " resent so far)";
+        RGMT_RETURN_IF_ERROR(RenewWriters());
+        if (Status s = Send(); !s.ok()) return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
+        resend_at = protocol::SteadySeconds() + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+      }
+    }
+    round_trip_s = protocol::SteadySeconds() - sent_at;
+    weights = next;
+    InstallWeights(weights);
+    if (num_bins > 0 && !AwaitFreshTable()) return false;
+    wire::SamplingTable t;
+    if (m.table_in->TakeLatest(&t)) InstallTable(t);
+    return true;
+  }
+
+  // The table whose episodes reach the version before the installed weights, or (with a
+  // warning) the one there is after runtime.actor_timeout_s; false when stopped.
+  bool AwaitFreshTable() {
+    const double table_wait_s = cfg.runtime().actor_timeout_s();
+    const double deadline = protocol::SteadySeconds() + table_wait_s;
+    wire::SamplingTable t;
+    bool fresh = table.through_version() >= weights.version() - 1;
+    while (!fresh) {
+      if (m.Stopped()) return false;
+      if (m.table_in->Take(Seconds(0.02), &t) && InstallTable(t)) {
+        fresh = table.through_version() >= weights.version() - 1;
+      }
+      if (!fresh && protocol::SteadySeconds() > deadline) {
+        RGMT_LOG(WARNING) << me << ": no sampling table with the episodes of version " << weights.version() - 1
+                          << " after " << table_wait_s << " s; going on with version " << table.through_version();
+        std::lock_guard<std::mutex> lock(m.mu);
+        ++m.counters.table_waits_timed_out;
+        break;
+      }
+    }
+    return true;
+  }
+
+  // 4 (async). The newest weights and table, if any came.
+  Status NextInputsAsync() {
+    RGMT_RETURN_IF_ERROR(LearnerGone());
+    wire::PolicyWeights next;
+    if (m.weights_in->TakeLatest(&next) &&
+        (next.version() != weights.version() || next.header().sender() != weights.header().sender())) {
       weights = next;
-      install_weights(weights);
-      if (num_bins > 0) {
-        const double deadline = protocol::SteadySeconds() + table_wait_s;
-        wire::SamplingTable t;
-        bool fresh = table.through_version() >= weights.version() - 1;
-        while (!fresh) {
-          if (m.Stopped()) return OkStatus();
-          if (m.table_in->Take(Seconds(0.02), &t) && install_table(t)) {
-            fresh = table.through_version() >= weights.version() - 1;
-          }
-          if (!fresh && protocol::SteadySeconds() > deadline) {
-            RGMT_LOG(WARNING) << me << ": no sampling table with the episodes of version " << weights.version() - 1
-                              << " after " << table_wait_s << " s; going on with version " << table.through_version();
-            std::lock_guard<std::mutex> lock(m.mu);
-            ++m.counters.table_waits_timed_out;
-            break;
-          }
-        }
+      InstallWeights(weights);
+    }
+    wire::SamplingTable t;
+    if (m.table_in->TakeLatest(&t)) InstallTable(t);
+    return OkStatus();
+  }
+
+  // 5. Let the last chunk and report reach their readers before the endpoints go away.
+  void Finish() {
+    m.state.store(wire::Heartbeat::STOPPING);
+    (void)m.chunk_out->raw().Flush(Seconds(2.0));
+    (void)m.report_out->raw().Flush(Seconds(2.0));
+    RGMT_LOG(INFO) << me << ": stopped after " << m.chunks.load() << " chunks";
+  }
+};
+
+Status ActorService::Run() {
+  Impl& m = *impl_;
+  std::thread heartbeat([&m] { m.HeartbeatLoop(); });
+  struct JoinHeartbeat {
+    Impl& m;
+    std::thread& t;
+    ~JoinHeartbeat() {
+      m.state.store(wire::Heartbeat::STOPPING);
+      {
+        std::lock_guard<std::mutex> lock(m.mu);
+        m.heartbeat_done = true;
       }
-      wire::SamplingTable t;
-      if (m.table_in->TakeLatest(&t)) install_table(t);
+      m.cv.notify_all();
+      t.join();
+    }
+  } join_heartbeat{m, heartbeat};
+
+  Loop loop(m);
+  RGMT_ASSIGN_OR_RETURN(const bool started, loop.WaitForFirstInputs());
+  if (!started) return OkStatus();
+  RGMT_RETURN_IF_ERROR(loop.BuildWorker());
+  struct LogTimesOnReturn {
+    const Loop& loop;
+    ~LogTimesOnReturn() { RGMT_LOG(INFO) << loop.times.Line(loop.me, *loop.worker); }
+  } log_times{loop};
+  const bool sync = m.options.config.runtime().sync();
+  while (!m.Stopped()) {
+    RGMT_ASSIGN_OR_RETURN(const bool sent, loop.CollectAndSend());
+    if (!sent) return OkStatus();
+    const double t_wait = protocol::SteadySeconds();
+    if (sync) {
+      RGMT_ASSIGN_OR_RETURN(const bool next, loop.NextInputsSync());
+      if (!next) return OkStatus();
     } else {
-      RGMT_RETURN_IF_ERROR(learner_gone());
-      if (m.weights_in->TakeLatest(&next) &&
-          (next.version() != weights.version() || next.header().sender() != weights.header().sender())) {
-        weights = next;
-        install_weights(weights);
-      }
-      wire::SamplingTable t;
-      if (m.table_in->TakeLatest(&t)) install_table(t);
+      RGMT_RETURN_IF_ERROR(loop.NextInputsAsync());
     }
     const double t_next = protocol::SteadySeconds();
-    times.wait_s += t_next - t_wait;
-    if (t_next >= times.next_log) {
-      RGMT_LOG(INFO) << times.Line(me, *worker);
-      times.next_log = t_next + 60;
+    loop.times.wait_s += t_next - t_wait;
+    if (t_next >= loop.times.next_log) {
+      RGMT_LOG(INFO) << loop.times.Line(loop.me, *loop.worker);
+      loop.times.next_log = t_next + 60;
     }
   }
-  m.state.store(wire::Heartbeat::STOPPING);
-  // Let the last chunk and report reach their readers before the endpoints go away.
-  (void)m.chunk_out->raw().Flush(Seconds(2.0));
-  (void)m.report_out->raw().Flush(Seconds(2.0));
-  RGMT_LOG(INFO) << me << ": stopped after " << m.chunks.load() << " chunks";
+  loop.Finish();
   return OkStatus();
 }
 

@@ -56,6 +56,7 @@ class ActorService {
 
  private:
   struct Impl;
+  struct Loop;  // Run's steps
   explicit ActorService(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
