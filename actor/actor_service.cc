@@ -44,23 +44,6 @@ struct ActorTimes {
   }
 };
 
-// Whether a peer is gone: its topic has had no matched writer for longer than the limit
-// (runtime.peer_lost_s), counted from the last poll that saw one.
-class PeerWatch {
- public:
-  explicit PeerWatch(double limit_s) : limit_s_(limit_s), last_seen_(protocol::SteadySeconds()) {}
-  // Polls `matched` writers at `now`; true once there were none for longer than the limit.
-  bool Lost(int matched, double now) {
-    if (matched > 0) last_seen_ = now;
-    return now - last_seen_ > limit_s_;
-  }
-  double since(double now) const { return now - last_seen_; }
-
- private:
-  double limit_s_;
-  double last_seen_;
-};
-
 }  // namespace
 
 void PackTrajectory(const Trajectory& t, int actor_id, int env_offset, int64_t sampling_version,
@@ -278,7 +261,7 @@ struct ActorService::Loop {
   wire::EpisodeReport report;
   double round_trip_s = 0;  // sync: chunk published -> next weights, the last time
   int64_t resent = 0;
-  PeerWatch learner_watch;
+  protocol::PeerWatch learner_watch;
   ActorTimes times;
 
   // 1. The first sampling table (clip sets) and weights; false (with OK) when stopped first.

@@ -307,11 +307,18 @@ Status CoordinatorService::Run() {
   RGMT_RETURN_IF_ERROR(m.PublishTable());
   double last_publish = protocol::SteadySeconds(), last_write = 0;
   bool stop = false;
+  protocol::PeerWatch learner_watch(rt.peer_lost_s());
   while (!stop) {
     if (m.options.stop != nullptr && m.options.stop->load()) break;
     wire::RunControl c;
     if (protocol::TakeControl(*m.control_in, &c, &stop)) m.learner_version = c.learner_version();
     const double now = protocol::SteadySeconds();
+    if (learner_watch.Lost(m.control_in->NumMatched(), now)) {
+      RGMT_RETURN_IF_ERROR(m.WriteBins());
+      return UnavailableError("coordinator: the learner is gone: no writer of its control topic on the bus for " +
+                              std::to_string(static_cast<int>(learner_watch.since(now))) +
+                              " s (runtime.peer_lost_s); exiting");
+    }
     bool changed = false;
     wire::Heartbeat h;
     while (m.heartbeats_in->Take(Seconds(0), &h)) {

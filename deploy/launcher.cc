@@ -368,8 +368,9 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
   // A dead child is started again unless the run is stopping, it failed on bad input (exit
   // 2) or it used up runtime.max_restarts; true when a restart was scheduled.
   auto schedule_restart = [&](Child& c) {
-    // Exit 2 (bad input) and 3 (a full disk) would fail again.
-    const bool final = WIFEXITED(c.status) && (WEXITSTATUS(c.status) == 2 || WEXITSTATUS(c.status) == 3);
+    // Exit 2 (bad input), 3 (a full disk) and 4 (no progress) would fail again.
+    const int code = WIFEXITED(c.status) ? WEXITSTATUS(c.status) : -1;
+    const bool final = code == 2 || code == 3 || code == 4;
     if (stopping || final || c.restarts >= rt.max_restarts()) return false;
     const double delay = std::min(60.0, rt.restart_backoff_s() * std::pow(2.0, c.restarts));
     c.restart_at = SteadyNow() + delay;
@@ -426,7 +427,9 @@ LaunchResult LaunchLocal(const LaunchOptions& options) {
         } else if (!schedule_restart(*c)) {
           note_failure(*c, true);
           if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 2 && result.last_iteration == 0) result.exit_code = 2;
-          if (WIFEXITED(c->status) && WEXITSTATUS(c->status) == 3) result.exit_code = 3;
+          if (WIFEXITED(c->status) && (WEXITSTATUS(c->status) == 3 || WEXITSTATUS(c->status) == 4)) {
+            result.exit_code = WEXITSTATUS(c->status);
+          }
           stopping = true;
           cancel_restarts();
           signal_all(SIGTERM, false);

@@ -49,7 +49,7 @@ struct LaunchOptions {
 };
 
 struct LaunchResult {
-  int exit_code = 0;            // 0 done; 1 a process died or failed; 2 bad input at start-up; 3 disk full
+  int exit_code = 0;  // 0 done; 1 a process died or failed; 2 bad input at start-up; 3 disk full; 4 no progress
   int64_t last_iteration = 0;   // from run.db
   int actors_died = 0;
   int restarts = 0;             // processes started again after dying

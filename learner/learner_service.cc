@@ -88,10 +88,14 @@ struct LearnerService::Impl {
 
   bool Stopped() const { return options.stop != nullptr && options.stop->load(); }
 
+  // Each actor's last heartbeat and when it came (steady seconds), for the no-progress error.
+  std::map<int, std::pair<wire::Heartbeat, double>> last_heartbeats;
+
   void PollSideChannels(double now) {
     wire::Heartbeat h;
     while (heartbeats_in->Take(Seconds(0), &h)) {
       if (h.state() != wire::Heartbeat::STOPPING) liveness.Seen(h.actor_id(), now);
+      last_heartbeats[h.actor_id()] = {h, now};
     }
     wire::SamplingTable t;
     while (tables_in->Take(Seconds(0), &t)) {
@@ -139,8 +143,23 @@ struct LearnerService::Impl {
     return OkStatus();
   }
 
-  // Gathers one batch (see the header); false if stopped first.
-  bool GatherBatch(std::vector<wire::TrajectoryChunk>* batch, bool first) {
+  // What every actor last said, for a run that makes no progress.
+  std::string LastHeard(double now) const {
+    if (last_heartbeats.empty()) return "no actor has sent a heartbeat";
+    std::string out = "actors last heard:";
+    for (const auto& [id, seen] : last_heartbeats) {
+      const wire::Heartbeat& h = seen.first;
+      out += (out.back() == ':' ? " actor " : "; actor ") + std::to_string(id) + " " +
+             wire::Heartbeat::State_Name(h.state()) + " at version " + std::to_string(h.policy_version()) + ", " +
+             std::to_string(h.chunks()) + " chunks sent, " + Fmt("%.1f", now - seen.second) + " s ago (" + h.host() +
+             " pid " + std::to_string(h.pid()) + ")";
+    }
+    return out;
+  }
+
+  // Gathers one batch (see the header); false if stopped first; kDeadlineExceeded when no
+  // chunk was taken for runtime.no_progress_s.
+  StatusOr<bool> GatherBatch(std::vector<wire::TrajectoryChunk>* batch, bool first) {
     const config::RuntimeConfig& rt = options.config.runtime();
     const bool sync = rt.sync();
     const int64_t version = learner->version();
@@ -149,11 +168,17 @@ struct LearnerService::Impl {
     std::map<int, std::vector<wire::TrajectoryChunk>> got;
     int64_t count = 0;
     double first_chunk_at = -1;
+    double last_taken = start;  // the wait's start, then its last chunk taken
     wire::TrajectoryChunk c;
     for (;;) {
       if (Stopped()) return false;
       const double now = protocol::SteadySeconds();
       PollSideChannels(now);
+      if (!options.ingest_only && now - last_taken > rt.no_progress_s()) {
+        return DeadlineExceededError("learner: no chunk from any actor for " +
+                                     std::to_string(static_cast<int>(now - last_taken)) + " s while waiting for version " +
+                                     std::to_string(version) + " (runtime.no_progress_s); " + LastHeard(now));
+      }
       if (chunks_in->Take(Seconds(0.02), &c)) {
         liveness.Seen(c.actor_id(), protocol::SteadySeconds());
         const Status fits = CheckChunkFits(c);
@@ -177,6 +202,7 @@ struct LearnerService::Impl {
             }
           }
         } else {
+          last_taken = protocol::SteadySeconds();
           ingest.chunks += 1;
           ingest.bytes += static_cast<int64_t>(c.ByteSizeLong());
           ingest.samples += static_cast<int64_t>(c.num_envs()) * c.horizon();
@@ -458,7 +484,7 @@ struct LearnerService::Phases {
   Status IngestOnly() {
     std::vector<wire::TrajectoryChunk> batch;
     const double t0 = protocol::SteadySeconds();
-    m.GatherBatch(&batch, true);
+    (void)m.GatherBatch(&batch, true);
     m.ingest.seconds = protocol::SteadySeconds() - t0;
     RGMT_RETURN_IF_ERROR(m.PublishControl(wire::RunControl::STOP));
     (void)m.control_out->raw().Flush(Seconds(2));
@@ -665,7 +691,13 @@ Status LearnerService::Run() {
   bool first = true;
   auto last_done = std::chrono::steady_clock::now();
   while (learner.version() < m.target) {
-    if (!m.GatherBatch(&batch, first)) break;
+    const StatusOr<bool> gathered = m.GatherBatch(&batch, first);
+    if (!gathered.ok()) {
+      // No progress: keep what was learned, then end the run (exit 4, not restarted).
+      (void)p.WriteCheckpoint();
+      return p.StopOn(gathered.status());
+    }
+    if (!*gathered) break;
     first = false;
     const auto t1 = std::chrono::steady_clock::now();
     const BatchSummary b = p.IntoStorage(batch, &last_critic);

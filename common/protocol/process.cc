@@ -42,6 +42,8 @@ int ExitCodeFor(const Status& s) {
       return 2;
     case StatusCode::kResourceExhausted:
       return 3;
+    case StatusCode::kDeadlineExceeded:
+      return 4;
     default:
       return 1;
   }

@@ -30,7 +30,8 @@ namespace rgmt::protocol {
 std::vector<std::string> EnvironmentOverrides();
 
 // 2 for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss), 3 for a
-// full disk (kResourceExhausted: a supervisor does not retry it), else 1.
+// full disk (kResourceExhausted), 4 for a progress bound that ran out (kDeadlineExceeded:
+// runtime.no_progress_s), else 1. A supervisor retries none of 2, 3 and 4.
 int ExitCodeFor(const Status& status);
 
 using ProcessBody = std::function<Status(const config::RunConfig& config, bus::Bus* bus,

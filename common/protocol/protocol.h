@@ -234,6 +234,23 @@ class LivenessTracker {
 // Steady-clock seconds (for LivenessTracker and timeouts).
 double SteadySeconds();
 
+// Whether a peer is gone: its topic has had no matched writer for longer than `limit_s`
+// (runtime.peer_lost_s), counted from the last poll that saw one (or from construction).
+class PeerWatch {
+ public:
+  explicit PeerWatch(double limit_s) : limit_s_(limit_s), last_seen_(SteadySeconds()) {}
+  // Polls `matched` writers at `now`; true once there were none for longer than the limit.
+  bool Lost(int matched, double now) {
+    if (matched > 0) last_seen_ = now;
+    return now - last_seen_ > limit_s_;
+  }
+  double since(double now) const { return now - last_seen_; }
+
+ private:
+  double limit_s_;
+  double last_seen_;
+};
+
 }  // namespace rgmt::protocol
 
 #endif  // RGMT_COMMON_PROTOCOL_PROTOCOL_H_

@@ -787,6 +787,109 @@ TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
   coordinator.Kill();
 }
 
+// A learner whose only "actor" heartbeats but never sends a chunk (the straggler timeout
+// never starts: it counts from a first chunk) ends the run after runtime.no_progress_s:
+// it publishes STOP (the coordinator ends cleanly), writes its checkpoint and exits 4,
+// naming what the actor last reported.
+TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
+  const std::string run = bus::testing::UniqueRunId("noprogress");
+  testing::TempDir dir;
+  const config::RunConfig cfg = config::LoadRunConfig(kConfig, Sets(run)).value();
+  auto bus = bus::MakeBus(cfg.runtime(), run).value();
+  auto heartbeats = bus::TypedPublisher<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
+                                                                 bus::QosKind::kBestEffort).value();
+  std::atomic<bool> done{false};
+  std::thread silent_actor([&] {
+    protocol::HeaderStamper stamper(run, "actor-7");
+    while (!done.load()) {
+      wire::Heartbeat h;
+      stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+      h.set_actor_id(7);
+      h.set_host("silent-host");
+      h.set_state(wire::Heartbeat::COLLECTING);
+      (void)heartbeats->Publish(h, bus::Duration(0.1));
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+  });
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set", "runtime.no_progress_s=3"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ChildProcess coordinator, learner;
+  const std::string learner_log = dir.File("learner_stderr.log");
+  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()}))));
+  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "5",
+                                                               "--quiet"})),
+                            learner_log));
+  const double started = Now();
+  const int learner_rc = learner.Wait(120);
+  const double took = Now() - started;
+  done = true;
+  silent_actor.join();
+  EXPECT_EQ(learner_rc, 4);
+  EXPECT_GE(took, 3.0);
+  EXPECT_EQ(coordinator.Wait(60), 0) << "the coordinator did not follow the learner's STOP";
+  const StatusOr<std::string> text = ReadFile(learner_log);
+  ASSERT_TRUE(text.ok());
+  EXPECT_NE(text->find("no chunk from any actor for 3 s while waiting for version 0 (runtime.no_progress_s)"),
+            std::string::npos)
+      << *text;
+  EXPECT_NE(text->find("actor 7 COLLECTING at version 0, 0 chunks sent"), std::string::npos) << *text;
+  EXPECT_NE(text->find("(silent-host pid 0)"), std::string::npos) << *text;
+  EXPECT_TRUE(std::filesystem::exists(dir.File("checkpoints/latest.rgmtw")));
+}
+
+// `rgmt train` does not restart a learner that ran out of its progress bound (exit 4): the
+// run ends at once with exit 4 instead of waiting the bound again max_restarts times.
+TEST_F(RuntimeTest, TheLauncherEndsARunWhoseLearnerMadeNoProgress) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("noprogress_train");
+  ChildProcess train;
+  const std::string launcher_log = dir.File("launcher_stderr.log");
+  // A bound shorter than the actors' start-up: the first batch never comes in time.
+  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", "5", "--run-dir", dir.path(),
+                                                "--quiet", "--set", "runtime.no_progress_s=0.001"}),
+                          launcher_log));
+  EXPECT_EQ(train.Wait(120), 4);
+  const StatusOr<std::string> text = ReadFile(launcher_log);
+  ASSERT_TRUE(text.ok());
+  EXPECT_EQ(text->find("starting it again"), std::string::npos) << *text;
+  EXPECT_NE(text->find("(runtime.no_progress_s)"), std::string::npos) << *text << RunLogs(dir);
+}
+
+// A coordinator whose learner's control topic loses its last writer exits 1 after
+// runtime.peer_lost_s, naming the learner, instead of publishing tables forever.
+TEST_F(RuntimeTest, ACoordinatorWhoseLearnerIsGoneExitsAfterPeerLost) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("coordlost");
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set", "runtime.peer_lost_s=3"};
+  auto with = [&](std::vector<std::string> args) {
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  };
+  ChildProcess coordinator, learner, actor;
+  const std::string coordinator_log = dir.File("coordinator_stderr.log");
+  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()})), coordinator_log));
+  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "100000",
+                                                               "--quiet"}))));
+  ASSERT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"}))));
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) { return LastIteration(db) >= 2; }))
+      << "no progress";
+  learner.Kill();
+  const double killed_at = Now();
+  EXPECT_EQ(coordinator.Wait(60), 1);
+  const double took = Now() - killed_at;
+  EXPECT_GE(took, 3.0);
+  EXPECT_LT(took, 30.0);
+  const StatusOr<std::string> text = ReadFile(coordinator_log);
+  ASSERT_TRUE(text.ok());
+  EXPECT_NE(text->find("coordinator: the learner is gone: no writer of its control topic on the bus for"),
+            std::string::npos)
+      << *text;
+  actor.Kill();
+}
+
 // Bad start-up input exits 2 with a message and leaves nothing running.
 TEST_F(RuntimeTest, StageTwoWithoutABaseIsRefusedAtStartUp) {
   testing::TempDir dir;
