@@ -300,26 +300,14 @@ CoordinatorCounters CoordinatorService::counters() const {
   return c;
 }
 
-Status CoordinatorService::Run() {
-  Impl& m = *impl_;
-  const config::RuntimeConfig& rt = m.options.config.runtime();
-  const bool sync = rt.sync();
-  RGMT_RETURN_IF_ERROR(m.PublishTable());
-  double last_publish = protocol::SteadySeconds(), last_write = 0;
-  bool stop = false;
-  protocol::PeerWatch learner_watch(rt.peer_lost_s());
-  while (!stop) {
-    if (m.options.stop != nullptr && m.options.stop->load()) break;
-    wire::RunControl c;
-    if (protocol::TakeControl(*m.control_in, &c, &stop)) m.learner_version = c.learner_version();
-    const double now = protocol::SteadySeconds();
-    if (learner_watch.Lost(m.control_in->NumMatched(), now)) {
-      RGMT_RETURN_IF_ERROR(m.WriteBins());
-      return UnavailableError("coordinator: the learner is gone: no writer of its control topic on the bus for " +
-                              std::to_string(static_cast<int>(learner_watch.since(now))) +
-                              " s (runtime.peer_lost_s); exiting");
-    }
-    bool changed = false;
+// Run's steps.
+struct CoordinatorService::Loop {
+  Impl& m;
+  const config::RuntimeConfig& rt;
+  const bool sync;
+
+  // The actors' heartbeats into their rows (host, pid, envs, version, state).
+  void TakeHeartbeats(double now) {
     wire::Heartbeat h;
     while (m.heartbeats_in->Take(Seconds(0), &h)) {
       m.liveness.Seen(h.actor_id(), now);
@@ -338,6 +326,13 @@ Status CoordinatorService::Run() {
       a.row.state = h.state() == wire::Heartbeat::STOPPING ? store::ActorState::kStopped : store::ActorState::kAlive;
       a.dirty = true;
     }
+  }
+
+  // The actors' episode reports: folded at once (async, or a version already complete), or
+  // held until every live actor's report of their version is in (sync). True if the table
+  // changed.
+  bool TakeReports(double now) {
+    bool changed = false;
     wire::EpisodeReport r;
     while (m.reports_in->Take(Seconds(0), &r)) {
       m.liveness.Seen(r.actor_id(), now);
@@ -360,6 +355,11 @@ Status CoordinatorService::Run() {
         m.pending[r.policy_version()][r.actor_id()] = r;
       }
     }
+    return changed;
+  }
+
+  // Actors silent for runtime.actor_timeout_s are marked lost (once).
+  void MarkLost(double now) {
     for (int id : m.liveness.Update(now)) {
       Impl::ActorInfo& a = m.Actor(id);
       if (a.row.state == store::ActorState::kStopped) continue;
@@ -369,7 +369,49 @@ Status CoordinatorService::Run() {
       std::lock_guard<std::mutex> lock(m.mu);
       ++m.counters.lost;
     }
-    if (sync && m.FoldComplete()) changed = true;
+  }
+
+  // The last bins, and every actor still alive marked stopped.
+  Status Finish() {
+    RGMT_RETURN_IF_ERROR(m.WriteBins());
+    for (auto& [id, a] : m.actors) {
+      if (a.row.state == store::ActorState::kAlive) {
+        a.row.state = store::ActorState::kStopped;
+        a.dirty = true;
+      }
+    }
+    RGMT_RETURN_IF_ERROR(m.WriteActors());
+    RGMT_LOG(INFO) << "coordinator: stopped; " << m.acquisition_episodes << " acquisition episodes folded in"
+                   << (m.duplicate_reports > 0
+                           ? ", " + std::to_string(m.duplicate_reports) + " reports sent twice dropped"
+                           : std::string());
+    return OkStatus();
+  }
+};
+
+Status CoordinatorService::Run() {
+  Impl& m = *impl_;
+  Loop loop{m, m.options.config.runtime(), m.options.config.runtime().sync()};
+  const config::RuntimeConfig& rt = loop.rt;
+  RGMT_RETURN_IF_ERROR(m.PublishTable());
+  double last_publish = protocol::SteadySeconds(), last_write = 0;
+  bool stop = false;
+  protocol::PeerWatch learner_watch(rt.peer_lost_s());
+  while (!stop) {
+    if (m.options.stop != nullptr && m.options.stop->load()) break;
+    wire::RunControl c;
+    if (protocol::TakeControl(*m.control_in, &c, &stop)) m.learner_version = c.learner_version();
+    const double now = protocol::SteadySeconds();
+    if (learner_watch.Lost(m.control_in->NumMatched(), now)) {
+      RGMT_RETURN_IF_ERROR(m.WriteBins());
+      return UnavailableError("coordinator: the learner is gone: no writer of its control topic on the bus for " +
+                              std::to_string(static_cast<int>(learner_watch.since(now))) +
+                              " s (runtime.peer_lost_s); exiting");
+    }
+    loop.TakeHeartbeats(now);
+    bool changed = loop.TakeReports(now);
+    loop.MarkLost(now);
+    if (loop.sync && m.FoldComplete()) changed = true;
     if (changed || now - last_publish >= rt.sampling_publish_period_s()) {
       RGMT_RETURN_IF_ERROR(m.PublishTable());
       last_publish = now;
@@ -381,18 +423,7 @@ Status CoordinatorService::Run() {
     }
     if (!changed) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  RGMT_RETURN_IF_ERROR(m.WriteBins());
-  for (auto& [id, a] : m.actors) {
-    if (a.row.state == store::ActorState::kAlive) {
-      a.row.state = store::ActorState::kStopped;
-      a.dirty = true;
-    }
-  }
-  RGMT_RETURN_IF_ERROR(m.WriteActors());
-  RGMT_LOG(INFO) << "coordinator: stopped; " << m.acquisition_episodes << " acquisition episodes folded in"
-                 << (m.duplicate_reports > 0 ? ", " + std::to_string(m.duplicate_reports) + " reports sent twice dropped"
-                                             : std::string());
-  return OkStatus();
+  return loop.Finish();
 }
 
 }  // namespace rgmt::coordinator

@@ -57,6 +57,7 @@ class CoordinatorService {
 
  private:
   struct Impl;
+  struct Loop;  // Run's steps
   explicit CoordinatorService(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
