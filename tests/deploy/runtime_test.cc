@@ -150,6 +150,40 @@ bool TrainAlone(const config::RunConfig& config, const testing::TempDir& dir, in
   return s.ok();
 }
 
+// Actor 7 on `run`'s bus, host "silent-host": a heartbeat (COLLECTING) every 200 ms and
+// never a chunk, from construction until Stop() or destruction.
+class SilentActor {
+ public:
+  explicit SilentActor(const std::string& run)
+      : bus_(bus::MakeBus(config::LoadRunConfig(kConfig, Sets(run)).value().runtime(), run).value()),
+        heartbeats_(bus::TypedPublisher<wire::Heartbeat>::Create(*bus_, protocol::kHeartbeatTopic,
+                                                                 bus::QosKind::kBestEffort)
+                        .value()),
+        thread_([this, run] {
+          protocol::HeaderStamper stamper(run, "actor-7");
+          while (!done_.load()) {
+            wire::Heartbeat h;
+            stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+            h.set_actor_id(7);
+            h.set_host("silent-host");
+            h.set_state(wire::Heartbeat::COLLECTING);
+            (void)heartbeats_->Publish(h, bus::Duration(0.1));
+            std::this_thread::sleep_for(std::chrono::milliseconds(200));
+          }
+        }) {}
+  ~SilentActor() { Stop(); }
+  void Stop() {
+    done_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  std::unique_ptr<bus::Bus> bus_;
+  std::unique_ptr<bus::TypedPublisher<wire::Heartbeat>> heartbeats_;
+  std::atomic<bool> done_{false};
+  std::thread thread_;
+};
+
 class RuntimeTest : public ::testing::Test {
  protected:
   void TearDown() override {
@@ -440,22 +474,7 @@ TEST_F(RuntimeTest, AnActorWithHeartbeatsButNoChunksDoesNotHoldTheSyncBatch) {
   const std::string run = bus::testing::UniqueRunId("straggler");
   testing::TempDir dir;
   constexpr int kUpdates = 3;
-  const config::RunConfig cfg = config::LoadRunConfig(kConfig, Sets(run)).value();
-  auto bus = bus::MakeBus(cfg.runtime(), run).value();
-  auto heartbeats = bus::TypedPublisher<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
-                                                                 bus::QosKind::kBestEffort).value();
-  std::atomic<bool> done{false};
-  std::thread silent_actor([&] {
-    protocol::HeaderStamper stamper(run, "actor-7");
-    while (!done.load()) {
-      wire::Heartbeat h;
-      stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
-      h.set_actor_id(7);
-      h.set_state(wire::Heartbeat::COLLECTING);
-      (void)heartbeats->Publish(h, bus::Duration(0.1));
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    }
-  });
+  SilentActor silent_actor(run);
   const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set",
                                           "runtime.sync_straggler_timeout_s=1.5"};
   auto with = [&](std::vector<std::string> args) {
@@ -470,8 +489,7 @@ TEST_F(RuntimeTest, AnActorWithHeartbeatsButNoChunksDoesNotHoldTheSyncBatch) {
                             learner_log));
   EXPECT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"}))));
   const int learner_rc = learner.Wait(240);
-  done = true;
-  silent_actor.join();
+  silent_actor.Stop();
   ASSERT_EQ(learner_rc, 0) << "the learner did not finish (held by the silent actor?)";
   EXPECT_EQ(actor.Wait(60), 0);
   EXPECT_EQ(coordinator.Wait(60), 0);
@@ -794,23 +812,7 @@ TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
 TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
   const std::string run = bus::testing::UniqueRunId("noprogress");
   testing::TempDir dir;
-  const config::RunConfig cfg = config::LoadRunConfig(kConfig, Sets(run)).value();
-  auto bus = bus::MakeBus(cfg.runtime(), run).value();
-  auto heartbeats = bus::TypedPublisher<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
-                                                                 bus::QosKind::kBestEffort).value();
-  std::atomic<bool> done{false};
-  std::thread silent_actor([&] {
-    protocol::HeaderStamper stamper(run, "actor-7");
-    while (!done.load()) {
-      wire::Heartbeat h;
-      stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
-      h.set_actor_id(7);
-      h.set_host("silent-host");
-      h.set_state(wire::Heartbeat::COLLECTING);
-      (void)heartbeats->Publish(h, bus::Duration(0.1));
-      std::this_thread::sleep_for(std::chrono::milliseconds(200));
-    }
-  });
+  SilentActor silent_actor(run);
   const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set", "runtime.no_progress_s=3"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), extra.begin(), extra.end());
@@ -825,8 +827,7 @@ TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
   const double started = Now();
   const int learner_rc = learner.Wait(120);
   const double took = Now() - started;
-  done = true;
-  silent_actor.join();
+  silent_actor.Stop();
   EXPECT_EQ(learner_rc, 4);
   EXPECT_GE(took, 3.0);
   EXPECT_EQ(coordinator.Wait(60), 0) << "the coordinator did not follow the learner's STOP";
