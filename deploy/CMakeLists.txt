@@ -4,6 +4,7 @@ add_library(rgmt_deploy
   deploy_command.cc
   export_command.cc
   launcher.cc
+  supervisor.cc
   motion_command.cc
   pipeline_commands.cc
   policy_runner.cc

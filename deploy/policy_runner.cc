@@ -124,179 +124,262 @@ Status CheckPolicyFits(const nn::Policy& policy, const config::RunConfig& cfg, c
   return OkStatus();
 }
 
-StatusOr<RunnerReport> RunPolicy(const RunnerOptions& o, const nn::Policy& policy_in, ReferenceBuffer* ref,
-                                 const PollFn& poll) {
-  const config::RunConfig& cfg = o.config;
-  RGMT_RETURN_IF_ERROR(CheckPolicyFits(policy_in, cfg, "policy"));
-  const config::ControlConfig& control = cfg.env().control();
-  const double dt = control.physics_dt_s() * control.decimation();
-  RGMT_ASSIGN_OR_RETURN(sim::ModelPtr model, sim::LoadG1Model());
-  mjModel* m = model.get();
-  m->opt.timestep = control.physics_dt_s();
-  sim::DataPtr robot = sim::MakeData(m), scratch = sim::MakeData(m);
-  mjData* d = robot.get();
-  const env::PdGains gains = env::PdGains::FromConfig(control);
-  const std::array<int, sim::kNumTracked> tracked = sim::TrackedBodyIds(m);
-  const env::ObsLayout layout{cfg.env().observation().history_length(), cfg.env().observation().ref_half_window()};
-  const int L = layout.half_window;
-  nn::Policy policy(policy_in.config(), policy_in.io(), 0);
-  policy.params() = policy_in.params();
-  policy.ReserveInference(1);
+namespace {
 
-  // Wait for the reference.
-  const auto t_start = Clock::now();
-  while (!ref->ready()) {
-    if (o.stop != nullptr && o.stop->load()) return CancelledError("stopped before the reference started");
-    poll(ref, Seconds(t_start, Clock::now()));
-    if (Seconds(t_start, Clock::now()) > o.start_timeout_s) {
-      return UnavailableError("no reference: the stream did not start within " + F("%.0f", o.start_timeout_s) + " s");
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+// The robot loop of RunPolicy, step by step: one object per run.
+class Runner {
+ public:
+  Runner(const RunnerOptions& o, const nn::Policy& policy_in, ReferenceBuffer* ref, const PollFn& poll,
+         sim::ModelPtr model)
+      : o_(o),
+        cfg_(o.config),
+        control_(cfg_.env().control()),
+        dt_(control_.physics_dt_s() * control_.decimation()),
+        model_(std::move(model)),
+        m_(model_.get()),
+        robot_(sim::MakeData(m_)),
+        scratch_(sim::MakeData(m_)),
+        d_(robot_.get()),
+        gains_(env::PdGains::FromConfig(control_)),
+        tracked_(sim::TrackedBodyIds(m_)),
+        layout_{cfg_.env().observation().history_length(), cfg_.env().observation().ref_half_window()},
+        policy_(policy_in.config(), policy_in.io(), 0),
+        ref_(ref),
+        poll_(poll),
+        hist_(layout_.history),
+        tracker_(sim::kNumTracked) {
+    m_->opt.timestep = control_.physics_dt_s();
+    policy_.params() = policy_in.params();
+    policy_.ReserveInference(1);
   }
-  ref->Step(Seconds(t_start, Clock::now()));  // starts playback
 
-  // The robot starts on the reference.
-  {
-    const RefSample s0 = ref->At(0);
-    env::ResetDynamicState(m, d);
-    SetQpos(s0.frame, d->qpos);
+  StatusOr<RunnerReport> Run() {
+    RGMT_RETURN_IF_ERROR(WaitForReference());
+    StartOnReference();
+    wall0_ = Clock::now();
+    for (int64_t k = 0;; ++k) {
+      if (o_.stop != nullptr && o_.stop->load()) break;
+      if (ref_->finished()) break;
+      if (o_.duration_s > 0 && k * dt_ >= o_.duration_s) break;
+      const auto t0 = Clock::now();
+      if (k > 0) {
+        const double now = Seconds(t_start_, t0);
+        poll_(ref_, now);
+        ref_->Step(now);
+        if (ref_->finished()) break;
+      }
+      ObserveAndInfer(t0);
+      Watchdog(Seconds(t0, Clock::now()));
+      SetTargets();
+      StepPhysics();
+      if (!Finite()) {
+        Diverged(k);
+        break;
+      }
+      mj_kinematics(m_, d_);
+      env::ComputeProp(d_, nullptr, prop_.data());
+      hist_.Push(prop_.data(), action_.data());
+      ++rep_.steps;
+      Track(k);
+      ShowProgress(k);
+      if (o_.realtime) {
+        std::this_thread::sleep_until(
+            wall0_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>((k + 1) * dt_)));
+      }
+    }
+    return Finish();
+  }
+
+ private:
+  Status WaitForReference() {
+    t_start_ = Clock::now();
+    while (!ref_->ready()) {
+      if (o_.stop != nullptr && o_.stop->load()) return CancelledError("stopped before the reference started");
+      poll_(ref_, Seconds(t_start_, Clock::now()));
+      if (Seconds(t_start_, Clock::now()) > o_.start_timeout_s) {
+        return UnavailableError("no reference: the stream did not start within " + F("%.0f", o_.start_timeout_s) +
+                                " s");
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    ref_->Step(Seconds(t_start_, Clock::now()));  // starts playback
+    return OkStatus();
+  }
+
+  // The robot starts on the reference's first frame with its velocities; the history holds
+  // that state; the targets are its joints.
+  void StartOnReference() {
+    const RefSample s0 = ref_->At(0);
+    env::ResetDynamicState(m_, d_);
+    SetQpos(s0.frame, d_->qpos);
     double inv[4], q[4] = {s0.frame.root_quat[0], s0.frame.root_quat[1], s0.frame.root_quat[2], s0.frame.root_quat[3]};
     mju_negQuat(inv, q);
-    for (int c = 0; c < 3; ++c) d->qvel[c] = s0.lin_vel[c];
-    mju_rotVecQuat(d->qvel + 3, s0.ang_vel.data(), inv);  // body-frame angular velocity
-    mj_forward(m, d);
-  }
-  env::ObservationHistory hist(layout.history);
-  std::vector<float> prop(env::kPropDim);
-  env::ComputeProp(d, nullptr, prop.data());
-  hist.Reset(prop.data());
-
-  Eigen::MatrixXf obs(layout.actor_dim(), 1), mean(env::kActionDim, 1);
-  std::array<double, sim::kNumJoints> q_tar{}, lo{}, hi{};
-  for (int j = 0; j < sim::kNumJoints; ++j) {
-    lo[j] = m->jnt_range[2 * (j + 1)];
-    hi[j] = m->jnt_range[2 * (j + 1) + 1];
-    q_tar[j] = d->qpos[7 + j];
-  }
-  metrics::RolloutTracker tracker(sim::kNumTracked);
-  std::vector<double> robot_pos, ref_pos, latencies;
-  RunnerReport rep;
-  int overrun_streak = 0;
-  const int watchdog_limit = cfg.deploy().watchdog_overruns();
-  const double clip_a = control.action_clip();
-  const double fail_h = cfg.eval().failure_height_threshold_m();
-  const auto wall0 = Clock::now();
-  double last_progress = 0;
-  std::array<float, env::kActionDim> action{};
-
-  for (int64_t k = 0;; ++k) {
-    if (o.stop != nullptr && o.stop->load()) break;
-    if (ref->finished()) break;
-    if (o.duration_s > 0 && k * dt >= o.duration_s) break;
-    const auto t0 = Clock::now();
-    const double now = Seconds(t_start, t0);
-    if (k > 0) {
-      poll(ref, now);
-      ref->Step(now);
-      if (ref->finished()) break;
+    for (int c = 0; c < 3; ++c) d_->qvel[c] = s0.lin_vel[c];
+    mju_rotVecQuat(d_->qvel + 3, s0.ang_vel.data(), inv);  // body-frame angular velocity
+    mj_forward(m_, d_);
+    prop_.resize(env::kPropDim);
+    env::ComputeProp(d_, nullptr, prop_.data());
+    hist_.Reset(prop_.data());
+    obs_.resize(layout_.actor_dim(), 1);
+    mean_.resize(env::kActionDim, 1);
+    for (int j = 0; j < sim::kNumJoints; ++j) {
+      lo_[j] = m_->jnt_range[2 * (j + 1)];
+      hi_[j] = m_->jnt_range[2 * (j + 1) + 1];
+      q_tar_[j] = d_->qpos[7 + j];
     }
-    // Observation (the actor's layout, deployable inputs only) and inference.
-    float* x = obs.col(0).data();
-    hist.Write(x + layout.prop_history_offset());
+  }
+
+  // The observation (the actor's layout, deployable inputs only) and the policy's mean; with
+  // an added latency, not before t0 + o.added_latency_s.
+  void ObserveAndInfer(Clock::time_point t0) {
+    const int L = layout_.half_window;
+    float* x = obs_.col(0).data();
+    hist_.Write(x + layout_.prop_history_offset());
     for (int t = -L; t <= L; ++t) {
-      const RefSample s = ref->At(t);
+      const RefSample s = ref_->At(t);
       double quat[4] = {s.frame.root_quat[0], s.frame.root_quat[1], s.frame.root_quat[2], s.frame.root_quat[3]};
       env::ComputeRefToken(quat, s.lin_vel.data(), s.ang_vel.data(), s.frame.joints.data(),
-                           x + layout.ref_offset() + (t + L) * env::kTokenDim);
+                           x + layout_.ref_offset() + (t + L) * env::kTokenDim);
     }
-    policy.ForwardInference(obs, mean);
-    while (o.added_latency_s > 0 && Seconds(t0, Clock::now()) < o.added_latency_s) {
+    policy_.ForwardInference(obs_, mean_);
+    while (o_.added_latency_s > 0 && Seconds(t0, Clock::now()) < o_.added_latency_s) {
     }
-    const double latency = Seconds(t0, Clock::now());
-    latencies.push_back(latency * 1e3);
-    if (latency > dt) {
-      ++rep.overruns;
-      if (++overrun_streak >= watchdog_limit && !rep.watchdog_tripped) {
-        rep.watchdog_tripped = true;
-        RGMT_LOG(WARNING) << "deploy: watchdog: obs + inference overran the " << dt * 1e3 << " ms period "
-                          << overrun_streak << " steps in a row; no new targets from now on";
-      }
-    } else {
-      overrun_streak = 0;
-    }
-    // Joint targets q_ref + s a, clamped to the joint ranges; a tripped watchdog holds them.
-    const RefSample now_ref = ref->At(0);
-    if (!rep.watchdog_tripped) {
-      for (int j = 0; j < sim::kNumJoints; ++j) {
-        const double a = clip_a > 0 ? std::clamp<double>(mean(j, 0), -clip_a, clip_a) : mean(j, 0);
-        action[j] = static_cast<float>(a);
-        const double target = now_ref.frame.joints[j] + gains.action_scale[j] * a;
-        q_tar[j] = std::clamp(target, lo[j], hi[j]);
-        rep.clamped_targets += q_tar[j] != target;
-      }
-    }
-    // The robot: its PD at the physics rate for one policy period.
-    for (int sub = 0; sub < control.decimation(); ++sub) {
-      for (int j = 0; j < sim::kNumJoints; ++j) {
-        const double tau = gains.kp[j] * (q_tar[j] - d->qpos[7 + j]) - gains.kd[j] * d->qvel[6 + j];
-        d->ctrl[j] = std::clamp(tau, -gains.effort[j], gains.effort[j]);
-      }
-      mj_step(m, d);
-    }
-    // MuJoCo resets the data on a bad qpos / qvel / qacc / ctrl and counts a warning.
-    bool finite = d->warning[mjWARN_BADQPOS].number + d->warning[mjWARN_BADQVEL].number +
-                      d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADCTRL].number ==
-                  0;
-    for (int i = 0; i < m->nq && finite; ++i) finite = std::isfinite(d->qpos[i]);
-    if (!finite) {
-      rep.diverged = true;
-      if (!rep.fell) rep.fell_at_s = (k + 1) * dt;
-      rep.fell = true;
-      ++rep.steps;
-      RGMT_LOG(WARNING) << "deploy: the simulation diverged at " << (k + 1) * dt << " s; stopping";
-      break;
-    }
-    mj_kinematics(m, d);
-    env::ComputeProp(d, nullptr, prop.data());
-    hist.Push(prop.data(), action.data());
-    ++rep.steps;
-
-    // Tracking against the reference of the next frame (where the step should have led).
-    const RefSample next = ref->At(1);
-    if (!rep.fell) {
-      SetQpos(next.frame, scratch->qpos);
-      mj_kinematics(m, scratch.get());
-      TrackedPositions(d, tracked, &robot_pos);
-      TrackedPositions(scratch.get(), tracked, &ref_pos);
-      tracker.AddFrame(robot_pos, ref_pos);
-      if (std::abs(d->qpos[2] - next.frame.root_pos[2]) > fail_h) {
-        rep.fell = true;
-        rep.fell_at_s = (k + 1) * dt;
-        RGMT_LOG(INFO) << "deploy: fell at " << rep.fell_at_s << " s (root height " << d->qpos[2] << " m, reference "
-                       << next.frame.root_pos[2] << " m)";
-      }
-    }
-    if (o.progress && (k + 1) * dt - last_progress >= 1.0) {
-      last_progress = (k + 1) * dt;
-      o.progress(F("%.1f", last_progress) + " s | MPJPE " + F("%.1f", tracker.frames() ? tracker.Finish(false).mpjpe_mm : 0) +
-                 " mm | latency p50 " + F("%.2f", Percentile(latencies, 0.5)) + " ms | " +
-                 (rep.fell ? "FELL" : "tracking") + (ref->stalled() ? " | stream stalled, fade " + F("%.2f", ref->fade()) : ""));
-    }
-    if (o.realtime) std::this_thread::sleep_until(wall0 + std::chrono::duration_cast<Clock::duration>(
-                                                              std::chrono::duration<double>((k + 1) * dt)));
   }
-  rep.seconds = rep.steps * dt;
-  const metrics::RolloutMetrics mm = tracker.Finish(!rep.fell);
-  rep.success = !rep.fell && rep.steps > 0;
-  rep.mpjpe_mm = mm.mpjpe_mm;
-  rep.dvel_mm = mm.dvel_mm;
-  rep.dacc_mm = mm.dacc_mm;
-  rep.latency_p50_ms = Percentile(latencies, 0.5);
-  rep.latency_p99_ms = Percentile(latencies, 0.99);
-  rep.latency_max_ms = latencies.empty() ? 0 : *std::max_element(latencies.begin(), latencies.end());
-  rep.stream = ref->counters();
-  rep.final_fade = ref->fade();
-  return rep;
+
+  // deploy.watchdog_overruns periods in a row over dt trip the watchdog: no new targets.
+  void Watchdog(double latency) {
+    latencies_.push_back(latency * 1e3);
+    if (latency <= dt_) {
+      overrun_streak_ = 0;
+      return;
+    }
+    ++rep_.overruns;
+    if (++overrun_streak_ >= cfg_.deploy().watchdog_overruns() && !rep_.watchdog_tripped) {
+      rep_.watchdog_tripped = true;
+      RGMT_LOG(WARNING) << "deploy: watchdog: obs + inference overran the " << dt_ * 1e3 << " ms period "
+                        << overrun_streak_ << " steps in a row; no new targets from now on";
+    }
+  }
+
+  // Joint targets q_ref + s a, clamped to the joint ranges; a tripped watchdog holds them.
+  void SetTargets() {
+    if (rep_.watchdog_tripped) return;
+    const RefSample now_ref = ref_->At(0);
+    const double clip_a = control_.action_clip();
+    for (int j = 0; j < sim::kNumJoints; ++j) {
+      const double a = clip_a > 0 ? std::clamp<double>(mean_(j, 0), -clip_a, clip_a) : mean_(j, 0);
+      action_[j] = static_cast<float>(a);
+      const double target = now_ref.frame.joints[j] + gains_.action_scale[j] * a;
+      q_tar_[j] = std::clamp(target, lo_[j], hi_[j]);
+      rep_.clamped_targets += q_tar_[j] != target;
+    }
+  }
+
+  // The robot: its PD at the physics rate for one policy period.
+  void StepPhysics() {
+    for (int sub = 0; sub < control_.decimation(); ++sub) {
+      for (int j = 0; j < sim::kNumJoints; ++j) {
+        const double tau = gains_.kp[j] * (q_tar_[j] - d_->qpos[7 + j]) - gains_.kd[j] * d_->qvel[6 + j];
+        d_->ctrl[j] = std::clamp(tau, -gains_.effort[j], gains_.effort[j]);
+      }
+      mj_step(m_, d_);
+    }
+  }
+
+  // MuJoCo resets the data on a bad qpos / qvel / qacc / ctrl and counts a warning.
+  bool Finite() const {
+    bool finite = d_->warning[mjWARN_BADQPOS].number + d_->warning[mjWARN_BADQVEL].number +
+                      d_->warning[mjWARN_BADQACC].number + d_->warning[mjWARN_BADCTRL].number ==
+                  0;
+    for (int i = 0; i < m_->nq && finite; ++i) finite = std::isfinite(d_->qpos[i]);
+    return finite;
+  }
+
+  void Diverged(int64_t k) {
+    rep_.diverged = true;
+    if (!rep_.fell) rep_.fell_at_s = (k + 1) * dt_;
+    rep_.fell = true;
+    ++rep_.steps;
+    RGMT_LOG(WARNING) << "deploy: the simulation diverged at " << (k + 1) * dt_ << " s; stopping";
+  }
+
+  // Tracking against the reference of the next frame (where the step should have led), and
+  // the paper's failure rule.
+  void Track(int64_t k) {
+    if (rep_.fell) return;
+    const RefSample next = ref_->At(1);
+    SetQpos(next.frame, scratch_->qpos);
+    mj_kinematics(m_, scratch_.get());
+    TrackedPositions(d_, tracked_, &robot_pos_);
+    TrackedPositions(scratch_.get(), tracked_, &ref_pos_);
+    tracker_.AddFrame(robot_pos_, ref_pos_);
+    if (std::abs(d_->qpos[2] - next.frame.root_pos[2]) > cfg_.eval().failure_height_threshold_m()) {
+      rep_.fell = true;
+      rep_.fell_at_s = (k + 1) * dt_;
+      RGMT_LOG(INFO) << "deploy: fell at " << rep_.fell_at_s << " s (root height " << d_->qpos[2] << " m, reference "
+                     << next.frame.root_pos[2] << " m)";
+    }
+  }
+
+  // Once per second of reference.
+  void ShowProgress(int64_t k) {
+    if (!o_.progress || (k + 1) * dt_ - last_progress_ < 1.0) return;
+    last_progress_ = (k + 1) * dt_;
+    o_.progress(F("%.1f", last_progress_) + " s | MPJPE " +
+                F("%.1f", tracker_.frames() ? tracker_.Finish(false).mpjpe_mm : 0) + " mm | latency p50 " +
+                F("%.2f", Percentile(latencies_, 0.5)) + " ms | " + (rep_.fell ? "FELL" : "tracking") +
+                (ref_->stalled() ? " | stream stalled, fade " + F("%.2f", ref_->fade()) : ""));
+  }
+
+  RunnerReport Finish() {
+    rep_.seconds = rep_.steps * dt_;
+    const metrics::RolloutMetrics mm = tracker_.Finish(!rep_.fell);
+    rep_.success = !rep_.fell && rep_.steps > 0;
+    rep_.mpjpe_mm = mm.mpjpe_mm;
+    rep_.dvel_mm = mm.dvel_mm;
+    rep_.dacc_mm = mm.dacc_mm;
+    rep_.latency_p50_ms = Percentile(latencies_, 0.5);
+    rep_.latency_p99_ms = Percentile(latencies_, 0.99);
+    rep_.latency_max_ms = latencies_.empty() ? 0 : *std::max_element(latencies_.begin(), latencies_.end());
+    rep_.stream = ref_->counters();
+    rep_.final_fade = ref_->fade();
+    return rep_;
+  }
+
+  const RunnerOptions& o_;
+  const config::RunConfig& cfg_;
+  const config::ControlConfig& control_;
+  const double dt_;
+  sim::ModelPtr model_;
+  mjModel* m_;
+  sim::DataPtr robot_, scratch_;
+  mjData* d_;
+  const env::PdGains gains_;
+  const std::array<int, sim::kNumTracked> tracked_;
+  const env::ObsLayout layout_;
+  nn::Policy policy_;
+  ReferenceBuffer* ref_;
+  const PollFn& poll_;
+  env::ObservationHistory hist_;
+  metrics::RolloutTracker tracker_;
+  Clock::time_point t_start_, wall0_;
+  std::vector<float> prop_;
+  Eigen::MatrixXf obs_, mean_;
+  std::array<double, sim::kNumJoints> q_tar_{}, lo_{}, hi_{};
+  std::array<float, env::kActionDim> action_{};
+  std::vector<double> robot_pos_, ref_pos_, latencies_;
+  RunnerReport rep_;
+  int overrun_streak_ = 0;
+  double last_progress_ = 0;
+};
+
+}  // namespace
+
+StatusOr<RunnerReport> RunPolicy(const RunnerOptions& o, const nn::Policy& policy, ReferenceBuffer* ref,
+                                 const PollFn& poll) {
+  RGMT_RETURN_IF_ERROR(CheckPolicyFits(policy, o.config, "policy"));
+  RGMT_ASSIGN_OR_RETURN(sim::ModelPtr model, sim::LoadG1Model());
+  return Runner(o, policy, ref, poll, std::move(model)).Run();
 }
 
 }  // namespace rgmt::deploy

@@ -1,6 +1,7 @@
 rgmt_test(motion_cli_test SOURCES motion_cli_test.cc LIBS rgmt::deploy rgmt::motion)
 add_dependencies(motion_cli_test rgmt)
 rgmt_test(trainer_test SOURCES trainer_test.cc LIBS rgmt::deploy)
+rgmt_test(supervisor_test SOURCES supervisor_test.cc LIBS rgmt::deploy)
 target_compile_definitions(trainer_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Minutes of real training: deterministic (one sync actor), so load changes its time only.
 # Deterministic (one sync actor), so load changes only its length: about 5 min on an idle
