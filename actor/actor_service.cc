@@ -143,7 +143,7 @@ struct ActorService::Impl {
       const bool last = heartbeat_done;
       lock.unlock();
       wire::Heartbeat h;
-      stamper->Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+      stamper->Stamp(protocol::kHeartbeats, h.mutable_header());
       h.set_actor_id(options.actor_id);
       h.set_host(protocol::HostName());
       h.set_pid(static_cast<int>(getpid()));
@@ -206,26 +206,21 @@ StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions&
   const int num_params = static_cast<int>(m.prototype->num_params());
   const int num_clips = static_cast<int>(m.all_clips.size());
   const uint32_t crc = m.library_crc;
-  using bus::QosKind;
   RGMT_ASSIGN_OR_RETURN(m.weights_in, Inbox<wire::PolicyWeights>::Create(
-                                          *bus, protocol::kWeightsTopic, QosKind::kLatestState, 1,
+                                          *bus, protocol::kWeights, 1,
                                           [num_params](const wire::PolicyWeights& w) {
                                             return protocol::CheckWeights(w, num_params);
                                           }));
   RGMT_ASSIGN_OR_RETURN(m.table_in, Inbox<wire::SamplingTable>::Create(
-                                        *bus, protocol::kSamplingTopic, QosKind::kLatestState, 4,
+                                        *bus, protocol::kSampling, 4,
                                         [num_clips, crc](const wire::SamplingTable& t) {
                                           return protocol::CheckSamplingTable(t, num_clips, crc);
                                         }));
-  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControlTopic,
-                                                                      QosKind::kLatestState, protocol::kControlQueue,
+  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControl, protocol::kControlQueue,
                                                                       protocol::CheckRunControl));
-  RGMT_ASSIGN_OR_RETURN(m.chunk_out, bus::TypedPublisher<wire::TrajectoryChunk>::Create(
-                                         *bus, protocol::kTrajectoryTopic, QosKind::kStream));
-  RGMT_ASSIGN_OR_RETURN(m.report_out, bus::TypedPublisher<wire::EpisodeReport>::Create(
-                                          *bus, protocol::kEpisodeTopic, QosKind::kStream));
-  RGMT_ASSIGN_OR_RETURN(m.heartbeat_out, bus::TypedPublisher<wire::Heartbeat>::Create(
-                                             *bus, protocol::kHeartbeatTopic, QosKind::kBestEffort));
+  RGMT_ASSIGN_OR_RETURN(m.chunk_out, protocol::MakePublisher(*bus, protocol::kTrajectories));
+  RGMT_ASSIGN_OR_RETURN(m.report_out, protocol::MakePublisher(*bus, protocol::kEpisodes));
+  RGMT_ASSIGN_OR_RETURN(m.heartbeat_out, protocol::MakePublisher(*bus, protocol::kHeartbeats));
   return std::unique_ptr<ActorService>(new ActorService(std::move(impl)));
 }
 
@@ -366,11 +361,8 @@ struct ActorService::Loop {
   // Writers made anew: a reader that dropped this actor's writers (a pause or a cut longer
   // than the DDS lease) may never match or ack the old ones again.
   Status RenewWriters() {
-    using bus::QosKind;
-    RGMT_ASSIGN_OR_RETURN(m.chunk_out, bus::TypedPublisher<wire::TrajectoryChunk>::Create(
-                                           *m.bus, protocol::kTrajectoryTopic, QosKind::kStream));
-    RGMT_ASSIGN_OR_RETURN(m.report_out, bus::TypedPublisher<wire::EpisodeReport>::Create(
-                                            *m.bus, protocol::kEpisodeTopic, QosKind::kStream));
+      RGMT_ASSIGN_OR_RETURN(m.chunk_out, protocol::MakePublisher(*m.bus, protocol::kTrajectories));
+    RGMT_ASSIGN_OR_RETURN(m.report_out, protocol::MakePublisher(*m.bus, protocol::kEpisodes));
     return OkStatus();
   }
 
@@ -415,11 +407,11 @@ struct ActorService::Loop {
     const double t_pack = protocol::SteadySeconds();
     m.steps_per_s.store(traj.num_envs * traj.horizon / std::max(1e-9, t_pack - t0));
     PackTrajectory(traj, id, static_cast<int>(first_env_index), table.through_version(), &chunk);
-    m.stamper->Stamp(protocol::kTrajectoryTopic, chunk.mutable_header());
+    m.stamper->Stamp(protocol::kTrajectories, chunk.mutable_header());
     report.set_actor_id(id);
     report.set_policy_version(traj.policy_version);
     *report.mutable_episodes() = chunk.episodes();
-    m.stamper->Stamp(protocol::kEpisodeTopic, report.mutable_header());
+    m.stamper->Stamp(protocol::kEpisodes, report.mutable_header());
 
     m.state.store(wire::Heartbeat::WAITING);
     const double t_send = protocol::SteadySeconds();

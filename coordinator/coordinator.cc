@@ -153,7 +153,7 @@ struct CoordinatorService::Impl {
 
   Status PublishTable() {
     wire::SamplingTable t;
-    stamper->Stamp(protocol::kSamplingTopic, t.mutable_header());
+    stamper->Stamp(protocol::kSampling, t.mutable_header());
     t.set_through_version(through);
     t.set_library_crc(library_crc);
     t.set_library_clips(static_cast<int>(all.size()));
@@ -274,18 +274,13 @@ StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(const C
       RGMT_LOG(INFO) << "coordinator: continuing from the " << B << " stored bin EMAs of " << m.db->path();
     }
   }
-  using bus::QosKind;
-  RGMT_ASSIGN_OR_RETURN(m.reports_in, Inbox<wire::EpisodeReport>::Create(*bus, protocol::kEpisodeTopic,
-                                                                          QosKind::kStream, 256,
+  RGMT_ASSIGN_OR_RETURN(m.reports_in, Inbox<wire::EpisodeReport>::Create(*bus, protocol::kEpisodes, 256,
                                                                           protocol::CheckEpisodeReport));
-  RGMT_ASSIGN_OR_RETURN(m.heartbeats_in, Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
-                                                                         QosKind::kBestEffort, 1024,
+  RGMT_ASSIGN_OR_RETURN(m.heartbeats_in, Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeats, 1024,
                                                                          protocol::CheckHeartbeat));
-  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControlTopic,
-                                                                      QosKind::kLatestState, protocol::kControlQueue,
+  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControl, protocol::kControlQueue,
                                                                       protocol::CheckRunControl));
-  RGMT_ASSIGN_OR_RETURN(m.table_out, bus::TypedPublisher<wire::SamplingTable>::Create(*bus, protocol::kSamplingTopic,
-                                                                                      QosKind::kLatestState));
+  RGMT_ASSIGN_OR_RETURN(m.table_out, protocol::MakePublisher(*bus, protocol::kSampling));
   RGMT_LOG(INFO) << "coordinator: " << m.db->path() << ", " << m.acq_clips.size() << " acquisition clips ("
                  << (m.sampler ? m.sampler->layout().num_bins() : 0) << " bins), " << m.con_clips.size()
                  << " consolidation clips";

@@ -120,7 +120,7 @@ int DeployMain(const std::vector<std::string>& args) {
       return ExitCodeFor(b.status());
     }
     bus = std::move(*b);
-    auto in = protocol::Inbox<wire::MocapFrame>::Create(*bus, kMocapTopic, bus::QosKind::kStream, 1024,
+    auto in = protocol::Inbox<wire::MocapFrame>::Create(*bus, protocol::kMocap, 1024,
                                                         protocol::CheckMocapFrame);
     if (!in.ok()) {
       std::cerr << "rgmt deploy: " << in.status().message() << "\n";
@@ -138,7 +138,7 @@ int DeployMain(const std::vector<std::string>& args) {
         buffer->Add(r, f.frame(), f.header().sender(), now);
       }
     };
-    RGMT_LOG(INFO) << "deploy: waiting for the mocap stream on " << bus::FullTopicName(cfg->run_id(), kMocapTopic);
+    RGMT_LOG(INFO) << "deploy: waiting for the mocap stream on " << bus::FullTopicName(cfg->run_id(), protocol::kMocap.name());
   } else {
     StatusOr<motion::Motion> m = LoadMotion(motion_path, fps, motion_index, *cfg);
     if (!m.ok()) {

@@ -60,7 +60,7 @@ Status ValidateStreamOptions(const StreamOptions& o) {
 StatusOr<StreamStats> RunStream(const StreamOptions& o, const motion::CsvMotion& csv, bus::Bus* bus) {
   RGMT_RETURN_IF_ERROR(ValidateStreamOptions(o));
   if (csv.num_frames < 1) return InvalidArgumentError("the motion has no frames");
-  RGMT_ASSIGN_OR_RETURN(auto pub, bus::TypedPublisher<wire::MocapFrame>::Create(*bus, kMocapTopic, bus::QosKind::kStream));
+  RGMT_ASSIGN_OR_RETURN(auto pub, protocol::MakePublisher(*bus, protocol::kMocap));
   protocol::HeaderStamper stamper(bus->run_id(), protocol::MakeSenderId("stream"));
   const double rate = o.rate_hz > 0 ? o.rate_hz : o.source_fps;
   const double duration = (csv.num_frames - 1) / o.source_fps;
@@ -82,7 +82,7 @@ StatusOr<StreamStats> RunStream(const StreamOptions& o, const motion::CsvMotion&
                                                std::chrono::duration<double>(pending.begin()->first)));
       }
       wire::MocapFrame& f = pending.begin()->second;
-      stamper.Stamp(kMocapTopic, f.mutable_header());
+      stamper.Stamp(protocol::kMocap, f.mutable_header());
       const Status s = pub->Publish(f, bus::Duration(1.0));
       if (!s.ok() && s.code() != StatusCode::kDeadlineExceeded) return s;
       ++st.sent;

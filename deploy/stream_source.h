@@ -1,5 +1,5 @@
 // `rgmt stream`: publishes a motion file as a live mocap stream (proto MocapFrame on topic
-// "mocap"), with the imperfections of inertial capture the paper names, so teleoperation
+// protocol::kMocap), with the imperfections of inertial capture the paper names, so teleoperation
 // robustness can be measured: timing jitter (each frame leaves up to J ms late, so frames
 // can overtake each other), root drift (a horizontal offset growing at M m/s in a random
 // heading), pose noise (Gaussian on every joint angle), dropped frames (probability P; the
@@ -17,8 +17,6 @@
 #include "common/util/status.h"
 
 namespace rgmt::deploy {
-
-inline constexpr char kMocapTopic[] = "mocap";
 
 struct StreamOptions {
   double source_fps = 30;         // the CSV's frame rate

@@ -1,5 +1,7 @@
 #include "common/bus/security.h"
 
+#include <algorithm>
+
 #include <openssl/bio.h>
 #include <openssl/err.h>
 #include <openssl/evp.h>
@@ -212,7 +214,7 @@ std::string PermissionsXml(const std::vector<Grant>& grants, const SecurityInitO
       << "        <subscribe><topics>";
     // The run's roles read the run's topics; deploy / stream only the mocap stream.
     if (g.role == "deploy") {
-      x << "<topic>rgmt/*/mocap</topic>";
+      x << "<topic>rgmt/*/" << RunTopic("mocap").name << "</topic>";
     } else {
       x << "<topic>rgmt/*</topic>";
     }
@@ -312,12 +314,17 @@ const std::vector<std::string>& SecurityRoles() {
 }
 
 StatusOr<std::vector<std::string>> RolePublishTopics(const std::string& role) {
-  // protocol.h's topics (and deploy's mocap stream); bus cannot include protocol.
-  if (role == "coordinator") return std::vector<std::string>{"sampling"};
-  if (role == "learner") return std::vector<std::string>{"weights", "control"};
-  if (role == "actor") return std::vector<std::string>{"trajectories", "episodes", "heartbeats"};
-  if (role == "deploy") return std::vector<std::string>{"mocap"};
-  return InvalidArgumentError("security role '" + role + "' is not one of coordinator, learner, actor, deploy");
+  const std::vector<std::string>& roles = SecurityRoles();
+  const auto it = std::find(roles.begin(), roles.end(), role);
+  if (it == roles.end()) {
+    return InvalidArgumentError("security role '" + role + "' is not one of coordinator, learner, actor, deploy");
+  }
+  const uint8_t bit = static_cast<uint8_t>(1u << (it - roles.begin()));
+  std::vector<std::string> topics;
+  for (const TopicSpec& t : kRunTopics) {
+    if (t.publishers & bit) topics.emplace_back(t.name);
+  }
+  return topics;
 }
 
 Status InitSecurityDir(const std::string& dir_text, const SecurityInitOptions& o) {

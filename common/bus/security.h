@@ -17,15 +17,13 @@
 #include <string>
 #include <vector>
 
+#include "common/bus/topics.h"  // RolePublishTopics: the permissions' source
 #include "common/util/status.h"
 
 namespace rgmt::bus {
 
-// The roles, in the order their certificates are made.
+// The roles, in the order their certificates are made (and of bus::RoleBit).
 const std::vector<std::string>& SecurityRoles();
-
-// The bus topics (relative names) `role` may publish; kInvalidArgument for an unknown role.
-StatusOr<std::vector<std::string>> RolePublishTopics(const std::string& role);
 
 struct SecurityInitOptions {
   int valid_days = 365;        // certificates and permission grants, from now

@@ -67,6 +67,15 @@ std::string MakeSenderId(const std::string& role) {
          std::to_string(static_cast<int64_t>(UnixTime() * 1000));
 }
 
+std::vector<std::pair<std::string, std::string>> AllTopics() {
+  auto row = [](const auto& topic) {
+    using Msg = typename std::decay_t<decltype(topic)>::Message;
+    return std::pair<std::string, std::string>(topic.name(), Msg().GetTypeName());
+  };
+  return {row(kWeights), row(kControl), row(kSampling), row(kTrajectories), row(kEpisodes), row(kHeartbeats),
+          row(kMocap)};
+}
+
 void HeaderStamper::Stamp(const std::string& topic, wire::Header* header) {
   uint64_t seq;
   {

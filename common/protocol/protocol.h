@@ -3,7 +3,7 @@
 // liveness. Shared by the actor, learner and coordinator processes, which meet only here.
 //
 //   RGMT_ASSIGN_OR_RETURN(auto in, protocol::Inbox<wire::PolicyWeights>::Create(
-//       bus, protocol::kWeightsTopic, bus::QosKind::kLatestState, 1,
+//       bus, protocol::kWeights, 1,
 //       [&](const wire::PolicyWeights& w) { return protocol::CheckWeights(w, num_params); }));
 //   wire::PolicyWeights w;
 //   if (in->Take(bus::Duration(0.1), &w)) ...  // only messages that passed every check
@@ -22,6 +22,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "common/bus/topics.h"
 #include "common/bus/typed.h"
 #include "common/motion/motion_view.h"
 #include "common/util/log.h"
@@ -33,12 +34,41 @@ namespace rgmt::protocol {
 // The schema every process of this build speaks (wire::Header.schema_version).
 inline constexpr uint32_t kSchemaVersion = 1;
 
-inline constexpr char kWeightsTopic[] = "weights";
-inline constexpr char kSamplingTopic[] = "sampling";
-inline constexpr char kControlTopic[] = "control";
-inline constexpr char kTrajectoryTopic[] = "trajectories";
-inline constexpr char kEpisodeTopic[] = "episodes";
-inline constexpr char kHeartbeatTopic[] = "heartbeats";
+// A bus topic with its message type: a row of bus::kRunTopics (name, QoS, publishers) bound
+// to Msg, so an endpoint cannot meet a topic with another type or another QoS.
+template <typename Msg>
+struct Topic {
+  using Message = Msg;
+  const bus::TopicSpec* spec;
+  std::string name() const { return std::string(spec->name); }
+  bus::QosKind qos() const { return spec->qos; }
+};
+
+inline constexpr Topic<wire::PolicyWeights> kWeights{&bus::RunTopic("weights")};
+inline constexpr Topic<wire::RunControl> kControl{&bus::RunTopic("control")};
+inline constexpr Topic<wire::SamplingTable> kSampling{&bus::RunTopic("sampling")};
+inline constexpr Topic<wire::TrajectoryChunk> kTrajectories{&bus::RunTopic("trajectories")};
+inline constexpr Topic<wire::EpisodeReport> kEpisodes{&bus::RunTopic("episodes")};
+inline constexpr Topic<wire::Heartbeat> kHeartbeats{&bus::RunTopic("heartbeats")};
+inline constexpr Topic<wire::MocapFrame> kMocap{&bus::RunTopic("mocap")};
+
+// Every descriptor above: (name, message type name), for the tests that hold them to
+// bus::kRunTopics.
+std::vector<std::pair<std::string, std::string>> AllTopics();
+
+// A raw typed subscriber of `topic` with its QoS (no checks: tests and tools; a process
+// reads through an Inbox).
+template <typename Msg>
+StatusOr<std::unique_ptr<bus::TypedSubscriber<Msg>>> MakeSubscriber(bus::Bus& bus, const Topic<Msg>& topic,
+                                                                     int queue_capacity) {
+  return bus::TypedSubscriber<Msg>::Create(bus, topic.name(), topic.qos(), queue_capacity);
+}
+
+// A publisher of `topic` with its QoS.
+template <typename Msg>
+StatusOr<std::unique_ptr<bus::TypedPublisher<Msg>>> MakePublisher(bus::Bus& bus, const Topic<Msg>& topic) {
+  return bus::TypedPublisher<Msg>::Create(bus, topic.name(), topic.qos());
+}
 
 // "<role>-<host>-<pid>-<start ms>": names one incarnation of a process (a restarted learner
 // has another, so actors know its weights are new even at an old version).
@@ -52,6 +82,10 @@ class HeaderStamper {
  public:
   HeaderStamper(std::string run_id, std::string sender) : run_id_(std::move(run_id)), sender_(std::move(sender)) {}
   void Stamp(const std::string& topic, wire::Header* header);
+  template <typename Msg>
+  void Stamp(const Topic<Msg>& topic, wire::Header* header) {
+    Stamp(topic.name(), header);
+  }
   const std::string& sender() const { return sender_; }
   const std::string& run_id() const { return run_id_; }
 
@@ -120,9 +154,9 @@ class Inbox {
  public:
   using ContentsCheck = std::function<Status(const Msg&)>;
 
-  static StatusOr<std::unique_ptr<Inbox>> Create(bus::Bus& bus, const std::string& topic, bus::QosKind qos,
-                                                 int queue_capacity, ContentsCheck check = nullptr) {
-    RGMT_ASSIGN_OR_RETURN(auto sub, bus::TypedSubscriber<Msg>::Create(bus, topic, qos, queue_capacity));
+  static StatusOr<std::unique_ptr<Inbox>> Create(bus::Bus& bus, const Topic<Msg>& topic, int queue_capacity,
+                                                 ContentsCheck check = nullptr) {
+    RGMT_ASSIGN_OR_RETURN(auto sub, bus::TypedSubscriber<Msg>::Create(bus, topic.name(), topic.qos(), queue_capacity));
     return std::unique_ptr<Inbox>(new Inbox(std::move(sub), bus.run_id(), std::move(check)));
   }
 

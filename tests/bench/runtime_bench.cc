@@ -123,11 +123,10 @@ void Ingest(const std::vector<int>& actor_counts, double seconds) {
     // The table the learner waits for: this library, one bin.
     const motion::MotionLibrary lib = motion::LoadConfiguredLibrary(cfg.motions()).value();
     const std::vector<motion::ClipRef> all = motion::AllClips(lib);
-    auto tables = bus::TypedPublisher<wire::SamplingTable>::Create(*bus, protocol::kSamplingTopic,
-                                                                   bus::QosKind::kLatestState).value();
+    auto tables = protocol::MakePublisher(*bus, protocol::kSampling).value();
     protocol::HeaderStamper stamper(run, "bench");
     wire::SamplingTable t;
-    stamper.Stamp(protocol::kSamplingTopic, t.mutable_header());
+    stamper.Stamp(protocol::kSampling, t.mutable_header());
     t.set_through_version(-1);
     t.set_library_crc(protocol::LibraryCrc(all));
     t.set_library_clips(static_cast<int>(all.size()));
@@ -150,20 +149,18 @@ void Ingest(const std::vector<int>& actor_counts, double seconds) {
     std::vector<std::thread> pubs;
     for (int a = 0; a < n; ++a) {
       pubs.emplace_back([&, a] {
-        auto chunks = bus::TypedPublisher<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectoryTopic,
-                                                                         bus::QosKind::kStream).value();
-        auto beats = bus::TypedPublisher<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
-                                                                  bus::QosKind::kBestEffort).value();
+        auto chunks = protocol::MakePublisher(*bus, protocol::kTrajectories).value();
+        auto beats = protocol::MakePublisher(*bus, protocol::kHeartbeats).value();
         wire::TrajectoryChunk c;
         actor::PackTrajectory(traj, a, a * 64, -1, &c);
         while (!done.load()) {
           wire::Heartbeat h;
-          stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+          stamper.Stamp(protocol::kHeartbeats, h.mutable_header());
           h.set_actor_id(a);
           h.set_num_envs(64);
           h.set_num_acquisition(64);
           (void)beats->Publish(h, bus::Duration(0));
-          stamper.Stamp(protocol::kTrajectoryTopic, c.mutable_header());
+          stamper.Stamp(protocol::kTrajectories, c.mutable_header());
           (void)chunks->Publish(c, bus::Duration(0.5));
         }
       });

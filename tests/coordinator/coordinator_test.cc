@@ -31,16 +31,16 @@ struct Harness {
     o.run_id = cfg.run_id();
     o.domain = bus::InMemoryBus::NewDomain();
     bus = bus::InMemoryBus::Create(o).value();
-    reports = bus::TypedPublisher<wire::EpisodeReport>::Create(*bus, protocol::kEpisodeTopic, QosKind::kStream).value();
+    reports = protocol::MakePublisher(*bus, protocol::kEpisodes).value();
     heartbeats =
-        bus::TypedPublisher<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic, QosKind::kBestEffort).value();
-    control = bus::TypedPublisher<wire::RunControl>::Create(*bus, protocol::kControlTopic, QosKind::kLatestState).value();
-    tables = bus::TypedSubscriber<wire::SamplingTable>::Create(*bus, protocol::kSamplingTopic, QosKind::kLatestState, 64)
+        protocol::MakePublisher(*bus, protocol::kHeartbeats).value();
+    control = protocol::MakePublisher(*bus, protocol::kControl).value();
+    tables = protocol::MakeSubscriber(*bus, protocol::kSampling, 64)
                  .value();
   }
   void Heartbeat(int actor) {
     wire::Heartbeat h;
-    stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+    stamper.Stamp(protocol::kHeartbeats, h.mutable_header());
     h.set_actor_id(actor);
     h.set_num_envs(4);
     h.set_num_acquisition(4);
@@ -48,7 +48,7 @@ struct Harness {
   }
   void Report(int actor, int64_t version, std::vector<std::pair<int, bool>> episodes) {
     wire::EpisodeReport r;
-    stamper.Stamp(protocol::kEpisodeTopic, r.mutable_header());
+    stamper.Stamp(protocol::kEpisodes, r.mutable_header());
     r.set_actor_id(actor);
     r.set_policy_version(version);
     for (auto [bin, failed] : episodes) {
@@ -63,7 +63,7 @@ struct Harness {
   // Publishes a RunControl `command` stamped by `from`.
   void Control(protocol::HeaderStamper& from, wire::RunControl::Command command, int64_t learner_version = 0) {
     wire::RunControl c;
-    from.Stamp(protocol::kControlTopic, c.mutable_header());
+    from.Stamp(protocol::kControl, c.mutable_header());
     c.set_command(command);
     c.set_learner_version(learner_version);
     ASSERT_TRUE(control->Publish(c, Duration(1)).ok());
@@ -222,7 +222,7 @@ TEST(CoordinatorTest, BadReportsAreRefusedAndCounted) {
   h.Report(0, 0, {{100000, true}});  // a bin outside the table: ignored, not a crash
   wire::EpisodeReport other;
   protocol::HeaderStamper intruder("another-run", "x");
-  intruder.Stamp(protocol::kEpisodeTopic, other.mutable_header());
+  intruder.Stamp(protocol::kEpisodes, other.mutable_header());
   other.set_actor_id(5);
   ASSERT_TRUE(h.reports->Publish(other, Duration(1)).ok());
   std::this_thread::sleep_for(std::chrono::milliseconds(300));

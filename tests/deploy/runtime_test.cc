@@ -156,14 +156,13 @@ class SilentActor {
  public:
   explicit SilentActor(const std::string& run)
       : bus_(bus::MakeBus(config::LoadRunConfig(kConfig, Sets(run)).value().runtime(), run).value()),
-        heartbeats_(bus::TypedPublisher<wire::Heartbeat>::Create(*bus_, protocol::kHeartbeatTopic,
-                                                                 bus::QosKind::kBestEffort)
+        heartbeats_(protocol::MakePublisher(*bus_, protocol::kHeartbeats)
                         .value()),
         thread_([this, run] {
           protocol::HeaderStamper stamper(run, "actor-7");
           while (!done_.load()) {
             wire::Heartbeat h;
-            stamper.Stamp(protocol::kHeartbeatTopic, h.mutable_header());
+            stamper.Stamp(protocol::kHeartbeats, h.mutable_header());
             h.set_actor_id(7);
             h.set_host("silent-host");
             h.set_state(wire::Heartbeat::COLLECTING);
@@ -242,12 +241,9 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   sets.push_back("runtime.num_actors=1");
   config::RunConfig cfg = config::LoadRunConfig(kConfig, sets).value();
   auto bus = bus::MakeBus(cfg.runtime(), run).value();
-  auto weights = bus::TypedPublisher<wire::PolicyWeights>::Create(*bus, protocol::kWeightsTopic,
-                                                                  bus::QosKind::kLatestState).value();
-  auto chunks = bus::TypedPublisher<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectoryTopic,
-                                                                   bus::QosKind::kStream).value();
-  auto heartbeats = bus::TypedSubscriber<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
-                                                                  bus::QosKind::kBestEffort, 64).value();
+  auto weights = protocol::MakePublisher(*bus, protocol::kWeights).value();
+  auto chunks = protocol::MakePublisher(*bus, protocol::kTrajectories).value();
+  auto heartbeats = protocol::MakeSubscriber(*bus, protocol::kHeartbeats, 64).value();
   const std::vector<std::string> one_actor = {"--set", "runtime.num_actors=1"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), one_actor.begin(), one_actor.end());
@@ -269,13 +265,13 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   ASSERT_TRUE(heard_actor) << "no heartbeat from the actor";
   protocol::HeaderStamper stranger("another-run", "stranger");
   wire::PolicyWeights w;
-  stranger.Stamp(protocol::kWeightsTopic, w.mutable_header());
+  stranger.Stamp(protocol::kWeights, w.mutable_header());
   w.set_version(1000);
   w.set_num_params(0);
   ASSERT_TRUE(weights->Publish(w, bus::Duration(1)).ok());
   for (int i = 0; i < 3; ++i) {
     wire::TrajectoryChunk c;
-    stranger.Stamp(protocol::kTrajectoryTopic, c.mutable_header());
+    stranger.Stamp(protocol::kTrajectories, c.mutable_header());
     c.set_num_envs(1);
     ASSERT_TRUE(chunks->Publish(c, bus::Duration(1)).ok());
   }
@@ -388,28 +384,28 @@ TEST_F(RuntimeTest, ASecuredRunTrainsAndRefusesStrangersOnItsTopics) {
   buses.push_back(bus::MakeBus(foreign_cfg.runtime(), run, "actor").value());
   using bus::QosKind;
   using bus::TypedPublisher;
-  auto open_stop = TypedPublisher<wire::RunControl>::Create(*buses[0], protocol::kControlTopic, QosKind::kLatestState).value();
-  auto open_weights = TypedPublisher<wire::PolicyWeights>::Create(*buses[0], protocol::kWeightsTopic, QosKind::kLatestState).value();
-  auto open_chunks = TypedPublisher<wire::TrajectoryChunk>::Create(*buses[0], protocol::kTrajectoryTopic, QosKind::kStream).value();
-  auto foreign_stop = TypedPublisher<wire::RunControl>::Create(*buses[1], protocol::kControlTopic, QosKind::kLatestState).value();
-  auto foreign_weights = TypedPublisher<wire::PolicyWeights>::Create(*buses[1], protocol::kWeightsTopic, QosKind::kLatestState).value();
-  auto foreign_chunks = TypedPublisher<wire::TrajectoryChunk>::Create(*buses[2], protocol::kTrajectoryTopic, QosKind::kStream).value();
+  auto open_stop = protocol::MakePublisher(*buses[0], protocol::kControl).value();
+  auto open_weights = protocol::MakePublisher(*buses[0], protocol::kWeights).value();
+  auto open_chunks = protocol::MakePublisher(*buses[0], protocol::kTrajectories).value();
+  auto foreign_stop = protocol::MakePublisher(*buses[1], protocol::kControl).value();
+  auto foreign_weights = protocol::MakePublisher(*buses[1], protocol::kWeights).value();
+  auto foreign_chunks = protocol::MakePublisher(*buses[2], protocol::kTrajectories).value();
   std::atomic<bool> done{false};
   std::thread strangers([&] {
     protocol::HeaderStamper stamper(bus_run, "learner-stranger");
     while (!done.load()) {
       wire::RunControl stop;
-      stamper.Stamp(protocol::kControlTopic, stop.mutable_header());
+      stamper.Stamp(protocol::kControl, stop.mutable_header());
       stop.set_command(wire::RunControl::STOP);
       stop.set_learner_version(1000);
       stop.set_target_version(1000);
       wire::PolicyWeights w;
-      stamper.Stamp(protocol::kWeightsTopic, w.mutable_header());
+      stamper.Stamp(protocol::kWeights, w.mutable_header());
       w.set_version(1000);
       w.set_num_params(4);
       w.set_params(std::string(16, '\0'));
       wire::TrajectoryChunk c;
-      stamper.Stamp(protocol::kTrajectoryTopic, c.mutable_header());
+      stamper.Stamp(protocol::kTrajectories, c.mutable_header());
       c.set_actor_id(0);
       c.set_policy_version(1);
       for (auto* p : {&open_stop, &foreign_stop}) (void)(*p)->Publish(stop, bus::Duration(0));
@@ -683,11 +679,10 @@ TEST_F(RuntimeTest, AStopFromElsewhereEndsTheRunWithAnErrorInsteadOfAHang) {
   sets.push_back("runtime.run_nonce=joined");
   config::RunConfig cfg = config::LoadRunConfig(kConfig, sets).value();
   auto bus = bus::MakeBus(cfg.runtime(), run).value();
-  auto control = bus::TypedPublisher<wire::RunControl>::Create(*bus, protocol::kControlTopic,
-                                                               bus::QosKind::kLatestState).value();
+  auto control = protocol::MakePublisher(*bus, protocol::kControl).value();
   protocol::HeaderStamper other_learner(bus->run_id(), "learner");  // the same identity: accepted by all
   wire::RunControl stop;
-  other_learner.Stamp(protocol::kControlTopic, stop.mutable_header());
+  other_learner.Stamp(protocol::kControl, stop.mutable_header());
   stop.set_command(wire::RunControl::STOP);
   ASSERT_TRUE(control->Publish(stop, bus::Duration(1)).ok());
   (void)control->raw().Flush(bus::Duration(10));

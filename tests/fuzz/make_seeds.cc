@@ -117,12 +117,12 @@ int main(int argc, char** argv) {
     e->set_start_bin(2);
     e->set_end_bin(3);
     e->set_length(10);
-    Put("wire", "chunk", Wire(0, protocol::kTrajectoryTopic, c));
+    Put("wire", "chunk", Wire(0, protocol::kTrajectories.name(), c));
     wire::PolicyWeights pw;
     pw.set_version(3);
     pw.set_num_params(1234);  // wire_fuzz.cc's receiving network
     pw.set_params(std::string(1234 * 4, '\0'));
-    Put("wire", "weights", Wire(1, protocol::kWeightsTopic, pw));
+    Put("wire", "weights", Wire(1, protocol::kWeights.name(), pw));
     wire::SamplingTable t;
     t.set_through_version(2);
     t.set_library_clips(5);
@@ -131,23 +131,23 @@ int main(int argc, char** argv) {
     t.add_consolidation_clips(4);
     t.add_probabilities(0.25);
     t.add_probabilities(0.75);
-    Put("wire", "sampling", Wire(2, protocol::kSamplingTopic, t));
+    Put("wire", "sampling", Wire(2, protocol::kSampling.name(), t));
     wire::EpisodeReport r;
     r.set_actor_id(1);
     r.set_policy_version(2);
     *r.add_episodes() = *e;
-    Put("wire", "episodes", Wire(3, protocol::kEpisodeTopic, r));
+    Put("wire", "episodes", Wire(3, protocol::kEpisodes.name(), r));
     wire::Heartbeat h;
     h.set_actor_id(1);
     h.set_num_envs(3);
     h.set_num_acquisition(2);
     h.set_num_consolidation(1);
     h.set_state(wire::Heartbeat::COLLECTING);
-    Put("wire", "heartbeat", Wire(4, protocol::kHeartbeatTopic, h));
+    Put("wire", "heartbeat", Wire(4, protocol::kHeartbeats.name(), h));
     wire::RunControl rc;
     rc.set_command(wire::RunControl::STOP);
     rc.set_learner_version(5);
-    Put("wire", "control", Wire(5, protocol::kControlTopic, rc));
+    Put("wire", "control", Wire(5, protocol::kControl.name(), rc));
     wire::MocapFrame m;
     m.set_frame(9);
     m.set_timestamp_s(0.2);
@@ -155,7 +155,7 @@ int main(int argc, char** argv) {
     m.add_root_quat(1);
     for (int i = 0; i < 3; ++i) m.add_root_quat(0);
     for (int i = 0; i < 29; ++i) m.add_joint_pos(0.01 * i);
-    Put("wire", "mocap", Wire(6, "mocap", m));
+    Put("wire", "mocap", Wire(6, protocol::kMocap.name(), m));
   }
 
   // run_db: a database with one row in each table, as the coordinator and learner write them.

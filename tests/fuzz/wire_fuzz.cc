@@ -31,9 +31,11 @@ struct Wire {
   std::unique_ptr<protocol::Inbox<wire::MocapFrame>> mocap;
 };
 
-const char* const kTopics[] = {protocol::kTrajectoryTopic, protocol::kWeightsTopic, protocol::kSamplingTopic,
-                               protocol::kEpisodeTopic,    protocol::kHeartbeatTopic, protocol::kControlTopic,
-                               "mocap"};
+// By the first input byte (the seeds of make_seeds.cc use this order).
+const bus::TopicSpec* const kTopics[] = {protocol::kTrajectories.spec, protocol::kWeights.spec,
+                                         protocol::kSampling.spec,     protocol::kEpisodes.spec,
+                                         protocol::kHeartbeats.spec,   protocol::kControl.spec,
+                                         protocol::kMocap.spec};
 
 Wire* Make() {
   auto* w = new Wire;
@@ -41,28 +43,23 @@ Wire* Make() {
   o.run_id = kRun;
   o.domain = bus::InMemoryBus::NewDomain();
   w->bus = bus::InMemoryBus::Create(o).value();
-  using bus::QosKind;
   bus::Bus& b = *w->bus;
-  w->chunks = protocol::Inbox<wire::TrajectoryChunk>::Create(b, kTopics[0], QosKind::kStream, 4, protocol::CheckChunk).value();
-  w->weights = protocol::Inbox<wire::PolicyWeights>::Create(b, kTopics[1], QosKind::kLatestState, 4,
+  w->chunks = protocol::Inbox<wire::TrajectoryChunk>::Create(b, protocol::kTrajectories, 4, protocol::CheckChunk).value();
+  w->weights = protocol::Inbox<wire::PolicyWeights>::Create(b, protocol::kWeights, 4,
                                                              [](const wire::PolicyWeights& m) {
                                                                return protocol::CheckWeights(m, kParams);
                                                              }).value();
-  w->tables = protocol::Inbox<wire::SamplingTable>::Create(b, kTopics[2], QosKind::kLatestState, 4,
+  w->tables = protocol::Inbox<wire::SamplingTable>::Create(b, protocol::kSampling, 4,
                                                             [](const wire::SamplingTable& t) {
                                                               return protocol::CheckSamplingTable(t, kClips, 0);
                                                             }).value();
-  w->reports = protocol::Inbox<wire::EpisodeReport>::Create(b, kTopics[3], QosKind::kStream, 4,
-                                                             protocol::CheckEpisodeReport).value();
-  w->heartbeats = protocol::Inbox<wire::Heartbeat>::Create(b, kTopics[4], QosKind::kBestEffort, 4,
-                                                            protocol::CheckHeartbeat).value();
-  w->control = protocol::Inbox<wire::RunControl>::Create(b, kTopics[5], QosKind::kLatestState, 4,
-                                                          protocol::CheckRunControl).value();
-  w->mocap = protocol::Inbox<wire::MocapFrame>::Create(b, kTopics[6], QosKind::kStream, 4,
-                                                        protocol::CheckMocapFrame).value();
-  const QosKind qos[] = {QosKind::kStream,     QosKind::kLatestState, QosKind::kLatestState, QosKind::kStream,
-                         QosKind::kBestEffort, QosKind::kLatestState, QosKind::kStream};
-  for (int t = 0; t < 7; ++t) w->out.push_back(b.CreatePublisher(kTopics[t], qos[t]).value());
+  w->reports =
+      protocol::Inbox<wire::EpisodeReport>::Create(b, protocol::kEpisodes, 4, protocol::CheckEpisodeReport).value();
+  w->heartbeats =
+      protocol::Inbox<wire::Heartbeat>::Create(b, protocol::kHeartbeats, 4, protocol::CheckHeartbeat).value();
+  w->control = protocol::Inbox<wire::RunControl>::Create(b, protocol::kControl, 4, protocol::CheckRunControl).value();
+  w->mocap = protocol::Inbox<wire::MocapFrame>::Create(b, protocol::kMocap, 4, protocol::CheckMocapFrame).value();
+  for (const bus::TopicSpec* t : kTopics) w->out.push_back(b.CreatePublisher(std::string(t->name), t->qos).value());
   return w;
 }
 

@@ -13,6 +13,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <functional>
@@ -136,6 +137,36 @@ TEST_F(SecurityTest, VerifyNamesTheFileThatDoesNotVerify) {
   EXPECT_NE(missing.status().message().find("learner/key.pem"), std::string::npos) << missing.status().message();
   EXPECT_EQ(FindSecurityFiles(dir_, "root").status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "")).status().code(), StatusCode::kInvalidArgument);
+}
+
+// The signed permissions grant each role exactly the rows of kRunTopics it publishes.
+TEST_F(SecurityTest, ThePermissionsGrantEachRoleTheTopicsOfTheTable) {
+  const std::string permissions = ReadFile(dir_ + "/permissions.xml").value();
+  size_t granted_rows = 0;
+  for (const std::string& role : SecurityRoles()) {
+    const size_t grant = permissions.find("<grant name=\"" + role + "\">");
+    ASSERT_NE(grant, std::string::npos) << role;
+    const size_t begin = permissions.find("<publish><topics>", grant);
+    const size_t end = permissions.find("</topics></publish>", begin);
+    ASSERT_LT(end, permissions.find("</grant>", grant)) << role;
+    std::string expected;
+    const uint8_t bit = static_cast<uint8_t>(
+        1u << (std::find(SecurityRoles().begin(), SecurityRoles().end(), role) - SecurityRoles().begin()));
+    for (const TopicSpec& t : kRunTopics) {
+      if (t.publishers & bit) {
+        expected += "<topic>rgmt/*/" + std::string(t.name) + "</topic>";
+        ++granted_rows;
+      }
+    }
+    EXPECT_EQ(permissions.substr(begin + 17, end - begin - 17), expected) << role;
+    std::string from_roles;
+    const std::vector<std::string> topics = RolePublishTopics(role).value();
+    for (const std::string& t : topics) from_roles += "<topic>rgmt/*/" + t + "</topic>";
+    EXPECT_EQ(from_roles, expected) << role;
+  }
+  // Every row has one publishing role.
+  EXPECT_EQ(granted_rows, std::size(kRunTopics));
+  EXPECT_EQ(RolePublishTopics("root").status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST_F(SecurityTest, EachRolePublishesOnlyItsOwnTopics) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <set>
 
 #include "common/bus/in_memory_bus.h"
 
@@ -154,22 +155,40 @@ TEST(ProtocolTest, PackUnpackRoundTrips) {
   EXPECT_FALSE(UnpackArray(bytes, back.data(), 2));
 }
 
+// One typed descriptor per row of bus::kRunTopics, each with its own message type.
+TEST(ProtocolTest, EveryBusTopicHasOneTypedDescriptor) {
+  const std::vector<std::pair<std::string, std::string>> all = AllTopics();
+  ASSERT_EQ(all.size(), std::size(bus::kRunTopics));
+  std::set<std::string> names, types;
+  for (const auto& [name, type] : all) {
+    names.insert(name);
+    types.insert(type);
+    EXPECT_EQ(type.rfind("rgmt.wire.", 0), 0u) << type;
+  }
+  EXPECT_EQ(names.size(), all.size());
+  EXPECT_EQ(types.size(), all.size());
+  for (const bus::TopicSpec& t : bus::kRunTopics) EXPECT_EQ(names.count(std::string(t.name)), 1u) << t.name;
+  EXPECT_EQ(kWeights.name(), "weights");
+  EXPECT_EQ(kTrajectories.qos(), bus::QosKind::kStream);
+  EXPECT_EQ(kHeartbeats.qos(), bus::QosKind::kBestEffort);
+}
+
 // The inbox hands out only good messages and counts each refusal by reason.
 TEST(ProtocolTest, InboxRefusesAndCountsWithoutCrashing) {
   bus::InMemoryBusOptions o;
   o.run_id = "run-a";
   o.domain = bus::InMemoryBus::NewDomain();
   auto bus = bus::InMemoryBus::Create(o).value();
-  auto in = Inbox<wire::PolicyWeights>::Create(*bus, kWeightsTopic, bus::QosKind::kStream, 16,
+  auto in = Inbox<wire::PolicyWeights>::Create(*bus, protocol::kWeights, 16,
                                                 [](const wire::PolicyWeights& w) { return CheckWeights(w, 2); })
                 .value();
-  auto raw = bus->CreatePublisher(kWeightsTopic, bus::QosKind::kStream).value();
-  auto typed = bus::TypedPublisher<wire::PolicyWeights>::Create(*bus, kWeightsTopic, bus::QosKind::kStream).value();
+  auto raw = bus->CreatePublisher(protocol::kWeights.name(), protocol::kWeights.qos()).value();
+  auto typed = protocol::MakePublisher(*bus, protocol::kWeights).value();
   HeaderStamper ours("run-a", "learner-x"), theirs("run-b", "learner-y");
   const float p[2] = {1, 2};
   auto make = [&](HeaderStamper& s, int n) {
     wire::PolicyWeights w;
-    s.Stamp(kWeightsTopic, w.mutable_header());
+    s.Stamp(protocol::kWeights, w.mutable_header());
     w.set_version(1);
     w.set_num_params(n);
     PackArray(p, static_cast<size_t>(n), w.mutable_params());
