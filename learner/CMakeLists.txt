@@ -9,6 +9,7 @@ add_library(rgmt_learner
   rollout_storage.cc
   star.cc
   star_json.cc
+  update_engine.cc
 )
 add_library(rgmt::learner ALIAS rgmt_learner)
 target_link_libraries(rgmt_learner PUBLIC rgmt::bus rgmt::config rgmt::env rgmt::eval rgmt::metrics_log rgmt::motion

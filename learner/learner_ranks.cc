@@ -20,7 +20,7 @@
 
 namespace rgmt::learner {
 
-uint32_t ParamsCrc(const PpoLearner& learner) {
+uint32_t ParamsCrc(const UpdateEngine& learner) {
   const Eigen::VectorXf& a = learner.policy().params();
   const Eigen::VectorXf& c = learner.critic().params();
   std::string bytes(reinterpret_cast<const char*>(a.data()), static_cast<size_t>(a.size()) * sizeof(float));
@@ -189,7 +189,7 @@ void LearnerRanks::SumDisjoint(double*, size_t) {}
 
 #endif  // RGMT_HAVE_MPI
 
-void LearnerRanks::SendInit(const LearnerOptions& options, const PpoLearner& learner) {
+void LearnerRanks::SendInit(const LearnerOptions& options, const UpdateEngine& learner) {
   threads_ = nn::ResolveThreads({.threads = options.config.runtime().threads()});
   wire::LearnerRankMessage m;
   m.set_op(wire::LearnerRankMessage::INIT);
@@ -207,7 +207,7 @@ void LearnerRanks::SendInit(const LearnerOptions& options, const PpoLearner& lea
   Broadcast(&bytes);
 }
 
-void LearnerRanks::SendUpdate(PpoLearner& learner, const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
+void LearnerRanks::SendUpdate(UpdateEngine& learner, const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
                               std::span<const double> acq_bin_probs) {
   wire::LearnerRankMessage m;
   m.set_op(wire::LearnerRankMessage::UPDATE);
@@ -240,7 +240,7 @@ Status LearnerRanks::Follow() {
   std::signal(SIGINT, SIG_IGN);
   std::signal(SIGTERM, SIG_IGN);
   const std::string me = "learner rank " + std::to_string(rank_);
-  std::unique_ptr<PpoLearner> learner;
+  std::unique_ptr<UpdateEngine> learner;
   std::unique_ptr<LearnerOptions> options;
   for (;;) {
     std::string bytes;
@@ -266,7 +266,7 @@ Status LearnerRanks::Follow() {
       options->num_acquisition_bins = m.num_acquisition_bins();
       options->group = this;
       threads_ = nn::ResolveThreads({.threads = options->config.runtime().threads()});
-      RGMT_ASSIGN_OR_RETURN(learner, PpoLearner::Create(*options));
+      RGMT_ASSIGN_OR_RETURN(learner, MakeUpdateEngine(*options));
       RGMT_ASSIGN_OR_RETURN(nn::WeightsFile ckpt, nn::DecodeWeights(m.checkpoint(), "rank 0's learner state"));
       RGMT_RETURN_IF_ERROR(learner->Restore(ckpt, "rank 0's learner state"));
       RGMT_LOG(INFO) << me << " of " << size_ << ": following rank 0 from update " << learner->version();

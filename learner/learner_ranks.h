@@ -1,7 +1,7 @@
 // The learner's data-parallel ranks over MPI (Open MPI; `mpirun -n K rgmt-learner ...` or
 // srun). Rank 0 is the learner process of DESIGN.md: it alone talks to the bus, the database
 // and the checkpoint files. Before every update it broadcasts the rollout (the storage's
-// buffers, raw) to the other ranks; every rank then runs the same PpoLearner::Update, each
+// buffers, raw) to the other ranks; every rank then runs the same UpdateEngine::Update, each
 // on its share of the gradient slots (nn/parallel.h), and the slot gradients are summed in
 // slot order across ranks, so every rank applies the same Adam step and an update gives the
 // same bits for 1 and K ranks (and any thread count).
@@ -25,7 +25,7 @@
 
 #include "common/nn/parallel.h"
 #include "common/util/status.h"
-#include "learner/ppo_learner.h"
+#include "learner/update_engine.h"
 
 namespace rgmt::learner {
 
@@ -54,8 +54,8 @@ class LearnerRanks final : public nn::SlotGroup {
   // Rank 0, collective with Follow() on the others. Init: the learner's options and state
   // (call after Restore / InitFromBase). Update: the rollout in the learner's storage, before
   // Update. Stop: the end (idempotent; the destructor calls it).
-  void SendInit(const LearnerOptions& options, const PpoLearner& learner);
-  void SendUpdate(PpoLearner& learner, const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
+  void SendInit(const LearnerOptions& options, const UpdateEngine& learner);
+  void SendUpdate(UpdateEngine& learner, const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
                   std::span<const double> acq_bin_probs);
   void SendStop();
 
@@ -80,7 +80,7 @@ class LearnerRanks final : public nn::SlotGroup {
 std::vector<std::string> LocalMpirunCommand(int ranks);
 
 // CRC-32 of the actor's and the critic's parameters (the ranks' agreement check).
-uint32_t ParamsCrc(const PpoLearner& learner);
+uint32_t ParamsCrc(const UpdateEngine& learner);
 
 }  // namespace rgmt::learner
 

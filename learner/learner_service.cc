@@ -22,7 +22,7 @@
 #include "common/util/files.h"
 #include "common/util/log.h"
 #include "learner/learner_ranks.h"
-#include "learner/ppo_learner.h"
+#include "learner/update_engine.h"
 
 namespace rgmt::learner {
 namespace {
@@ -68,7 +68,7 @@ struct LearnerService::Impl {
   uint32_t library_crc = 0;
   nn::PolicyIo io;
   int critic_dim = 0;
-  std::unique_ptr<PpoLearner> learner;
+  std::unique_ptr<UpdateEngine> learner;
   std::unique_ptr<store::RunDb> db;
   std::unique_ptr<metrics_log::MetricsLogger> logger;
 
@@ -113,7 +113,7 @@ struct LearnerService::Impl {
 
   Status PublishWeights() {
     wire::PolicyWeights w;
-    stamper->Stamp(protocol::kWeightsTopic, w.mutable_header());
+    stamper->Stamp(protocol::kWeights, w.mutable_header());
     w.set_version(learner->version());
     w.set_num_params(static_cast<int>(learner->policy().num_params()));
     protocol::PackArray(learner->policy().params().data(), learner->policy().params().size(), w.mutable_params());
@@ -123,7 +123,7 @@ struct LearnerService::Impl {
 
   Status PublishControl(wire::RunControl::Command command) {
     wire::RunControl c;
-    stamper->Stamp(protocol::kControlTopic, c.mutable_header());
+    stamper->Stamp(protocol::kControl, c.mutable_header());
     c.set_command(command);
     c.set_learner_version(learner ? learner->version() : 0);
     c.set_target_version(target);
@@ -297,26 +297,21 @@ StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(const LearnerSe
   m.io.ref_tokens = 2 * cfg.env().observation().ref_half_window() + 1;
   m.critic_dim = env::ObsLayout{m.io.history_length, cfg.env().observation().ref_half_window()}.critic_dim();
 
-  using bus::QosKind;
   const int num_clips = static_cast<int>(m.all.size());
   const uint32_t crc = m.library_crc;
   // Room for two chunks per expected actor: actors block (back-pressure) beyond that.
   const int queue = std::max(8, 2 * std::max(1, cfg.runtime().num_actors()));
-  RGMT_ASSIGN_OR_RETURN(m.chunks_in, Inbox<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectoryTopic,
-                                                                           QosKind::kStream, queue,
+  RGMT_ASSIGN_OR_RETURN(m.chunks_in, Inbox<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectories, queue,
                                                                            protocol::CheckChunk));
   RGMT_ASSIGN_OR_RETURN(m.tables_in, Inbox<wire::SamplingTable>::Create(
-                                         *bus, protocol::kSamplingTopic, QosKind::kLatestState, 4,
+                                         *bus, protocol::kSampling, 4,
                                          [num_clips, crc](const wire::SamplingTable& t) {
                                            return protocol::CheckSamplingTable(t, num_clips, crc);
                                          }));
-  RGMT_ASSIGN_OR_RETURN(m.heartbeats_in, Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeatTopic,
-                                                                         QosKind::kBestEffort, 1024,
+  RGMT_ASSIGN_OR_RETURN(m.heartbeats_in, Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeats, 1024,
                                                                          protocol::CheckHeartbeat));
-  RGMT_ASSIGN_OR_RETURN(m.weights_out, bus::TypedPublisher<wire::PolicyWeights>::Create(
-                                           *bus, protocol::kWeightsTopic, QosKind::kLatestState));
-  RGMT_ASSIGN_OR_RETURN(m.control_out, bus::TypedPublisher<wire::RunControl>::Create(
-                                           *bus, protocol::kControlTopic, QosKind::kLatestState));
+  RGMT_ASSIGN_OR_RETURN(m.weights_out, protocol::MakePublisher(*bus, protocol::kWeights));
+  RGMT_ASSIGN_OR_RETURN(m.control_out, protocol::MakePublisher(*bus, protocol::kControl));
   return std::unique_ptr<LearnerService>(new LearnerService(std::move(impl)));
 }
 
@@ -395,8 +390,8 @@ struct LearnerService::Phases {
     lo.inspect_path = dir + "/inspect_" + std::to_string(m.options.inspect_update) + ".json";
     ranks = m.options.ranks != nullptr && m.options.ranks->size() > 1 ? m.options.ranks : nullptr;
     lo.group = ranks;
-    RGMT_ASSIGN_OR_RETURN(m.learner, PpoLearner::Create(lo));
-    PpoLearner& learner = *m.learner;
+    RGMT_ASSIGN_OR_RETURN(m.learner, MakeUpdateEngine(lo));
+    UpdateEngine& learner = *m.learner;
     const std::string latest = LatestCheckpointPath(dir);
     if (m.options.resume && std::filesystem::exists(latest)) {
       RGMT_ASSIGN_OR_RETURN(nn::WeightsFile ckpt, nn::ReadWeightsFile(latest));
@@ -455,7 +450,7 @@ struct LearnerService::Phases {
   }
 
   Status WriteCheckpoint() {
-    const PpoLearner& learner = *m.learner;
+    const UpdateEngine& learner = *m.learner;
     const nn::WeightsFile ckpt = learner.Checkpoint();
     Status s = nn::WriteWeightsFile(CheckpointPath(dir, learner.version()), ckpt);
     if (s.ok()) s = nn::WriteWeightsFile(LatestCheckpointPath(dir), ckpt);
@@ -496,7 +491,7 @@ struct LearnerService::Phases {
   BatchSummary IntoStorage(const std::vector<wire::TrajectoryChunk>& batch, Eigen::MatrixXf* last_critic) {
     BatchSummary b;
     for (const wire::TrajectoryChunk& c : batch) b.envs += c.num_envs();
-    PpoLearner& learner = *m.learner;
+    UpdateEngine& learner = *m.learner;
     learner.SetNumEnvs(b.envs);
     RolloutStorage& storage = learner.storage();
     storage.Clear();
@@ -679,7 +674,7 @@ Status LearnerService::Run() {
   RGMT_ASSIGN_OR_RETURN(const bool started, p.WaitForFirstTable());
   if (!started) return OkStatus();
   RGMT_RETURN_IF_ERROR(p.BuildLearner());
-  PpoLearner& learner = *m.learner;
+  UpdateEngine& learner = *m.learner;
   RGMT_LOG(INFO) << "learner: " << config::Variant_Name(p.cfg.variant()) << ", " << learner.policy().num_params()
                  << " actor parameters, " << p.num_bins << " acquisition bins, updates " << learner.version()
                  << " -> " << m.target << ", " << (p.cfg.runtime().sync() ? "sync" : "async");

@@ -1,6 +1,6 @@
 // The learner process's loop (`rgmt-learner`, DESIGN.md section 2): gathers TrajectoryChunks
-// into a batch, runs PpoLearner::Update (PPO, PACE, STAR as the variant says), publishes the
-// new PolicyWeights, logs (TensorBoard + CSV + the run database's iterations table),
+// into a batch, runs the UpdateEngine's Update (today PpoLearner: PPO, PACE, STAR as the
+// variant says), publishes the new PolicyWeights, logs (TensorBoard + CSV + the run database's iterations table),
 // evaluates during training (generalist / specialist, every eval.every_updates) and writes
 // checkpoints. At the end, or on a stop, it checkpoints and publishes RunControl STOP.
 //

@@ -38,86 +38,46 @@
 #include "learner/pace.h"
 #include "learner/rollout_storage.h"
 #include "learner/star.h"
+#include "learner/update_engine.h"
 #include "proto/config.pb.h"
 
 namespace rgmt::learner {
 
-struct LearnerOptions {
-  config::RunConfig config;  // ppo, pace, star, policy, variant, runtime.threads, seed
-  nn::PolicyIo io;           // the actor's observation layout
-  int critic_dim = 0;        // privileged observation size
-  int num_envs = 0;          // E, all actors together
-  int num_acquisition_bins = 1;  // B of the acquisition sampling table (STAR's w = B p)
-  // Writes the update's internals as JSON to inspect_path at update inspect_update (-1: never).
-  int64_t inspect_update = -1;
-  std::string inspect_path;
-  // The learner's data-parallel ranks (learner_ranks.h), which must each run this Update on
-  // the same storage; nullptr = one process. Not owned.
-  nn::SlotGroup* group = nullptr;
-};
-
-// Everything a practitioner watches, per update.
-struct UpdateStats {
-  int64_t update = 0;           // 1-based count of updates done
-  double policy_loss = 0;       // clipped surrogate, mean over mini-batches
-  double value_loss = 0;
-  double entropy = 0;           // per-sample Gaussian entropy
-  double kl = 0;                // mean KL(old || new) over mini-batches
-  double learning_rate = 0;     // after the schedule
-  double clip_fraction = 0;     // |r - 1| > clip share of acquisition samples
-  double explained_variance = 0;
-  double grad_norm = 0;         // mean pre-clip global norm
-  double l_con = 0;             // consolidation loss (0 without consolidation samples)
-  double lambda_con = 0;
-  double rho = 0, rho_bar = 0;
-  int64_t acquisition_samples = 0, consolidation_samples = 0;
-  int64_t valid_acquisition = 0, valid_consolidation = 0;
-  int64_t failures = 0, timeouts = 0, diverged = 0;
-  double mean_advantage = 0, mean_return = 0, mean_value = 0;
-  int64_t star_pool = 0;        // |P| (0 without STAR)
-  double action_std = 0;        // mean exp(log_std)
-  double mean_learning_rate = 0;  // the adaptive schedule's rate averaged over the update's mini-batch steps
-  // Where the update's wall time went (seconds): values, GAE, PACE, STAR and pi_ref's
-  // actions; gathering mini-batch columns; forward + backward (incl. the slot sums);
-  // gradient clipping + Adam; the input statistics; the whole update.
-  double seconds_prepare = 0, seconds_gather = 0, seconds_forward_backward = 0, seconds_optimizer = 0;
-  double seconds_normalization = 0, seconds_total = 0;
-};
-
-class PpoLearner {
+// Today's UpdateEngine (update_engine.h): the file comment's update on the CPU.
+class PpoLearner final : public UpdateEngine {
  public:
   // Builds the actor, critic and optimizers for `options` (errors: config, variant).
   static StatusOr<std::unique_ptr<PpoLearner>> Create(const LearnerOptions& options);
 
-  RolloutStorage& storage() { return storage_; }
+  RolloutStorage& storage() override { return storage_; }
   // Resizes the storage to `num_envs` envs (>= 1) when it holds another count: a distributed
   // batch has as many envs as the actors alive when it was assembled. Allocates only on a
   // change; the storage is then empty.
-  void SetNumEnvs(int num_envs);
-  const nn::Policy& policy() const { return *policy_; }
+  void SetNumEnvs(int num_envs) override;
+  const nn::Policy& policy() const override { return *policy_; }
   nn::Policy& policy() { return *policy_; }
-  const nn::Critic& critic() const { return *critic_; }
+  const nn::Critic& critic() const override { return *critic_; }
   const VariantSettings& settings() const { return settings_; }
   // Updates done so far; the weights' version is this count.
-  int64_t version() const { return version_; }
+  int64_t version() const override { return version_; }
   double learning_rate() const { return schedule_.lr(); }
   double rho_bar() const { return weight_.rho_bar(); }
 
   // Stage II: copies pi_base (and its critic when present) from `base` and freezes a copy of
   // the actor as pi_ref for L_con. Errors name `source` (another network config, sizes).
-  Status InitFromBase(const nn::WeightsFile& base, const std::string& source);
+  Status InitFromBase(const nn::WeightsFile& base, const std::string& source) override;
 
   // One update on the filled storage. `last_critic_obs` (critic_dim x E) is the state after
   // the last step; `acq_bin_probs` the acquisition sampling table (B values) that STAR turns
   // into w_t = B p_{b_t}.
   UpdateStats Update(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
-                     std::span<const double> acq_bin_probs);
+                     std::span<const double> acq_bin_probs) override;
 
   // The learner's whole state: actor, critic, Adam moments, version, schedule and PACE
   // state, and (Stage II) pi_ref.
-  nn::WeightsFile Checkpoint() const;
+  nn::WeightsFile Checkpoint() const override;
   // Restores Checkpoint(); nothing changes on error.
-  Status Restore(const nn::WeightsFile& file, const std::string& source);
+  Status Restore(const nn::WeightsFile& file, const std::string& source) override;
 
   // Folds the rollout in storage() into the running input statistics and writes them into
   // the actor's and critic's normalisation (no-op with empirical_normalization off). Update

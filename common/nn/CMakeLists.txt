@@ -19,6 +19,7 @@ set(RGMT_NN_SOURCES
   parallel.cc
   policy.cc
   policy_config.cc
+  slot_parallel.cc
   positional_embedding.cc
   transformer.cc
   weights_io.cc

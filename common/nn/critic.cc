@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "common/nn/gemm.h"
+#include "common/nn/slot_parallel.h"
 
 namespace rgmt::nn {
 namespace {
@@ -80,26 +81,17 @@ double CriticT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
   ws->caches.resize(threads);
   ws->value.resize(threads);
   ws->dvalue.resize(threads);
-  ws->slot_grads.resize(options.slots);
-  const SlotRange own = OwnSlots(options);
-  for (int s = own.first; s < own.end; ++s) {
-    if (ws->slot_grads[s].size() != num_params()) ws->slot_grads[s] = VecX<S>::Zero(num_params());
-  }
-  std::vector<double> slot_loss(options.slots, 0.0);
-  ForEachSlotChunk(obs.cols(), options, [&](int t, int s, Index begin, Index count) {
-    auto value = ws->value[t].Get(1, count);
-    Forward(obs.middleCols(begin, count), &ws->caches[t], value);
-    auto dvalue = ws->dvalue[t].Get(1, count);
-    dvalue.setZero();
-    slot_loss[s] += loss(begin, Eigen::Map<const VecX<S>>(value.data(), count),
-                         Eigen::Map<VecX<S>>(dvalue.data(), count));
-    Backward(dvalue, &ws->caches[t], ws->slot_grads[s]);
-  });
-  ReduceSlots<S>(&ws->slot_grads, grads, options);
-  SumDisjoint(&slot_loss, options);
-  double total = 0;
-  for (double l : slot_loss) total += l;
-  return total;
+  return SlotParallelGradient<S>(obs.cols(), num_params(), options, &ws->slot_grads, grads,
+                                 [&](int t, Index begin, Index count, VecOut<S> slot_grad) {
+                                   auto value = ws->value[t].Get(1, count);
+                                   Forward(obs.middleCols(begin, count), &ws->caches[t], value);
+                                   auto dvalue = ws->dvalue[t].Get(1, count);
+                                   dvalue.setZero();
+                                   const double l = loss(begin, Eigen::Map<const VecX<S>>(value.data(), count),
+                                                         Eigen::Map<VecX<S>>(dvalue.data(), count));
+                                   Backward(dvalue, &ws->caches[t], slot_grad);
+                                   return l;
+                                 });
 }
 
 template <typename S>

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "common/nn/gemm.h"
+#include "common/nn/slot_parallel.h"
 
 namespace rgmt::nn {
 namespace {
@@ -282,27 +283,18 @@ double PolicyT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
   ws->mean.resize(threads);
   ws->dmean.resize(threads);
   ws->dlog_std.resize(threads);
-  ws->slot_grads.resize(options.slots);
-  const SlotRange own = OwnSlots(options);
-  for (int s = own.first; s < own.end; ++s) {
-    if (ws->slot_grads[s].size() != num_params()) ws->slot_grads[s] = VecX<S>::Zero(num_params());
-  }
-  std::vector<double> slot_loss(options.slots, 0.0);
   const Index a = action_dim();
-  ForEachSlotChunk(obs.cols(), options, [&](int t, int s, Index begin, Index count) {
-    auto mean = ws->mean[t].Get(a, count);
-    Forward(obs.middleCols(begin, count), &ws->caches[t], mean);
-    auto dmean = ws->dmean[t].Get(a, count);
-    dmean.setZero();
-    ws->dlog_std[t].setZero(a);
-    slot_loss[s] += loss(begin, mean, log_std(), dmean, ws->dlog_std[t]);
-    Backward(dmean, ws->dlog_std[t], &ws->caches[t], ws->slot_grads[s]);
-  });
-  ReduceSlots<S>(&ws->slot_grads, grads, options);
-  SumDisjoint(&slot_loss, options);
-  double total = 0;
-  for (double l : slot_loss) total += l;
-  return total;
+  return SlotParallelGradient<S>(obs.cols(), num_params(), options, &ws->slot_grads, grads,
+                                 [&](int t, Index begin, Index count, VecOut<S> slot_grad) {
+                                   auto mean = ws->mean[t].Get(a, count);
+                                   Forward(obs.middleCols(begin, count), &ws->caches[t], mean);
+                                   auto dmean = ws->dmean[t].Get(a, count);
+                                   dmean.setZero();
+                                   ws->dlog_std[t].setZero(a);
+                                   const double l = loss(begin, mean, log_std(), dmean, ws->dlog_std[t]);
+                                   Backward(dmean, ws->dlog_std[t], &ws->caches[t], slot_grad);
+                                   return l;
+                                 });
 }
 
 template <typename S>
