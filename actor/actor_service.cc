@@ -3,8 +3,8 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <cstdio>
 #include <condition_variable>
+#include <cstdio>
 #include <mutex>
 #include <thread>
 
@@ -37,9 +37,10 @@ struct ActorTimes {
       std::snprintf(buf, sizeof(buf), "%.1f", 100 * v / wall);
       return std::string(buf);
     };
-    return me + ": time split over " + std::to_string(static_cast<int>(wall)) + " s: physics " + pct(e.physics_s) +
-           "%, task " + pct(e.task_s) + "%, observation " + pct(e.observation_s) + "%, reset " + pct(e.reset_s) +
-           "%, inference " + pct(w.inference_s()) + "%, record " + pct(w.record_s()) + "%, pack " + pct(pack_s) +
+    return me + ": time split over " + std::to_string(static_cast<int>(wall)) + " s: physics " +
+           pct(e.physics_s) + "%, task " + pct(e.task_s) + "%, observation " +
+           pct(e.observation_s) + "%, reset " + pct(e.reset_s) + "%, inference " +
+           pct(w.inference_s()) + "%, record " + pct(w.record_s()) + "%, pack " + pct(pack_s) +
            "%, bus " + pct(bus_s) + "%, waiting " + pct(wait_s) + "%";
   }
 };
@@ -70,7 +71,8 @@ void PackTrajectory(const Trajectory& t, int actor_id, int env_offset, int64_t s
   protocol::PackArray(t.role.data(), t.role.size(), c->mutable_role());
   protocol::PackArray(t.clip.data(), t.clip.size(), c->mutable_clip());
   protocol::PackArray(t.bin.data(), t.bin.size(), c->mutable_bin());
-  protocol::PackArray(t.last_critic_obs.data(), t.last_critic_obs.size(), c->mutable_last_critic_obs());
+  protocol::PackArray(t.last_critic_obs.data(), t.last_critic_obs.size(),
+                      c->mutable_last_critic_obs());
   c->clear_term_sum();
   c->clear_term_names();
   for (const env::RewardTermSpec& term : env::RewardTerms()) {
@@ -166,17 +168,21 @@ struct ActorService::Impl {
   }
 
   // Checks a table against the clip lists and bin count this actor was built with.
-  Status MatchesBuilt(const wire::SamplingTable& t, const wire::SamplingTable& built, int num_bins) const {
-    if (!std::equal(t.acquisition_clips().begin(), t.acquisition_clips().end(), built.acquisition_clips().begin(),
-                    built.acquisition_clips().end()) ||
+  Status MatchesBuilt(const wire::SamplingTable& t, const wire::SamplingTable& built,
+                      int num_bins) const {
+    if (!std::equal(t.acquisition_clips().begin(), t.acquisition_clips().end(),
+                    built.acquisition_clips().begin(), built.acquisition_clips().end()) ||
         !std::equal(t.consolidation_clips().begin(), t.consolidation_clips().end(),
                     built.consolidation_clips().begin(), built.consolidation_clips().end())) {
-      return InvalidArgumentError("its clip sets differ from the ones this actor started with (restart the actor "
-                                  "to follow a new stratification)");
+      return InvalidArgumentError(
+          "its clip sets differ from the ones this actor started with (restart the actor "
+          "to follow a new stratification)");
     }
     if (split.acquisition > 0 && t.probabilities_size() != num_bins) {
-      return InvalidArgumentError("it has " + std::to_string(t.probabilities_size()) + " probabilities, this actor's "
-                                  "acquisition clips have " + std::to_string(num_bins) + " bins");
+      return InvalidArgumentError("it has " + std::to_string(t.probabilities_size()) +
+                                  " probabilities, this actor's "
+                                  "acquisition clips have " +
+                                  std::to_string(num_bins) + " bins");
     }
     return OkStatus();
   }
@@ -185,20 +191,23 @@ struct ActorService::Impl {
 ActorService::ActorService(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 ActorService::~ActorService() = default;
 
-StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions& options, bus::Bus* bus) {
-  if (options.actor_id < 0) return InvalidArgumentError("actor id (" + std::to_string(options.actor_id) + ") must be >= 0");
+StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions& options,
+                                                             bus::Bus* bus) {
+  if (options.actor_id < 0)
+    return InvalidArgumentError("actor id (" + std::to_string(options.actor_id) + ") must be >= 0");
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.options = options;
   m.bus = bus;
   const config::RunConfig& cfg = options.config;
-  m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(),
-                                                         protocol::MakeSenderId("actor" + std::to_string(options.actor_id)));
+  m.stamper = std::make_unique<protocol::HeaderStamper>(
+      bus->run_id(), protocol::MakeSenderId("actor" + std::to_string(options.actor_id)));
   RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib, motion::LoadConfiguredLibrary(cfg.motions()));
   m.library = std::make_shared<const motion::MotionLibrary>(std::move(lib));
   m.all_clips = motion::AllClips(*m.library);
   m.library_crc = protocol::LibraryCrc(m.all_clips);
-  RGMT_ASSIGN_OR_RETURN(config::VariantSettings settings, config::SettingsForVariant(cfg.variant(), cfg.pace()));
+  RGMT_ASSIGN_OR_RETURN(config::VariantSettings settings,
+                        config::SettingsForVariant(cfg.variant(), cfg.pace()));
   m.split = config::SplitEnvs(cfg.runtime().envs_per_actor(), settings.acquisition_fraction);
   m.io.history_length = cfg.env().observation().history_length();
   m.io.ref_tokens = 2 * cfg.env().observation().ref_half_window() + 1;
@@ -206,17 +215,18 @@ StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions&
   const int num_params = static_cast<int>(m.prototype->num_params());
   const int num_clips = static_cast<int>(m.all_clips.size());
   const uint32_t crc = m.library_crc;
-  RGMT_ASSIGN_OR_RETURN(m.weights_in, Inbox<wire::PolicyWeights>::Create(
-                                          *bus, protocol::kWeights, 1,
-                                          [num_params](const wire::PolicyWeights& w) {
-                                            return protocol::CheckWeights(w, num_params);
-                                          }));
-  RGMT_ASSIGN_OR_RETURN(m.table_in, Inbox<wire::SamplingTable>::Create(
-                                        *bus, protocol::kSampling, 4,
-                                        [num_clips, crc](const wire::SamplingTable& t) {
-                                          return protocol::CheckSamplingTable(t, num_clips, crc);
-                                        }));
-  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControl, protocol::kControlQueue,
+  RGMT_ASSIGN_OR_RETURN(
+      m.weights_in, Inbox<wire::PolicyWeights>::Create(
+                        *bus, protocol::kWeights, 1, [num_params](const wire::PolicyWeights& w) {
+                          return protocol::CheckWeights(w, num_params);
+                        }));
+  RGMT_ASSIGN_OR_RETURN(
+      m.table_in, Inbox<wire::SamplingTable>::Create(
+                      *bus, protocol::kSampling, 4, [num_clips, crc](const wire::SamplingTable& t) {
+                        return protocol::CheckSamplingTable(t, num_clips, crc);
+                      }));
+  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControl,
+                                                                      protocol::kControlQueue,
                                                                       protocol::CheckRunControl));
   RGMT_ASSIGN_OR_RETURN(m.chunk_out, protocol::MakePublisher(*bus, protocol::kTrajectories));
   RGMT_ASSIGN_OR_RETURN(m.report_out, protocol::MakePublisher(*bus, protocol::kEpisodes));
@@ -266,22 +276,27 @@ struct ActorService::Loop {
     const double wait_from = last_note;
     while (!(have_table && have_weights)) {
       if (m.Stopped()) return false;
-      if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
-        return UnavailableError(me + ": no " + (have_table ? "" : "sampling table from the coordinator ") +
-                                (have_table || have_weights ? "" : "and no ") +
-                                (have_weights ? "" : "weights from the learner ") + "in " +
-                                std::to_string(static_cast<int>(waited)) +
-                                " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
-                                "a fresh participant");
+      if (const double waited = protocol::SteadySeconds() - wait_from;
+          waited > cfg.runtime().peer_wait_s()) {
+        return UnavailableError(
+            me + ": no " + (have_table ? "" : "sampling table from the coordinator ") +
+            (have_table || have_weights ? "" : "and no ") +
+            (have_weights ? "" : "weights from the learner ") + "in " +
+            std::to_string(static_cast<int>(waited)) +
+            " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
+            "a fresh participant");
       }
       if (!have_table) have_table = m.table_in->Take(Seconds(0.02), &table);
       if (!have_weights) have_weights = m.weights_in->Take(Seconds(0.02), &weights);
       if (protocol::SteadySeconds() - last_note > 10) {
         last_note = protocol::SteadySeconds();
-        RGMT_LOG(INFO) << me << ": waiting for " << (have_table ? "" : "the coordinator's sampling table ")
-                       << (have_table || have_weights ? "" : "and ") << (have_weights ? "" : "the learner's weights")
-                       << " (matched writers: sampling table " << m.table_in->NumMatched() << ", weights "
-                       << m.weights_in->NumMatched() << "; received: " << m.table_in->counters().received << ", "
+        RGMT_LOG(INFO) << me << ": waiting for "
+                       << (have_table ? "" : "the coordinator's sampling table ")
+                       << (have_table || have_weights ? "" : "and ")
+                       << (have_weights ? "" : "the learner's weights")
+                       << " (matched writers: sampling table " << m.table_in->NumMatched()
+                       << ", weights " << m.weights_in->NumMatched()
+                       << "; received: " << m.table_in->counters().received << ", "
                        << m.weights_in->counters().received << ")";
       }
     }
@@ -303,7 +318,8 @@ struct ActorService::Loop {
                                      std::to_string(m.split.acquisition) + " acquisition envs");
     }
     if (m.split.consolidation > 0 && con.empty()) {
-      return FailedPreconditionError(me + ": the sampling table has no consolidation clips for its " +
+      return FailedPreconditionError(me +
+                                     ": the sampling table has no consolidation clips for its " +
                                      std::to_string(m.split.consolidation) + " consolidation envs");
     }
     WorkerOptions wo;
@@ -317,16 +333,21 @@ struct ActorService::Loop {
     wo.horizon = cfg.ppo().horizon();
     first_env_index = wo.env.first_env_index;
     nn::SetGemmBackend(nn::GemmBackendOf(cfg.runtime()));
-    RGMT_ASSIGN_OR_RETURN(worker, RolloutWorker::Create(wo, m.library, std::move(acq), std::move(con), *m.prototype));
-    num_bins = m.split.acquisition > 0 ? worker->env().acquisition_sampler().layout().num_bins() : 0;
+    RGMT_ASSIGN_OR_RETURN(
+        worker, RolloutWorker::Create(wo, m.library, std::move(acq), std::move(con), *m.prototype));
+    num_bins =
+        m.split.acquisition > 0 ? worker->env().acquisition_sampler().layout().num_bins() : 0;
     RGMT_RETURN_IF_ERROR(m.MatchesBuilt(table, built, num_bins));
     params.resize(m.prototype->num_params());
     InstallWeights(weights);
     InstallTable(table);
-    RGMT_LOG(INFO) << me << ": " << m.split.acquisition << " acquisition + " << m.split.consolidation
-                   << " consolidation envs, weights version " << weights.version() << ", "
-                   << (cfg.runtime().sync() ? "sync"
-                                            : "async (max lag " + std::to_string(cfg.runtime().max_policy_lag()) + ")");
+    RGMT_LOG(INFO) << me << ": " << m.split.acquisition << " acquisition + "
+                   << m.split.consolidation << " consolidation envs, weights version "
+                   << weights.version() << ", "
+                   << (cfg.runtime().sync()
+                           ? "sync"
+                           : "async (max lag " + std::to_string(cfg.runtime().max_policy_lag()) +
+                                 ")");
     return OkStatus();
   }
 
@@ -344,13 +365,14 @@ struct ActorService::Loop {
     if (!s.ok()) {
       // Tables come several times a second: log the 1st, 10th, 100th, ...
       if (++ignored_tables == 1 || ignored_tables == 10 || ignored_tables % 100 == 0) {
-        RGMT_LOG(WARNING) << me << ": ignoring a sampling table (" << ignored_tables << " so far): " << s.message();
+        RGMT_LOG(WARNING) << me << ": ignoring a sampling table (" << ignored_tables
+                          << " so far): " << s.message();
       }
       return false;
     }
     if (num_bins > 0) {
-      worker->env().acquisition_sampler().SetProbabilities(
-          std::span<const double>(t.probabilities().data(), static_cast<size_t>(t.probabilities_size())));
+      worker->env().acquisition_sampler().SetProbabilities(std::span<const double>(
+          t.probabilities().data(), static_cast<size_t>(t.probabilities_size())));
     }
     table = t;
     std::lock_guard<std::mutex> lock(m.mu);
@@ -361,7 +383,7 @@ struct ActorService::Loop {
   // Writers made anew: a reader that dropped this actor's writers (a pause or a cut longer
   // than the DDS lease) may never match or ack the old ones again.
   Status RenewWriters() {
-      RGMT_ASSIGN_OR_RETURN(m.chunk_out, protocol::MakePublisher(*m.bus, protocol::kTrajectories));
+    RGMT_ASSIGN_OR_RETURN(m.chunk_out, protocol::MakePublisher(*m.bus, protocol::kTrajectories));
     RGMT_ASSIGN_OR_RETURN(m.report_out, protocol::MakePublisher(*m.bus, protocol::kEpisodes));
     return OkStatus();
   }
@@ -380,8 +402,8 @@ struct ActorService::Loop {
         }
         if (m.Stopped()) return CancelledError("stopped");
         if (protocol::SteadySeconds() - since > cfg.runtime().sync_resend_s()) {
-          RGMT_LOG(WARNING) << me << ": " << what << " not taken for " << cfg.runtime().sync_resend_s()
-                            << " s; sending on new writers";
+          RGMT_LOG(WARNING) << me << ": " << what << " not taken for "
+                            << cfg.runtime().sync_resend_s() << " s; sending on new writers";
           RGMT_RETURN_IF_ERROR(RenewWriters());
           since = protocol::SteadySeconds();
         }
@@ -416,7 +438,8 @@ struct ActorService::Loop {
     m.state.store(wire::Heartbeat::WAITING);
     const double t_send = protocol::SteadySeconds();
     times.pack_s += t_send - t_pack;
-    if (Status s = Send(); !s.ok()) return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
+    if (Status s = Send(); !s.ok())
+      return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
     times.bus_s += protocol::SteadySeconds() - t_send;
     m.chunks.fetch_add(1);
     std::lock_guard<std::mutex> lock(m.mu);
@@ -447,11 +470,13 @@ struct ActorService::Loop {
       if (!got && protocol::SteadySeconds() > resend_at) {
         ++resent;
         RGMT_LOG(WARNING) << me << ": no new weights " << protocol::SteadySeconds() - sent_at
-                          << " s after the chunk of version " << used << "; sending it again on new writers ("
-                          << resent << " resent so far)";
+                          << " s after the chunk of version " << used
+                          << "; sending it again on new writers (" << resent << " resent so far)";
         RGMT_RETURN_IF_ERROR(RenewWriters());
-        if (Status s = Send(); !s.ok()) return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
-        resend_at = protocol::SteadySeconds() + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+        if (Status s = Send(); !s.ok())
+          return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
+        resend_at =
+            protocol::SteadySeconds() + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
       }
     }
     round_trip_s = protocol::SteadySeconds() - sent_at;
@@ -476,8 +501,9 @@ struct ActorService::Loop {
         fresh = table.through_version() >= weights.version() - 1;
       }
       if (!fresh && protocol::SteadySeconds() > deadline) {
-        RGMT_LOG(WARNING) << me << ": no sampling table with the episodes of version " << weights.version() - 1
-                          << " after " << table_wait_s << " s; going on with version " << table.through_version();
+        RGMT_LOG(WARNING) << me << ": no sampling table with the episodes of version "
+                          << weights.version() - 1 << " after " << table_wait_s
+                          << " s; going on with version " << table.through_version();
         std::lock_guard<std::mutex> lock(m.mu);
         ++m.counters.table_waits_timed_out;
         break;
@@ -490,8 +516,8 @@ struct ActorService::Loop {
   Status NextInputsAsync() {
     RGMT_RETURN_IF_ERROR(LearnerGone());
     wire::PolicyWeights next;
-    if (m.weights_in->TakeLatest(&next) &&
-        (next.version() != weights.version() || next.header().sender() != weights.header().sender())) {
+    if (m.weights_in->TakeLatest(&next) && (next.version() != weights.version() ||
+                                            next.header().sender() != weights.header().sender())) {
       weights = next;
       InstallWeights(weights);
     }

@@ -28,9 +28,9 @@
 namespace rgmt::actor {
 
 struct ActorOptions {
-  config::RunConfig config;                  // the run (validated)
-  int actor_id = 0;                          // unique in the run, >= 0
-  const std::atomic<bool>* stop = nullptr;   // checked between and inside waits
+  config::RunConfig config;                 // the run (validated)
+  int actor_id = 0;                         // unique in the run, >= 0
+  const std::atomic<bool>* stop = nullptr;  // checked between and inside waits
 };
 
 // What an actor did, for tests and logs.
@@ -39,8 +39,8 @@ struct ActorCounters {
   int64_t weights_installed = 0;  // weight updates taken
   int64_t tables_installed = 0;
   int64_t table_waits_timed_out = 0;  // sync: went on with an older table
-  int64_t refused = 0;            // messages refused (all topics)
-  int64_t last_version = -1;      // weights version of the last chunk
+  int64_t refused = 0;                // messages refused (all topics)
+  int64_t last_version = -1;          // weights version of the last chunk
 };
 
 class ActorService {
@@ -62,8 +62,8 @@ class ActorService {
 };
 
 // Writes `trajectory` into `chunk` (everything but the header), reusing its buffers.
-void PackTrajectory(const Trajectory& trajectory, int actor_id, int env_offset, int64_t sampling_version,
-                    wire::TrajectoryChunk* chunk);
+void PackTrajectory(const Trajectory& trajectory, int actor_id, int env_offset,
+                    int64_t sampling_version, wire::TrajectoryChunk* chunk);
 
 }  // namespace rgmt::actor
 

@@ -9,7 +9,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Elapsed(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double Elapsed(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 }  // namespace
 
@@ -35,12 +37,14 @@ void Trajectory::Resize(int envs, int steps, int obs_dim, int critic_dim, int ac
 
 StatusOr<std::unique_ptr<RolloutWorker>> RolloutWorker::Create(
     const WorkerOptions& options, std::shared_ptr<const motion::MotionLibrary> library,
-    std::vector<motion::ClipRef> acquisition_clips, std::vector<motion::ClipRef> consolidation_clips,
-    const nn::Policy& policy_prototype) {
-  if (options.horizon < 1) return InvalidArgumentError("horizon (" + std::to_string(options.horizon) + ") must be >= 1");
+    std::vector<motion::ClipRef> acquisition_clips,
+    std::vector<motion::ClipRef> consolidation_clips, const nn::Policy& policy_prototype) {
+  if (options.horizon < 1)
+    return InvalidArgumentError("horizon (" + std::to_string(options.horizon) + ") must be >= 1");
   std::unique_ptr<RolloutWorker> w(new RolloutWorker());
   w->options_ = options;
-  RGMT_ASSIGN_OR_RETURN(w->env_, env::BatchedEnv::Create(options.env, std::move(library), std::move(acquisition_clips),
+  RGMT_ASSIGN_OR_RETURN(w->env_, env::BatchedEnv::Create(options.env, std::move(library),
+                                                         std::move(acquisition_clips),
                                                          std::move(consolidation_clips)));
   if (policy_prototype.obs_dim() != w->env_->layout().actor_dim()) {
     return InvalidArgumentError("policy takes " + std::to_string(policy_prototype.obs_dim()) +
@@ -51,7 +55,8 @@ StatusOr<std::unique_ptr<RolloutWorker>> RolloutWorker::Create(
   w->policy_->params() = policy_prototype.params();
   const int E = options.env.num_envs;
   w->policy_->ReserveInference(E);
-  w->rng_.seed(options.env.seed * 0x9e3779b97f4a7c15ULL + static_cast<uint64_t>(options.env.first_env_index) + 17);
+  w->rng_.seed(options.env.seed * 0x9e3779b97f4a7c15ULL +
+               static_cast<uint64_t>(options.env.first_env_index) + 17);
   w->mean_.resize(env::kActionDim, E);
   w->noise_.resize(env::kActionDim, E);
   w->actions_.resize(env::kActionDim, E);
@@ -60,7 +65,8 @@ StatusOr<std::unique_ptr<RolloutWorker>> RolloutWorker::Create(
 }
 
 void RolloutWorker::SetWeights(const Eigen::VectorXf& params, int64_t version) {
-  RGMT_CHECK(params.size() == policy_->num_params()) << "params " << params.size() << " != " << policy_->num_params();
+  RGMT_CHECK(params.size() == policy_->num_params())
+      << "params " << params.size() << " != " << policy_->num_params();
   policy_->params() = params;
   version_ = version;
   env_->SetRandomizationStrength(env::RampStrength(options_.env.env.randomization(), version));

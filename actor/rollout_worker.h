@@ -23,13 +23,13 @@ struct Trajectory {
   int num_envs = 0;
   int horizon = 0;
   int64_t policy_version = 0;
-  Eigen::MatrixXf actor_obs, critic_obs;      // dim x (T*E): the state the action was taken on
-  Eigen::MatrixXf actions, mean, std;         // 29 x (T*E)
-  Eigen::VectorXf log_prob, reward;           // T*E
+  Eigen::MatrixXf actor_obs, critic_obs;  // dim x (T*E): the state the action was taken on
+  Eigen::MatrixXf actions, mean, std;     // 29 x (T*E)
+  Eigen::VectorXf log_prob, reward;       // T*E
   std::vector<uint8_t> failure, timeout, diverged, role;
-  std::vector<int32_t> clip, bin;             // of the role's clip set / bin layout
-  Eigen::MatrixXf last_critic_obs;            // critic_dim x E: the state after the last step
-  std::vector<env::EpisodeStats> episodes;    // episodes that ended during the horizon
+  std::vector<int32_t> clip, bin;           // of the role's clip set / bin layout
+  Eigen::MatrixXf last_critic_obs;          // critic_dim x E: the state after the last step
+  std::vector<env::EpisodeStats> episodes;  // episodes that ended during the horizon
   // Sums of the unweighted reward terms over the acquisition transitions, and their count.
   std::array<double, env::kNumRewardTerms> term_sum{};
   int64_t term_count = 0;
@@ -48,8 +48,8 @@ class RolloutWorker {
   // Builds the env and a copy of `policy_prototype`'s network (its config and io).
   static StatusOr<std::unique_ptr<RolloutWorker>> Create(
       const WorkerOptions& options, std::shared_ptr<const motion::MotionLibrary> library,
-      std::vector<motion::ClipRef> acquisition_clips, std::vector<motion::ClipRef> consolidation_clips,
-      const nn::Policy& policy_prototype);
+      std::vector<motion::ClipRef> acquisition_clips,
+      std::vector<motion::ClipRef> consolidation_clips, const nn::Policy& policy_prototype);
 
   // Installs new weights (a flat parameter vector of the policy's size) and their version.
   void SetWeights(const Eigen::VectorXf& params, int64_t version);

@@ -21,7 +21,8 @@ using protocol::Inbox;
 using Seconds = bus::Duration;
 
 // Clip ids in the database are positions in AllClips(library); clips under 2 frames never play.
-StatusOr<std::vector<int32_t>> ClipsOfSet(config::MotionSet set, const std::vector<motion::ClipRef>& all,
+StatusOr<std::vector<int32_t>> ClipsOfSet(config::MotionSet set,
+                                          const std::vector<motion::ClipRef>& all,
                                           store::RunDb* db) {
   std::vector<int32_t> out;
   if (set == config::MotionSet::kNone) return out;
@@ -32,28 +33,34 @@ StatusOr<std::vector<int32_t>> ClipsOfSet(config::MotionSet set, const std::vect
     return out;
   }
   RGMT_ASSIGN_OR_RETURN(std::vector<store::ClipRow> rows, db->ListClips());
-  const bool want_m = set == config::MotionSet::kMastered || set == config::MotionSet::kMasteredAndChallenging;
-  const bool want_c = set == config::MotionSet::kChallenging || set == config::MotionSet::kMasteredAndChallenging;
+  const bool want_m =
+      set == config::MotionSet::kMastered || set == config::MotionSet::kMasteredAndChallenging;
+  const bool want_c =
+      set == config::MotionSet::kChallenging || set == config::MotionSet::kMasteredAndChallenging;
   for (const store::ClipRow& r : rows) {
     if (r.id < 0 || r.id >= static_cast<int64_t>(all.size()) || all[r.id].num_frames < 2) continue;
-    if ((want_m && r.set == store::ClipSet::kMastered) || (want_c && r.set == store::ClipSet::kChallenging)) {
+    if ((want_m && r.set == store::ClipSet::kMastered) ||
+        (want_c && r.set == store::ClipSet::kChallenging)) {
       out.push_back(static_cast<int32_t>(r.id));
     }
   }
   if (out.empty()) {
-    return FailedPreconditionError(db->path() + ": no " + config::MotionSetName(set) +
-                                   " clips; run `rgmt stratify --checkpoint CKPT --run-dir RUN` first");
+    return FailedPreconditionError(
+        db->path() + ": no " + config::MotionSetName(set) +
+        " clips; run `rgmt stratify --checkpoint CKPT --run-dir RUN` first");
   }
   return out;
 }
 
 // Records the library's motions and clips once (keeps an existing stratification).
-Status RecordLibrary(const motion::MotionLibrary& lib, const std::vector<motion::ClipRef>& all, store::RunDb* db) {
+Status RecordLibrary(const motion::MotionLibrary& lib, const std::vector<motion::ClipRef>& all,
+                     store::RunDb* db) {
   RGMT_ASSIGN_OR_RETURN(std::vector<store::MotionRow> existing, db->ListMotions());
   if (!existing.empty()) return OkStatus();
   std::vector<store::MotionRow> motions;
   for (int m = 0; m < lib.motions_size(); ++m) {
-    motions.push_back({m, lib.motions(m).name(), lib.motions(m).source(), lib.motions(m).fps(), lib.motions(m).num_frames()});
+    motions.push_back({m, lib.motions(m).name(), lib.motions(m).source(), lib.motions(m).fps(),
+                       lib.motions(m).num_frames()});
   }
   RGMT_RETURN_IF_ERROR(db->UpsertMotions(motions));
   std::vector<store::ClipRow> clips;
@@ -91,15 +98,16 @@ struct CoordinatorService::Impl {
     std::string sender;                             // the incarnation these versions are of
     int64_t joined_at = 0;                          // learner version when it (re)started
     int64_t first_version = -1, last_version = -1;  // of its episode reports
-    uint64_t last_report_sequence = 0;               // header sequence of the last report taken
+    uint64_t last_report_sequence = 0;              // header sequence of the last report taken
     store::ActorRow row;
     bool dirty = true;
   };
   std::map<int, ActorInfo> actors;
-  std::map<int64_t, std::map<int, wire::EpisodeReport>> pending;  // sync: version -> actor -> report
+  std::map<int64_t, std::map<int, wire::EpisodeReport>>
+      pending;  // sync: version -> actor -> report
   int64_t through = -1;
   int64_t duplicate_reports = 0;  // reports an actor sent again (same header sequence), dropped
-  int64_t learner_version = 0;  // from the learner's RunControl
+  int64_t learner_version = 0;    // from the learner's RunControl
   int64_t acquisition_episodes = 0;
   mutable std::mutex mu;
   CoordinatorCounters counters;
@@ -110,9 +118,10 @@ struct CoordinatorService::Impl {
       if (e.role() != 0 || !sampler) continue;
       const int B = sampler->layout().num_bins();
       if ((e.start_bin() >= B || e.end_bin() >= B || e.end_bin() < e.start_bin() ||
-                               sampler->layout().bin_clip(e.start_bin()) != sampler->layout().bin_clip(e.end_bin()))) {
-        RGMT_LOG(WARNING) << "coordinator: actor " << r.actor_id() << " reported bins " << e.start_bin() << ".."
-                          << e.end_bin() << " outside one clip of the " << B << "-bin table; ignored";
+           sampler->layout().bin_clip(e.start_bin()) != sampler->layout().bin_clip(e.end_bin()))) {
+        RGMT_LOG(WARNING) << "coordinator: actor " << r.actor_id() << " reported bins "
+                          << e.start_bin() << ".." << e.end_bin() << " outside one clip of the "
+                          << B << "-bin table; ignored";
         continue;
       }
       outcomes.push_back({e.start_bin(), e.end_bin(), e.failed(), e.length()});
@@ -224,36 +233,43 @@ struct CoordinatorService::Impl {
 CoordinatorService::CoordinatorService(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 CoordinatorService::~CoordinatorService() = default;
 
-StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(const CoordinatorOptions& options,
-                                                                         bus::Bus* bus) {
+StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(
+    const CoordinatorOptions& options, bus::Bus* bus) {
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.options = options;
   const config::RunConfig& cfg = options.config;
   m.liveness = protocol::LivenessTracker(cfg.runtime().actor_timeout_s());
-  m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(), protocol::MakeSenderId("coordinator"));
+  m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(),
+                                                        protocol::MakeSenderId("coordinator"));
   RGMT_RETURN_IF_ERROR(MakeDirs(options.run_dir));
   RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib, motion::LoadConfiguredLibrary(cfg.motions()));
   m.all = motion::AllClips(lib);
   m.library_crc = protocol::LibraryCrc(m.all);
-  RGMT_ASSIGN_OR_RETURN(m.db, store::RunDb::Open(options.run_dir + "/run.db", store::Mode::kReadWrite));
+  RGMT_ASSIGN_OR_RETURN(m.db,
+                        store::RunDb::Open(options.run_dir + "/run.db", store::Mode::kReadWrite));
   std::string cfg_text;
   google::protobuf::TextFormat::PrintToString(cfg, &cfg_text);
-  RGMT_RETURN_IF_ERROR(m.db->UpsertRun({cfg.run_id(), protocol::UnixTime(), cfg_text, static_cast<int>(cfg.stage()),
-                                        config::Variant_Name(cfg.variant())}));
+  RGMT_RETURN_IF_ERROR(
+      m.db->UpsertRun({cfg.run_id(), protocol::UnixTime(), cfg_text, static_cast<int>(cfg.stage()),
+                       config::Variant_Name(cfg.variant())}));
   RGMT_RETURN_IF_ERROR(RecordLibrary(lib, m.all, m.db.get()));
-  RGMT_ASSIGN_OR_RETURN(config::VariantSettings settings, config::SettingsForVariant(cfg.variant(), cfg.pace()));
+  RGMT_ASSIGN_OR_RETURN(config::VariantSettings settings,
+                        config::SettingsForVariant(cfg.variant(), cfg.pace()));
   RGMT_ASSIGN_OR_RETURN(m.acq_clips, ClipsOfSet(settings.acquisition_set, m.all, m.db.get()));
   RGMT_ASSIGN_OR_RETURN(m.con_clips, ClipsOfSet(settings.consolidation_set, m.all, m.db.get()));
   if (settings.acquisition_fraction > 0 && m.acq_clips.empty()) {
-    return FailedPreconditionError("no acquisition clips: the motion library has no clip of 2 frames or more");
+    return FailedPreconditionError(
+        "no acquisition clips: the motion library has no clip of 2 frames or more");
   }
   if (!m.acq_clips.empty()) {
     std::vector<int> frames;
     for (int32_t c : m.acq_clips) frames.push_back(m.all[c].num_frames);
-    const double fps = 1.0 / (cfg.env().control().physics_dt_s() * cfg.env().control().decimation());
-    m.sampler = std::make_unique<sim::BinSampler>(sim::BinLayout(frames, fps, cfg.sampling().bin_duration_s()),
-                                                  sim::SamplingOptions::FromConfig(cfg.sampling()));
+    const double fps =
+        1.0 / (cfg.env().control().physics_dt_s() * cfg.env().control().decimation());
+    m.sampler = std::make_unique<sim::BinSampler>(
+        sim::BinLayout(frames, fps, cfg.sampling().bin_duration_s()),
+        sim::SamplingOptions::FromConfig(cfg.sampling()));
     const int B = m.sampler->layout().num_bins();
     m.visits.assign(B, 0);
     m.failures.assign(B, 0);
@@ -261,7 +277,8 @@ StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(const C
     RGMT_ASSIGN_OR_RETURN(std::vector<store::BinRow> stored, m.db->ListBins("acquisition"));
     bool match = static_cast<int>(stored.size()) == B;
     for (int b = 0; match && b < B; ++b) {
-      match = stored[b].global_bin == b && stored[b].clip_id == m.acq_clips[m.sampler->layout().bin_clip(b)];
+      match = stored[b].global_bin == b &&
+              stored[b].clip_id == m.acq_clips[m.sampler->layout().bin_clip(b)];
     }
     if (match) {
       std::vector<double> ema(B);
@@ -271,26 +288,31 @@ StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(const C
         m.failures[b] = stored[b].failures;
       }
       m.sampler->SetEma(std::move(ema));
-      RGMT_LOG(INFO) << "coordinator: continuing from the " << B << " stored bin EMAs of " << m.db->path();
+      RGMT_LOG(INFO) << "coordinator: continuing from the " << B << " stored bin EMAs of "
+                     << m.db->path();
     }
   }
-  RGMT_ASSIGN_OR_RETURN(m.reports_in, Inbox<wire::EpisodeReport>::Create(*bus, protocol::kEpisodes, 256,
-                                                                          protocol::CheckEpisodeReport));
-  RGMT_ASSIGN_OR_RETURN(m.heartbeats_in, Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeats, 1024,
-                                                                         protocol::CheckHeartbeat));
-  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControl, protocol::kControlQueue,
+  RGMT_ASSIGN_OR_RETURN(m.reports_in,
+                        Inbox<wire::EpisodeReport>::Create(*bus, protocol::kEpisodes, 256,
+                                                           protocol::CheckEpisodeReport));
+  RGMT_ASSIGN_OR_RETURN(
+      m.heartbeats_in,
+      Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeats, 1024, protocol::CheckHeartbeat));
+  RGMT_ASSIGN_OR_RETURN(m.control_in, Inbox<wire::RunControl>::Create(*bus, protocol::kControl,
+                                                                      protocol::kControlQueue,
                                                                       protocol::CheckRunControl));
   RGMT_ASSIGN_OR_RETURN(m.table_out, protocol::MakePublisher(*bus, protocol::kSampling));
-  RGMT_LOG(INFO) << "coordinator: " << m.db->path() << ", " << m.acq_clips.size() << " acquisition clips ("
-                 << (m.sampler ? m.sampler->layout().num_bins() : 0) << " bins), " << m.con_clips.size()
-                 << " consolidation clips";
+  RGMT_LOG(INFO) << "coordinator: " << m.db->path() << ", " << m.acq_clips.size()
+                 << " acquisition clips (" << (m.sampler ? m.sampler->layout().num_bins() : 0)
+                 << " bins), " << m.con_clips.size() << " consolidation clips";
   return std::unique_ptr<CoordinatorService>(new CoordinatorService(std::move(impl)));
 }
 
 CoordinatorCounters CoordinatorService::counters() const {
   std::lock_guard<std::mutex> lock(impl_->mu);
   CoordinatorCounters c = impl_->counters;
-  c.refused = static_cast<int64_t>(impl_->reports_in->refusals().total() + impl_->heartbeats_in->refusals().total() +
+  c.refused = static_cast<int64_t>(impl_->reports_in->refusals().total() +
+                                   impl_->heartbeats_in->refusals().total() +
                                    impl_->control_in->refusals().total());
   return c;
 }
@@ -308,7 +330,8 @@ struct CoordinatorService::Loop {
       m.liveness.Seen(h.actor_id(), now);
       Impl::ActorInfo& a = m.Actor(h.actor_id());
       if (a.row.state != store::ActorState::kAlive) {
-        RGMT_LOG(INFO) << "coordinator: actor " << h.actor_id() << " is back (" << h.host() << " pid " << h.pid() << ")";
+        RGMT_LOG(INFO) << "coordinator: actor " << h.actor_id() << " is back (" << h.host()
+                       << " pid " << h.pid() << ")";
       }
       a.row.host = h.host();
       a.row.pid = h.pid();
@@ -318,7 +341,8 @@ struct CoordinatorService::Loop {
       a.row.last_heartbeat = h.header().wall_time();
       a.row.policy_version = h.policy_version();
       m.NewIncarnation(&a, h.header().sender());
-      a.row.state = h.state() == wire::Heartbeat::STOPPING ? store::ActorState::kStopped : store::ActorState::kAlive;
+      a.row.state = h.state() == wire::Heartbeat::STOPPING ? store::ActorState::kStopped
+                                                           : store::ActorState::kAlive;
       a.dirty = true;
     }
   }
@@ -358,7 +382,8 @@ struct CoordinatorService::Loop {
     for (int id : m.liveness.Update(now)) {
       Impl::ActorInfo& a = m.Actor(id);
       if (a.row.state == store::ActorState::kStopped) continue;
-      RGMT_LOG(WARNING) << "coordinator: actor " << id << " lost (silent for " << rt.actor_timeout_s() << " s)";
+      RGMT_LOG(WARNING) << "coordinator: actor " << id << " lost (silent for "
+                        << rt.actor_timeout_s() << " s)";
       a.row.state = store::ActorState::kLost;
       a.dirty = true;
       std::lock_guard<std::mutex> lock(m.mu);
@@ -376,10 +401,11 @@ struct CoordinatorService::Loop {
       }
     }
     RGMT_RETURN_IF_ERROR(m.WriteActors());
-    RGMT_LOG(INFO) << "coordinator: stopped; " << m.acquisition_episodes << " acquisition episodes folded in"
-                   << (m.duplicate_reports > 0
-                           ? ", " + std::to_string(m.duplicate_reports) + " reports sent twice dropped"
-                           : std::string());
+    RGMT_LOG(INFO) << "coordinator: stopped; " << m.acquisition_episodes
+                   << " acquisition episodes folded in"
+                   << (m.duplicate_reports > 0 ? ", " + std::to_string(m.duplicate_reports) +
+                                                     " reports sent twice dropped"
+                                               : std::string());
     return OkStatus();
   }
 };
@@ -399,9 +425,10 @@ Status CoordinatorService::Run() {
     const double now = protocol::SteadySeconds();
     if (learner_watch.Lost(m.control_in->NumMatched(), now)) {
       RGMT_RETURN_IF_ERROR(m.WriteBins());
-      return UnavailableError("coordinator: the learner is gone: no writer of its control topic on the bus for " +
-                              std::to_string(static_cast<int>(learner_watch.since(now))) +
-                              " s (runtime.peer_lost_s); exiting");
+      return UnavailableError(
+          "coordinator: the learner is gone: no writer of its control topic on the bus for " +
+          std::to_string(static_cast<int>(learner_watch.since(now))) +
+          " s (runtime.peer_lost_s); exiting");
     }
     loop.TakeHeartbeats(now);
     bool changed = loop.TakeReports(now);

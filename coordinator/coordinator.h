@@ -34,19 +34,20 @@ struct CoordinatorOptions {
 };
 
 struct CoordinatorCounters {
-  int64_t reports = 0;         // episode reports folded in
-  int64_t episodes = 0;        // acquisition episodes folded in
-  int64_t tables = 0;          // tables published
+  int64_t reports = 0;   // episode reports folded in
+  int64_t episodes = 0;  // acquisition episodes folded in
+  int64_t tables = 0;    // tables published
   int64_t through_version = -1;
-  int64_t lost = 0;            // actors marked lost
-  int64_t refused = 0;         // messages refused
+  int64_t lost = 0;     // actors marked lost
+  int64_t refused = 0;  // messages refused
 };
 
 class CoordinatorService {
  public:
   // Opens the database, records the library, chooses the clip sets. kFailedPrecondition for a
   // Stage II variant without a stratification ("run `rgmt stratify` first").
-  static StatusOr<std::unique_ptr<CoordinatorService>> Create(const CoordinatorOptions& options, bus::Bus* bus);
+  static StatusOr<std::unique_ptr<CoordinatorService>> Create(const CoordinatorOptions& options,
+                                                              bus::Bus* bus);
   ~CoordinatorService();
 
   // Polls until the learner says STOP or *stop (OkStatus; bins and actors written), or an

@@ -22,18 +22,24 @@ struct Subcommand {
 };
 
 const Subcommand kSubcommands[] = {
-    {"train", TrainMain, "train a tracking policy (Stage I, or Stage II with --stage 2 --from CKPT)"},
+    {"train", TrainMain,
+     "train a tracking policy (Stage I, or Stage II with --stage 2 --from CKPT)"},
     {"stratify", StratifyMain, "split clips into mastered / challenging sets with pi_base"},
     {"eval", EvalMain, "evaluate a checkpoint: success, MPJPE, d_vel, d_acc over seeds"},
     {"export", ExportMain, "write a checkpoint's actor as an ONNX model with its deploy metadata"},
-    {"render", RenderMain, "render a rollout (or the reference) to a video with MuJoCo offscreen + ffmpeg"},
-    {"deploy", DeployMain, "run a policy at 50 Hz against a motion or a live mocap stream (MuJoCo as the robot)"},
-    {"stream", StreamMain, "publish a motion file as a live mocap stream, with capture imperfections"},
-    {"report", ReportMain, "one HTML page of runs: curves, results table, trade-off, error heatmap"},
+    {"render", RenderMain,
+     "render a rollout (or the reference) to a video with MuJoCo offscreen + ffmpeg"},
+    {"deploy", DeployMain,
+     "run a policy at 50 Hz against a motion or a live mocap stream (MuJoCo as the robot)"},
+    {"stream", StreamMain,
+     "publish a motion file as a live mocap stream, with capture imperfections"},
+    {"report", ReportMain,
+     "one HTML page of runs: curves, results table, trade-off, error heatmap"},
     {"stats", StatsMain, "query a run's database (bins, clips, actors, iterations), live-safe"},
     {"motion", MotionMain, "import, inspect and generate G1 reference motions"},
     {"config", ConfigMain, "show the effective run config or check a config file"},
-    {"security", SecurityMain, "make a run's CA and role certificates for an authenticated, encrypted bus"},
+    {"security", SecurityMain,
+     "make a run's CA and role certificates for an authenticated, encrypted bus"},
 };
 
 void PrintHelp(std::ostream& out) {
@@ -51,7 +57,8 @@ void PrintHelp(std::ostream& out) {
 
 }  // namespace
 
-std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>& args, const char* name) {
+std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>& args,
+                               const char* name) {
   if (Status s = flags.Parse(args); !s.ok()) {
     std::cerr << "rgmt " << name << ": " << s.message() << "\n";
     return kExitBadInput;

@@ -19,7 +19,8 @@ inline constexpr int kExitBadInput = 2;
 
 // Parses `args` into `flags`. Returns the exit code to return at once (after printing the
 // help: 0; after printing "rgmt NAME: message": 2), or nullopt to go on.
-std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>& args, const char* name);
+std::optional<int> ParseOrExit(FlagParser& flags, const std::vector<std::string>& args,
+                               const char* name);
 
 // kExitBadInput for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss),
 // else kExitFailure (protocol::ExitCodeFor, the process mains' rule).

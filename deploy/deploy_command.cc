@@ -22,11 +22,13 @@ namespace rgmt::deploy {
 namespace {
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // A fixed reference: one motion of a library (all its frames, or one clip), or a CSV file.
-StatusOr<motion::Motion> LoadMotion(const std::string& path, double csv_fps, int64_t index, const config::RunConfig& cfg) {
+StatusOr<motion::Motion> LoadMotion(const std::string& path, double csv_fps, int64_t index,
+                                    const config::RunConfig& cfg) {
   if (EndsWith(path, ".csv")) {
     RGMT_ASSIGN_OR_RETURN(std::unique_ptr<motion::Importer> importer, motion::Importer::Create());
     motion::ImportOptions io = motion::ImportOptions::FromConfig(cfg.motions(), csv_fps, "deploy");
@@ -34,8 +36,8 @@ StatusOr<motion::Motion> LoadMotion(const std::string& path, double csv_fps, int
   }
   RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib, motion::ReadLibrary(path));
   if (index < 0 || index >= lib.motions_size()) {
-    return InvalidArgumentError(path + ": --motion-index (" + std::to_string(index) + ") must be in [0, " +
-                                std::to_string(lib.motions_size()) + ")");
+    return InvalidArgumentError(path + ": --motion-index (" + std::to_string(index) +
+                                ") must be in [0, " + std::to_string(lib.motions_size()) + ")");
   }
   return lib.motions(static_cast<int>(index));
 }
@@ -49,25 +51,31 @@ int DeployMain(const std::vector<std::string>& args) {
   double duration = 0, fps = 30, start_timeout = 30;
   int64_t motion_index = 0;
   double added_latency_ms = 0;
-  FlagParser flags("rgmt deploy --checkpoint CKPT (--motion FILE | --stream) [--config C] [--set path=value]...",
-                   "Runs a trained policy at 50 Hz (PD at 500 Hz in MuJoCo, standing in for the robot)\n"
-                   "against a fixed reference (--motion: a .motionlib, or a G1 CSV at --fps) or a live\n"
-                   "mocap stream (--stream: topic rgmt/<run_id>/mocap, e.g. from `rgmt stream`). Prints\n"
-                   "the latency of observation building + inference (p50/p99/max), tracking error\n"
-                   "(MPJPE, d_vel, d_acc), whether the robot fell, and the stream's imperfections.\n"
-                   "Exit 0 when it ran (fallen or not), 2 on bad input, 1 on a runtime failure.");
+  FlagParser flags(
+      "rgmt deploy --checkpoint CKPT (--motion FILE | --stream) [--config C] [--set path=value]...",
+      "Runs a trained policy at 50 Hz (PD at 500 Hz in MuJoCo, standing in for the robot)\n"
+      "against a fixed reference (--motion: a .motionlib, or a G1 CSV at --fps) or a live\n"
+      "mocap stream (--stream: topic rgmt/<run_id>/mocap, e.g. from `rgmt stream`). Prints\n"
+      "the latency of observation building + inference (p50/p99/max), tracking error\n"
+      "(MPJPE, d_vel, d_acc), whether the robot fell, and the stream's imperfections.\n"
+      "Exit 0 when it ran (fallen or not), 2 on bad input, 1 on a runtime failure.");
   flags.AddString("checkpoint", &checkpoint, "policy checkpoint (.rgmtw)", true);
   flags.AddString("motion", &motion_path, "fixed reference: a motion library or a CSV");
   flags.AddInt("motion-index", &motion_index, "which motion of the library (default 0)");
   flags.AddDouble("fps", &fps, "frame rate of a CSV --motion (default 30)");
   flags.AddBool("stream", &stream, "follow a live mocap stream instead");
-  flags.AddDouble("duration", &duration, "stop after S seconds (default: the motion's end; --stream: until Ctrl-C)");
-  flags.AddDouble("start-timeout", &start_timeout, "--stream: give up if no stream within S seconds (default 30)");
+  flags.AddDouble("duration", &duration,
+                  "stop after S seconds (default: the motion's end; --stream: until Ctrl-C)");
+  flags.AddDouble("start-timeout", &start_timeout,
+                  "--stream: give up if no stream within S seconds (default 30)");
   flags.AddBool("no-realtime", &no_realtime, "run as fast as possible instead of at 50 Hz");
-  flags.AddString("config", &config_path, "run config the policy was trained with (observation, control, deploy)");
-  flags.AddRepeated("set", &sets, "override one config field, e.g. --set deploy.lookahead_frames=5");
+  flags.AddString("config", &config_path,
+                  "run config the policy was trained with (observation, control, deploy)");
+  flags.AddRepeated("set", &sets,
+                    "override one config field, e.g. --set deploy.lookahead_frames=5");
   flags.AddString("format", &format, "table or json");
-  flags.AddDouble("added-latency-ms", &added_latency_ms, "testing: busy time added to each inference (trips the watchdog)");
+  flags.AddDouble("added-latency-ms", &added_latency_ms,
+                  "testing: busy time added to each inference (trips the watchdog)");
   if (auto rc = ParseOrExit(flags, args, "deploy")) return *rc;
   if (stream == !motion_path.empty()) {
     std::cerr << "rgmt deploy: give exactly one of --motion FILE and --stream\n";
@@ -138,7 +146,8 @@ int DeployMain(const std::vector<std::string>& args) {
         buffer->Add(r, f.frame(), f.header().sender(), now);
       }
     };
-    RGMT_LOG(INFO) << "deploy: waiting for the mocap stream on " << bus::FullTopicName(cfg->run_id(), protocol::kMocap.name());
+    RGMT_LOG(INFO) << "deploy: waiting for the mocap stream on "
+                   << bus::FullTopicName(cfg->run_id(), protocol::kMocap.name());
   } else {
     StatusOr<motion::Motion> m = LoadMotion(motion_path, fps, motion_index, *cfg);
     if (!m.ok()) {
@@ -147,8 +156,8 @@ int DeployMain(const std::vector<std::string>& args) {
     }
     const motion::MotionView view(*m);
     if (std::abs(view.fps() * ro.dt - 1.0) > 1e-6) {
-      std::cerr << "rgmt deploy: " << motion_path << " is at " << view.fps() << " Hz; the policy runs at "
-                << 1.0 / ro.dt << " Hz (import it at that rate)\n";
+      std::cerr << "rgmt deploy: " << motion_path << " is at " << view.fps()
+                << " Hz; the policy runs at " << 1.0 / ro.dt << " Hz (import it at that rate)\n";
       return kExitBadInput;
     }
     double qpos[sim::kNq];
@@ -183,13 +192,16 @@ int StreamMain(const std::vector<std::string>& args) {
   StreamOptions o;
   int64_t seed = 1, stop_after = -1;
   bool loop = false, no_realtime = false;
-  FlagParser flags("rgmt stream --motion CSV [--fps F] [--rate HZ] [--jitter-ms J] [--drop P] [--root-drift M_PER_S] "
-                   "[--pose-noise RAD]",
-                   "Publishes a G1 motion CSV as a live mocap stream on rgmt/<run_id>/mocap (Fast DDS, the\n"
-                   "run config's transport and domain), in real time, with the imperfections of inertial\n"
-                   "capture: timing jitter, dropped frames, root drift, pose noise. `rgmt deploy --stream`\n"
-                   "follows it.");
-  flags.AddString("motion", &motion_path, "G1 motion CSV (root xyz, quat xyzw, 29 joints per row)", true);
+  FlagParser flags(
+      "rgmt stream --motion CSV [--fps F] [--rate HZ] [--jitter-ms J] [--drop P] [--root-drift "
+      "M_PER_S] "
+      "[--pose-noise RAD]",
+      "Publishes a G1 motion CSV as a live mocap stream on rgmt/<run_id>/mocap (Fast DDS, the\n"
+      "run config's transport and domain), in real time, with the imperfections of inertial\n"
+      "capture: timing jitter, dropped frames, root drift, pose noise. `rgmt deploy --stream`\n"
+      "follows it.");
+  flags.AddString("motion", &motion_path, "G1 motion CSV (root xyz, quat xyzw, 29 joints per row)",
+                  true);
   flags.AddDouble("fps", &o.source_fps, "frame rate of the CSV (default 30)");
   flags.AddDouble("rate", &o.rate_hz, "published frame rate (default: the CSV's)");
   flags.AddDouble("jitter-ms", &o.jitter_ms, "each frame leaves up to J ms late (default 0)");
@@ -234,7 +246,8 @@ int StreamMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt stream: " << st.status().message() << "\n";
     return ExitCodeFor(st.status());
   }
-  std::cout << "stream: " << st->frames << " frames, " << st->sent << " sent, " << st->dropped << " dropped\n";
+  std::cout << "stream: " << st->frames << " frames, " << st->sent << " sent, " << st->dropped
+            << " dropped\n";
   return kExitOk;
 }
 

@@ -12,17 +12,19 @@ namespace rgmt::deploy {
 int ExportMain(const std::vector<std::string>& args) {
   std::string checkpoint, onnx, config_path;
   std::vector<std::string> sets;
-  FlagParser flags("rgmt export --checkpoint CKPT --onnx OUT.onnx [--config FILE] [--set path=value]...",
-                   "Writes the checkpoint's actor (its deterministic forward: flat observation -> action\n"
-                   "mean, FSQ rounding included) as an ONNX model (opset 17) with the metadata a deploy\n"
-                   "stack needs as model properties: joint names, default pose, action scale, Kp / Kd,\n"
-                   "effort limits, observation layout, policy rate, the run config and rgmt's version\n"
-                   "(docs/export.md lists them). The control and observation figures come from the run\n"
-                   "config: --config, else RUN/config.textproto beside RUN/checkpoints/CKPT, else the\n"
-                   "embedded defaults. The file is written atomically.");
+  FlagParser flags(
+      "rgmt export --checkpoint CKPT --onnx OUT.onnx [--config FILE] [--set path=value]...",
+      "Writes the checkpoint's actor (its deterministic forward: flat observation -> action\n"
+      "mean, FSQ rounding included) as an ONNX model (opset 17) with the metadata a deploy\n"
+      "stack needs as model properties: joint names, default pose, action scale, Kp / Kd,\n"
+      "effort limits, observation layout, policy rate, the run config and rgmt's version\n"
+      "(docs/export.md lists them). The control and observation figures come from the run\n"
+      "config: --config, else RUN/config.textproto beside RUN/checkpoints/CKPT, else the\n"
+      "embedded defaults. The file is written atomically.");
   flags.AddString("checkpoint", &checkpoint, "policy checkpoint or weights file (.rgmtw)", true);
   flags.AddString("onnx", &onnx, "output ONNX file", true);
-  flags.AddString("config", &config_path, "run config the policy was trained with (default: see above)");
+  flags.AddString("config", &config_path,
+                  "run config the policy was trained with (default: see above)");
   flags.AddRepeated("set", &sets, "override one config field");
   if (auto rc = ParseOrExit(flags, args, "export")) return *rc;
   if (config_path.empty()) config_path = RunConfigBesideCheckpoint(checkpoint);
@@ -41,9 +43,11 @@ int ExportMain(const std::vector<std::string>& args) {
     return ExitCodeFor(s);
   }
   std::error_code ec;
-  std::cout << "wrote " << onnx << ": " << (*policy)->num_params() << " parameters, input obs [batch, "
-            << (*policy)->obs_dim() << "], output actions [batch, " << (*policy)->action_dim() << "], opset "
-            << exporter::kOnnxOpset << ", " << std::filesystem::file_size(onnx, ec) << " bytes (config: "
+  std::cout << "wrote " << onnx << ": " << (*policy)->num_params()
+            << " parameters, input obs [batch, " << (*policy)->obs_dim()
+            << "], output actions [batch, " << (*policy)->action_dim() << "], opset "
+            << exporter::kOnnxOpset << ", " << std::filesystem::file_size(onnx, ec)
+            << " bytes (config: "
             << (config_path.empty() ? std::string("embedded defaults") : config_path) << ")\n";
   return kExitOk;
 }

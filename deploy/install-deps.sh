@@ -17,7 +17,7 @@ packages=(
   slurm-wlm munge
   libosmesa6-dev ffmpeg
   libopenmpi-dev openmpi-bin
-  clang-14 libclang-rt-14-dev
+  clang-14 libclang-rt-14-dev clang-format-14
 )
 # Node.js and npm run the test tools from npm (onnxruntime-node; deploy/test.sh installs
 # them); Debian's packages only where no node is installed already.

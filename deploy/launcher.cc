@@ -77,7 +77,8 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
   config::RunConfig& cfg = plan.cfg;
   cfg = options.config;
   if (cfg.runtime().transport() == config::INPROCESS) {
-    return InvalidArgumentError("runtime.transport is INPROCESS: use `rgmt train --in-process` for one process");
+    return InvalidArgumentError(
+        "runtime.transport is INPROCESS: use `rgmt train --in-process` for one process");
   }
   if (options.num_actors > 0) cfg.mutable_runtime()->set_num_actors(options.num_actors);
   plan.num_actors = ResolveNumActors(cfg.runtime());
@@ -93,20 +94,23 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
         return InvalidArgumentError("runtime.security_dir: " + f.status().message());
       }
     }
-    cfg.mutable_runtime()->set_security_dir(std::filesystem::absolute(sec).lexically_normal().string());
+    cfg.mutable_runtime()->set_security_dir(
+        std::filesystem::absolute(sec).lexically_normal().string());
   }
   plan.dir = options.run_dir;
   if (Status s = MakeDirs(plan.dir + "/logs"); !s.ok()) return InvalidArgumentError(s.message());
   std::string text;
   google::protobuf::TextFormat::PrintToString(cfg, &text);
   plan.cfg_path = plan.dir + "/config.textproto";
-  if (Status s = WriteFileAtomic(plan.cfg_path, text); !s.ok()) return InvalidArgumentError(s.message());
+  if (Status s = WriteFileAtomic(plan.cfg_path, text); !s.ok())
+    return InvalidArgumentError(s.message());
 
   plan.bin = options.bin_dir.empty() ? SelfDir() : options.bin_dir;
   for (const char* exe : {"rgmt-coordinator", "rgmt-learner", "rgmt-actor"}) {
     if (::access((plan.bin + "/" + exe).c_str(), X_OK) != 0) {
-      return InvalidArgumentError(plan.bin + "/" + exe +
-                                  " is missing or not executable (build the project, or pass --bin-dir)");
+      return InvalidArgumentError(
+          plan.bin + "/" + exe +
+          " is missing or not executable (build the project, or pass --bin-dir)");
     }
   }
   // The iteration the run starts from, for "update i/target".
@@ -117,7 +121,8 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
       }
     }
   }
-  plan.target = options.iterations >= 0 ? plan.start_iteration + options.iterations : cfg.ppo().max_iterations();
+  plan.target = options.iterations >= 0 ? plan.start_iteration + options.iterations
+                                        : cfg.ppo().max_iterations();
 
   // The learner's MPI ranks: mpirun from PATH (or $RGMT_MPIRUN) starts them.
   if (options.learner_ranks > 1) {
@@ -129,7 +134,8 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
     plan.mpirun = learner::LocalMpirunCommand(options.learner_ranks);
     const std::string found = FindInPath(plan.mpirun.front());
     if (found.empty()) {
-      return InvalidArgumentError("--learner-ranks: '" + plan.mpirun.front() + "' is not on PATH (Debian: openmpi-bin)");
+      return InvalidArgumentError("--learner-ranks: '" + plan.mpirun.front() +
+                                  "' is not on PATH (Debian: openmpi-bin)");
     }
     plan.mpirun.front() = found;
   }
@@ -141,13 +147,15 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
 // lambda_con, actors alive and restarts.
 class ProgressLine {
  public:
-  ProgressLine(const RunPlan& plan, const LaunchOptions& options) : plan_(plan), options_(options) {}
+  ProgressLine(const RunPlan& plan, const LaunchOptions& options)
+      : plan_(plan), options_(options) {}
 
   // Reads run.db (once it exists) and shows the line when it changed with a new update, or
   // when `final`.
   void Refresh(bool final, int restarts) {
     if (!db_ && std::filesystem::exists(plan_.dir + "/run.db")) {
-      if (auto d = store::RunDb::Open(plan_.dir + "/run.db", store::Mode::kReadOnly); d.ok()) db_ = std::move(*d);
+      if (auto d = store::RunDb::Open(plan_.dir + "/run.db", store::Mode::kReadOnly); d.ok())
+        db_ = std::move(*d);
     }
     if (!db_) return;
     auto last = db_->LastIteration();
@@ -159,7 +167,8 @@ class ProgressLine {
     l += " | actors " + std::to_string(alive) + "/" + std::to_string(plan_.num_actors) + " alive";
     if (restarts > 0) l += " | restarts " + std::to_string(restarts);
     const int64_t now_it = last->has_value() ? (**last).iteration : 0;
-    if (options_.progress && (l != line_ || final) && (now_it != shown_iteration_ || final || line_.empty())) {
+    if (options_.progress && (l != line_ || final) &&
+        (now_it != shown_iteration_ || final || line_.empty())) {
       options_.progress(l, final);
       shown_iteration_ = now_it;
     }
@@ -171,16 +180,20 @@ class ProgressLine {
  private:
   std::string UpdateText(const store::IterationRow& it) {
     last_iteration_ = it.iteration;
-    auto opt = [](const std::optional<double>& v, const char* fmt) { return v ? Fmt(fmt, *v) : std::string("-"); };
+    auto opt = [](const std::optional<double>& v, const char* fmt) {
+      return v ? Fmt(fmt, *v) : std::string("-");
+    };
     // clip_end: the share of training episodes that reached their clip's end from a sampled
     // start bin; eval: success from frame 0 (the paper's metric) at the last evaluation.
     if (it.generalist_success) {
-      last_eval_ = " | eval " + Fmt("%.0f", 100.0 * *it.generalist_success) + " % @" + std::to_string(it.iteration);
+      last_eval_ = " | eval " + Fmt("%.0f", 100.0 * *it.generalist_success) + " % @" +
+                   std::to_string(it.iteration);
     }
     return "update " + std::to_string(it.iteration) + "/" + std::to_string(plan_.target) + " | " +
-           opt(it.samples_per_s, "%.0f") + " samples/s | ep_len " + opt(it.mean_episode_length, "%.0f") +
-           " | clip_end " + opt(it.success_rate, "%.2f") + last_eval_ + " | rho_bar " + opt(it.rho_bar, "%.3f") +
-           " | lambda_con " + opt(it.lambda_con, "%.2f");
+           opt(it.samples_per_s, "%.0f") + " samples/s | ep_len " +
+           opt(it.mean_episode_length, "%.0f") + " | clip_end " + opt(it.success_rate, "%.2f") +
+           last_eval_ + " | rho_bar " + opt(it.rho_bar, "%.3f") + " | lambda_con " +
+           opt(it.lambda_con, "%.2f");
   }
 
   const RunPlan& plan_;
@@ -230,15 +243,17 @@ class LocalRun {
     EndAnOrphanedLearner();
     HonourAStopRequest();
     for (Child* c : supervisor_.Reap()) OnExit(*c);
-    if (!stopping_) supervisor_.StartDueRestarts([this](Child& c, const Status&) { NoteFailure(c, false); });
+    if (!stopping_)
+      supervisor_.StartDueRestarts([this](Child& c, const Status&) { NoteFailure(c, false); });
     Refresh(false);
     WarnIfStalled();
     std::this_thread::sleep_for(std::chrono::milliseconds(200));
   }
 
   // `exe` (a binary beside rgmt) with `args` after --config, under the MPI wrapper if given.
-  ChildSpec Spec(std::string name, ChildRole role, const std::string& exe, std::vector<std::string> args,
-                 const std::string& log_name, const std::vector<std::string>& wrapper = {}) const {
+  ChildSpec Spec(std::string name, ChildRole role, const std::string& exe,
+                 std::vector<std::string> args, const std::string& log_name,
+                 const std::vector<std::string>& wrapper = {}) const {
     ChildSpec spec;
     spec.name = std::move(name);
     spec.role = role;
@@ -256,37 +271,47 @@ class LocalRun {
 
   ChildSpec LearnerSpec() const {
     std::vector<std::string> args = {"--run-dir", plan_.dir, "--quiet"};
-    if (options_.iterations >= 0) args.insert(args.end(), {"--iterations", std::to_string(options_.iterations)});
-    if (!options_.from_checkpoint.empty()) args.insert(args.end(), {"--from", options_.from_checkpoint});
+    if (options_.iterations >= 0)
+      args.insert(args.end(), {"--iterations", std::to_string(options_.iterations)});
+    if (!options_.from_checkpoint.empty())
+      args.insert(args.end(), {"--from", options_.from_checkpoint});
     if (options_.resume) args.push_back("--resume");
     if (options_.inspect_update >= 0) {
       args.insert(args.end(), {"--inspect-update", std::to_string(options_.inspect_update)});
     }
-    ChildSpec spec = Spec("learner", ChildRole::kLearner, "rgmt-learner", args, "learner", plan_.mpirun);
+    ChildSpec spec =
+        Spec("learner", ChildRole::kLearner, "rgmt-learner", args, "learner", plan_.mpirun);
     // A restarted learner continues from its last checkpoint (or starts as the first did
     // when it had none) up to the run's target.
-    std::vector<std::string> rest = {"--run-dir", plan_.dir, "--quiet", "--resume", "--until", std::to_string(plan_.target)};
-    if (!options_.from_checkpoint.empty()) rest.insert(rest.end(), {"--from", options_.from_checkpoint});
-    spec.restart_args = Spec("learner", ChildRole::kLearner, "rgmt-learner", rest, "learner", plan_.mpirun).args;
+    std::vector<std::string> rest = {"--run-dir", plan_.dir, "--quiet",
+                                     "--resume",  "--until", std::to_string(plan_.target)};
+    if (!options_.from_checkpoint.empty())
+      rest.insert(rest.end(), {"--from", options_.from_checkpoint});
+    spec.restart_args =
+        Spec("learner", ChildRole::kLearner, "rgmt-learner", rest, "learner", plan_.mpirun).args;
     spec.restart_note = "with --resume from its last checkpoint";
     return spec;
   }
 
   Status StartAll() {
-    RGMT_RETURN_IF_ERROR(supervisor_.Start(
-        Spec("coordinator", ChildRole::kCoordinator, "rgmt-coordinator", {"--run-dir", plan_.dir}, "coordinator")));
+    RGMT_RETURN_IF_ERROR(
+        supervisor_.Start(Spec("coordinator", ChildRole::kCoordinator, "rgmt-coordinator",
+                               {"--run-dir", plan_.dir}, "coordinator")));
     RGMT_RETURN_IF_ERROR(supervisor_.Start(LearnerSpec()));
     for (int a = 0; a < plan_.num_actors; ++a) {
       const std::string id = std::to_string(a);
-      RGMT_RETURN_IF_ERROR(
-          supervisor_.Start(Spec("actor " + id, ChildRole::kActor, "rgmt-actor", {"--actor-id", id}, "actor_" + id)));
+      RGMT_RETURN_IF_ERROR(supervisor_.Start(
+          Spec("actor " + id, ChildRole::kActor, "rgmt-actor", {"--actor-id", id}, "actor_" + id)));
     }
     const config::RunConfig& cfg = plan_.cfg;
     RGMT_LOG(INFO) << "started coordinator, learner"
-                   << (options_.learner_ranks > 1 ? " (" + std::to_string(options_.learner_ranks) + " MPI ranks)" : "")
+                   << (options_.learner_ranks > 1
+                           ? " (" + std::to_string(options_.learner_ranks) + " MPI ranks)"
+                           : "")
                    << " and " << plan_.num_actors << " actor(s) on bus topics "
                    << bus::FullTopicName(bus::BusRunId(cfg.runtime(), cfg.run_id()), "*")
-                   << BusDomainNote(cfg.runtime(), cfg.run_id()) << "; logs in " << plan_.dir << "/logs";
+                   << BusDomainNote(cfg.runtime(), cfg.run_id()) << "; logs in " << plan_.dir
+                   << "/logs";
     return OkStatus();
   }
 
@@ -310,7 +335,8 @@ class LocalRun {
   void NoteFailure(const Child& c, bool with_tail) {
     failed_ = true;
     if (first_failure_.empty()) {
-      first_failure_ = "rgmt-" + c.spec.name + " " + DescribeStatus(c.status) + "; " + c.spec.log_path +
+      first_failure_ = "rgmt-" + c.spec.name + " " + DescribeStatus(c.status) + "; " +
+                       c.spec.log_path +
                        (with_tail ? ":\n" + TailOfFile(c.spec.log_path, 6) : std::string());
     }
   }
@@ -322,9 +348,12 @@ class LocalRun {
 
   void OnExit(Child& c) {
     switch (c.spec.role) {
-      case ChildRole::kLearner: return OnLearnerExit(c);
-      case ChildRole::kActor: return OnActorExit(c);
-      case ChildRole::kCoordinator: return OnCoordinatorExit(c);
+      case ChildRole::kLearner:
+        return OnLearnerExit(c);
+      case ChildRole::kActor:
+        return OnActorExit(c);
+      case ChildRole::kCoordinator:
+        return OnCoordinatorExit(c);
     }
   }
 
@@ -353,8 +382,8 @@ class LocalRun {
       ++result_.restarts;
     } else if (!stopping_) {
       NoteFailure(c, false);
-      RGMT_LOG(WARNING) << c.spec.name << " died (" << DescribeStatus(c.status) << "); the run goes on without it; see "
-                        << c.spec.log_path;
+      RGMT_LOG(WARNING) << c.spec.name << " died (" << DescribeStatus(c.status)
+                        << "); the run goes on without it; see " << c.spec.log_path;
     }
   }
 
@@ -383,10 +412,12 @@ class LocalRun {
     stopping_ = true;
     failed_ = true;
     supervisor_.CancelRestarts();
-    first_failure_ = "the coordinator stopped " + Fmt("%.0f", rt_.orphaned_learner_timeout_s()) +
-                     " s ago but the learner did not end the run: a STOP on this run's control topic came from "
-                     "elsewhere (another run with bus id '" + bus::BusRunId(rt_, plan_.cfg.run_id()) +
-                     "' on this bus: was runtime.run_nonce given to two runs?); stopped the learner";
+    first_failure_ =
+        "the coordinator stopped " + Fmt("%.0f", rt_.orphaned_learner_timeout_s()) +
+        " s ago but the learner did not end the run: a STOP on this run's control topic came from "
+        "elsewhere (another run with bus id '" +
+        bus::BusRunId(rt_, plan_.cfg.run_id()) +
+        "' on this bus: was runtime.run_nonce given to two runs?); stopped the learner";
     RGMT_LOG(ERROR) << first_failure_;
     supervisor_.Signal(SIGTERM, ChildRole::kLearner);
   }
@@ -412,9 +443,9 @@ class LocalRun {
       stall_since_ = SteadySeconds();
     } else if (!stopping_ && SteadySeconds() - stall_since_ > rt_.stall_warning_s()) {
       stall_since_ = SteadySeconds();
-      RGMT_LOG(WARNING) << "no new update for " << Fmt("%.0f", rt_.stall_warning_s()) << " s (at update "
-                        << result_.last_iteration << "; " << progress_.line() << "); see " << plan_.dir
-                        << "/logs/learner.log";
+      RGMT_LOG(WARNING) << "no new update for " << Fmt("%.0f", rt_.stall_warning_s())
+                        << " s (at update " << result_.last_iteration << "; " << progress_.line()
+                        << "); see " << plan_.dir << "/logs/learner.log";
     }
   }
 

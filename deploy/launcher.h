@@ -33,7 +33,7 @@
 namespace rgmt::deploy {
 
 struct LaunchOptions {
-  config::RunConfig config;     // the run (validated); runtime.num_actors is set from num_actors
+  config::RunConfig config;  // the run (validated); runtime.num_actors is set from num_actors
   std::string run_dir;
   int num_actors = 0;           // 0: one per core
   int64_t iterations = -1;      // as rgmt-learner --iterations
@@ -42,18 +42,19 @@ struct LaunchOptions {
   int64_t inspect_update = -1;
   // > 1: rgmt-learner runs as this many MPI ranks on this machine (learner/learner_ranks.h).
   int learner_ranks = 1;
-  std::string bin_dir;          // where the process binaries are; "" = beside this executable
+  std::string bin_dir;  // where the process binaries are; "" = beside this executable
   const std::atomic<bool>* stop = nullptr;
   // The progress line (redrawn in place on a terminal, one line per update otherwise).
   std::function<void(const std::string& line, bool final)> progress;
 };
 
 struct LaunchResult {
-  int exit_code = 0;  // 0 done; 1 a process died or failed; 2 bad input at start-up; 3 disk full; 4 no progress
-  int64_t last_iteration = 0;   // from run.db
+  int exit_code =
+      0;  // 0 done; 1 a process died or failed; 2 bad input at start-up; 3 disk full; 4 no progress
+  int64_t last_iteration = 0;  // from run.db
   int actors_died = 0;
-  int restarts = 0;             // processes started again after dying
-  std::string message;          // what went wrong, for stderr
+  int restarts = 0;     // processes started again after dying
+  std::string message;  // what went wrong, for stderr
 };
 
 // Runs the whole training; returns when every child has exited.

@@ -102,7 +102,8 @@ int Import(const std::vector<std::string>& args) {
     std::cout << flags.Help();
     return kExitOk;
   }
-  if (!(fps > 0)) return Fail("import", InvalidArgumentError("--fps (" + Fmt("%g", fps) + ") must be > 0"));
+  if (!(fps > 0))
+    return Fail("import", InvalidArgumentError("--fps (" + Fmt("%g", fps) + ") must be > 0"));
   if (source.empty()) return Fail("import", InvalidArgumentError("--source must not be empty"));
   StatusOr<config::MotionConfig> cfg = LoadMotionConfig(config_path, sets);
   if (!cfg.ok()) return Fail("import", cfg.status());
@@ -281,8 +282,8 @@ std::string TableReport(const MotionLibrary& library, const std::string& filenam
   double seconds = 0;
   for (const ClipStats& s : stats) seconds += s.duration_s;
   out << filename << ": " << library.motions_size() << " motions, " << stats.size() << " clips, "
-      << Fmt("%.1f", seconds) << " s (schema " << library.schema_version() << ", clips <= "
-      << Fmt("%g", library.max_clip_s()) << " s)\n";
+      << Fmt("%.1f", seconds) << " s (schema " << library.schema_version()
+      << ", clips <= " << Fmt("%g", library.max_clip_s()) << " s)\n";
   size_t name_w = 6;
   size_t source_w = 6;
   for (const ClipStats& s : stats) {
@@ -332,8 +333,9 @@ std::string CsvReport(const std::vector<ClipStats>& stats) {
 std::string JsonReport(const MotionLibrary& library, const std::string& filename,
                        const std::vector<ClipStats>& stats) {
   std::ostringstream out;
-  out << "{\"library\": " << JsonString(filename) << ", \"schema_version\": "
-      << library.schema_version() << ", \"max_clip_s\": " << Fmt("%g", library.max_clip_s())
+  out << "{\"library\": " << JsonString(filename)
+      << ", \"schema_version\": " << library.schema_version()
+      << ", \"max_clip_s\": " << Fmt("%g", library.max_clip_s())
       << ", \"motions\": " << library.motions_size() << ",\n \"clips\": [";
   for (size_t i = 0; i < stats.size(); ++i) {
     const ClipStats& s = stats[i];
@@ -341,7 +343,8 @@ std::string JsonReport(const MotionLibrary& library, const std::string& filename
         << ", \"clip\": " << s.clip << ", \"source\": " << JsonString(s.source)
         << ", \"start_frame\": " << s.start_frame << ", \"num_frames\": " << s.num_frames
         << ", \"duration_s\": " << Fmt("%.4f", s.duration_s);
-    for (const Column& c : kStatColumns) out << ", \"" << c.name << "\": " << Fmt("%.6g", s.*c.field);
+    for (const Column& c : kStatColumns)
+      out << ", \"" << c.name << "\": " << Fmt("%.6g", s.*c.field);
     out << "}";
   }
   out << "]}\n";
@@ -367,7 +370,8 @@ StatusOr<std::vector<std::string>> ExpandCsvInputs(const std::vector<std::string
     if (fs::is_directory(st)) {
       std::vector<std::string> found;
       for (const fs::directory_entry& e : fs::directory_iterator(input, ec)) {
-        if (e.is_regular_file() && e.path().extension() == ".csv") found.push_back(e.path().string());
+        if (e.is_regular_file() && e.path().extension() == ".csv")
+          found.push_back(e.path().string());
       }
       if (found.empty()) return InvalidArgumentError(input + ": folder holds no .csv files");
       std::sort(found.begin(), found.end());

@@ -20,12 +20,15 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
-  const size_t i = std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - (p > 0 ? 1 : 0));
+  const size_t i =
+      std::min(v.size() - 1, static_cast<size_t>(std::ceil(p * v.size())) - (p > 0 ? 1 : 0));
   return v[i];
 }
 
@@ -36,7 +39,8 @@ std::string F(const char* fmt, double v) {
 }
 
 // Tracked bodies' world positions (14 x 3) of the state in `d` (after mj_kinematics).
-void TrackedPositions(const mjData* d, const std::array<int, sim::kNumTracked>& ids, std::vector<double>* out) {
+void TrackedPositions(const mjData* d, const std::array<int, sim::kNumTracked>& ids,
+                      std::vector<double>* out) {
   out->resize(3 * sim::kNumTracked);
   for (int b = 0; b < sim::kNumTracked; ++b) {
     for (int c = 0; c < 3; ++c) (*out)[3 * b + c] = d->xpos[3 * ids[b] + c];
@@ -53,21 +57,27 @@ void SetQpos(const RefFrame& f, double* qpos) {
 
 std::string RunnerReport::Table() const {
   std::string s;
-  s += "steps            " + std::to_string(steps) + " (" + F("%.2f", seconds) + " s of reference)\n";
-  s += "result           " + std::string(success ? "success" : fell ? "fell at " + F("%.2f", fell_at_s) + " s" : "stopped") + "\n";
-  s += "MPJPE            " + F("%.1f", mpjpe_mm) + " mm   d_vel " + F("%.2f", dvel_mm) + " mm/frame   d_acc " +
-       F("%.2f", dacc_mm) + " mm/frame^2\n";
-  s += "latency (obs+nn) p50 " + F("%.3f", latency_p50_ms) + " ms   p99 " + F("%.3f", latency_p99_ms) + " ms   max " +
-       F("%.3f", latency_max_ms) + " ms\n";
-  s += "safety           overruns " + std::to_string(overruns) + ", watchdog " + (watchdog_tripped ? "TRIPPED" : "ok") +
-       (diverged ? ", simulation DIVERGED" : "") +
+  s += "steps            " + std::to_string(steps) + " (" + F("%.2f", seconds) +
+       " s of reference)\n";
+  s += "result           " +
+       std::string(success ? "success"
+                   : fell  ? "fell at " + F("%.2f", fell_at_s) + " s"
+                           : "stopped") +
+       "\n";
+  s += "MPJPE            " + F("%.1f", mpjpe_mm) + " mm   d_vel " + F("%.2f", dvel_mm) +
+       " mm/frame   d_acc " + F("%.2f", dacc_mm) + " mm/frame^2\n";
+  s += "latency (obs+nn) p50 " + F("%.3f", latency_p50_ms) + " ms   p99 " +
+       F("%.3f", latency_p99_ms) + " ms   max " + F("%.3f", latency_max_ms) + " ms\n";
+  s += "safety           overruns " + std::to_string(overruns) + ", watchdog " +
+       (watchdog_tripped ? "TRIPPED" : "ok") + (diverged ? ", simulation DIVERGED" : "") +
        ", clamped targets " + std::to_string(clamped_targets) + "\n";
   s += "stream           received " + std::to_string(stream.received) + ", duplicates " +
-       std::to_string(stream.duplicates) + ", out of order " + std::to_string(stream.out_of_order) + ", late " +
-       std::to_string(stream.late) + ", gaps " + std::to_string(stream.gaps) + ", malformed " +
-       std::to_string(stream.malformed) + ", restarts " + std::to_string(stream.restarts) + ", stalls " +
-       std::to_string(stream.stalls) + ", resyncs " + std::to_string(stream.resyncs) + ", final fade " +
-       F("%.2f", final_fade) + "\n";
+       std::to_string(stream.duplicates) + ", out of order " + std::to_string(stream.out_of_order) +
+       ", late " + std::to_string(stream.late) + ", gaps " + std::to_string(stream.gaps) +
+       ", malformed " + std::to_string(stream.malformed) + ", restarts " +
+       std::to_string(stream.restarts) + ", stalls " + std::to_string(stream.stalls) +
+       ", resyncs " + std::to_string(stream.resyncs) + ", final fade " + F("%.2f", final_fade) +
+       "\n";
   return s;
 }
 
@@ -108,18 +118,21 @@ std::string RunnerReport::Json() const {
   return s + "}";
 }
 
-Status CheckPolicyFits(const nn::Policy& policy, const config::RunConfig& cfg, const std::string& source) {
+Status CheckPolicyFits(const nn::Policy& policy, const config::RunConfig& cfg,
+                       const std::string& source) {
   const nn::PolicyIo& io = policy.io();
-  const int H = cfg.env().observation().history_length(), T = 2 * cfg.env().observation().ref_half_window() + 1;
+  const int H = cfg.env().observation().history_length(),
+            T = 2 * cfg.env().observation().ref_half_window() + 1;
   if (io.history_length != H || io.ref_tokens != T || io.prop_dim != env::kPropDim ||
       io.action_dim != env::kActionDim || io.ref_dim != env::kTokenDim) {
-    return InvalidArgumentError(source + ": the policy takes history " + std::to_string(io.history_length) + " x " +
-                                std::to_string(io.prop_dim) + ", " + std::to_string(io.ref_tokens) + " reference tokens x " +
-                                std::to_string(io.ref_dim) + ", " + std::to_string(io.action_dim) +
-                                " actions; this runner's model and config give history " + std::to_string(H) + " x " +
-                                std::to_string(env::kPropDim) + ", " + std::to_string(T) + " tokens x " +
-                                std::to_string(env::kTokenDim) + ", " + std::to_string(env::kActionDim) +
-                                " joints (pass the --config the policy was trained with)");
+    return InvalidArgumentError(
+        source + ": the policy takes history " + std::to_string(io.history_length) + " x " +
+        std::to_string(io.prop_dim) + ", " + std::to_string(io.ref_tokens) +
+        " reference tokens x " + std::to_string(io.ref_dim) + ", " + std::to_string(io.action_dim) +
+        " actions; this runner's model and config give history " + std::to_string(H) + " x " +
+        std::to_string(env::kPropDim) + ", " + std::to_string(T) + " tokens x " +
+        std::to_string(env::kTokenDim) + ", " + std::to_string(env::kActionDim) +
+        " joints (pass the --config the policy was trained with)");
   }
   return OkStatus();
 }
@@ -129,8 +142,8 @@ namespace {
 // The robot loop of RunPolicy, step by step: one object per run.
 class Runner {
  public:
-  Runner(const RunnerOptions& o, const nn::Policy& policy_in, ReferenceBuffer* ref, const PollFn& poll,
-         sim::ModelPtr model)
+  Runner(const RunnerOptions& o, const nn::Policy& policy_in, ReferenceBuffer* ref,
+         const PollFn& poll, sim::ModelPtr model)
       : o_(o),
         cfg_(o.config),
         control_(cfg_.env().control()),
@@ -142,7 +155,8 @@ class Runner {
         d_(robot_.get()),
         gains_(env::PdGains::FromConfig(control_)),
         tracked_(sim::TrackedBodyIds(m_)),
-        layout_{cfg_.env().observation().history_length(), cfg_.env().observation().ref_half_window()},
+        layout_{cfg_.env().observation().history_length(),
+                cfg_.env().observation().ref_half_window()},
         policy_(policy_in.config(), policy_in.io(), 0),
         ref_(ref),
         poll_(poll),
@@ -183,8 +197,8 @@ class Runner {
       Track(k);
       ShowProgress(k);
       if (o_.realtime) {
-        std::this_thread::sleep_until(
-            wall0_ + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>((k + 1) * dt_)));
+        std::this_thread::sleep_until(wall0_ + std::chrono::duration_cast<Clock::duration>(
+                                                   std::chrono::duration<double>((k + 1) * dt_)));
       }
     }
     return Finish();
@@ -194,11 +208,12 @@ class Runner {
   Status WaitForReference() {
     t_start_ = Clock::now();
     while (!ref_->ready()) {
-      if (o_.stop != nullptr && o_.stop->load()) return CancelledError("stopped before the reference started");
+      if (o_.stop != nullptr && o_.stop->load())
+        return CancelledError("stopped before the reference started");
       poll_(ref_, Seconds(t_start_, Clock::now()));
       if (Seconds(t_start_, Clock::now()) > o_.start_timeout_s) {
-        return UnavailableError("no reference: the stream did not start within " + F("%.0f", o_.start_timeout_s) +
-                                " s");
+        return UnavailableError("no reference: the stream did not start within " +
+                                F("%.0f", o_.start_timeout_s) + " s");
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
@@ -212,7 +227,8 @@ class Runner {
     const RefSample s0 = ref_->At(0);
     env::ResetDynamicState(m_, d_);
     SetQpos(s0.frame, d_->qpos);
-    double inv[4], q[4] = {s0.frame.root_quat[0], s0.frame.root_quat[1], s0.frame.root_quat[2], s0.frame.root_quat[3]};
+    double inv[4], q[4] = {s0.frame.root_quat[0], s0.frame.root_quat[1], s0.frame.root_quat[2],
+                           s0.frame.root_quat[3]};
     mju_negQuat(inv, q);
     for (int c = 0; c < 3; ++c) d_->qvel[c] = s0.lin_vel[c];
     mju_rotVecQuat(d_->qvel + 3, s0.ang_vel.data(), inv);  // body-frame angular velocity
@@ -237,7 +253,8 @@ class Runner {
     hist_.Write(x + layout_.prop_history_offset());
     for (int t = -L; t <= L; ++t) {
       const RefSample s = ref_->At(t);
-      double quat[4] = {s.frame.root_quat[0], s.frame.root_quat[1], s.frame.root_quat[2], s.frame.root_quat[3]};
+      double quat[4] = {s.frame.root_quat[0], s.frame.root_quat[1], s.frame.root_quat[2],
+                        s.frame.root_quat[3]};
       env::ComputeRefToken(quat, s.lin_vel.data(), s.ang_vel.data(), s.frame.joints.data(),
                            x + layout_.ref_offset() + (t + L) * env::kTokenDim);
     }
@@ -256,8 +273,9 @@ class Runner {
     ++rep_.overruns;
     if (++overrun_streak_ >= cfg_.deploy().watchdog_overruns() && !rep_.watchdog_tripped) {
       rep_.watchdog_tripped = true;
-      RGMT_LOG(WARNING) << "deploy: watchdog: obs + inference overran the " << dt_ * 1e3 << " ms period "
-                        << overrun_streak_ << " steps in a row; no new targets from now on";
+      RGMT_LOG(WARNING) << "deploy: watchdog: obs + inference overran the " << dt_ * 1e3
+                        << " ms period " << overrun_streak_
+                        << " steps in a row; no new targets from now on";
     }
   }
 
@@ -279,7 +297,8 @@ class Runner {
   void StepPhysics() {
     for (int sub = 0; sub < control_.decimation(); ++sub) {
       for (int j = 0; j < sim::kNumJoints; ++j) {
-        const double tau = gains_.kp[j] * (q_tar_[j] - d_->qpos[7 + j]) - gains_.kd[j] * d_->qvel[6 + j];
+        const double tau =
+            gains_.kp[j] * (q_tar_[j] - d_->qpos[7 + j]) - gains_.kd[j] * d_->qvel[6 + j];
         d_->ctrl[j] = std::clamp(tau, -gains_.effort[j], gains_.effort[j]);
       }
       mj_step(m_, d_);
@@ -316,8 +335,8 @@ class Runner {
     if (std::abs(d_->qpos[2] - next.frame.root_pos[2]) > cfg_.eval().failure_height_threshold_m()) {
       rep_.fell = true;
       rep_.fell_at_s = (k + 1) * dt_;
-      RGMT_LOG(INFO) << "deploy: fell at " << rep_.fell_at_s << " s (root height " << d_->qpos[2] << " m, reference "
-                     << next.frame.root_pos[2] << " m)";
+      RGMT_LOG(INFO) << "deploy: fell at " << rep_.fell_at_s << " s (root height " << d_->qpos[2]
+                     << " m, reference " << next.frame.root_pos[2] << " m)";
     }
   }
 
@@ -326,8 +345,9 @@ class Runner {
     if (!o_.progress || (k + 1) * dt_ - last_progress_ < 1.0) return;
     last_progress_ = (k + 1) * dt_;
     o_.progress(F("%.1f", last_progress_) + " s | MPJPE " +
-                F("%.1f", tracker_.frames() ? tracker_.Finish(false).mpjpe_mm : 0) + " mm | latency p50 " +
-                F("%.2f", Percentile(latencies_, 0.5)) + " ms | " + (rep_.fell ? "FELL" : "tracking") +
+                F("%.1f", tracker_.frames() ? tracker_.Finish(false).mpjpe_mm : 0) +
+                " mm | latency p50 " + F("%.2f", Percentile(latencies_, 0.5)) + " ms | " +
+                (rep_.fell ? "FELL" : "tracking") +
                 (ref_->stalled() ? " | stream stalled, fade " + F("%.2f", ref_->fade()) : ""));
   }
 
@@ -340,7 +360,8 @@ class Runner {
     rep_.dacc_mm = mm.dacc_mm;
     rep_.latency_p50_ms = Percentile(latencies_, 0.5);
     rep_.latency_p99_ms = Percentile(latencies_, 0.99);
-    rep_.latency_max_ms = latencies_.empty() ? 0 : *std::max_element(latencies_.begin(), latencies_.end());
+    rep_.latency_max_ms =
+        latencies_.empty() ? 0 : *std::max_element(latencies_.begin(), latencies_.end());
     rep_.stream = ref_->counters();
     rep_.final_fade = ref_->fade();
     return rep_;
@@ -375,8 +396,8 @@ class Runner {
 
 }  // namespace
 
-StatusOr<RunnerReport> RunPolicy(const RunnerOptions& o, const nn::Policy& policy, ReferenceBuffer* ref,
-                                 const PollFn& poll) {
+StatusOr<RunnerReport> RunPolicy(const RunnerOptions& o, const nn::Policy& policy,
+                                 ReferenceBuffer* ref, const PollFn& poll) {
   RGMT_RETURN_IF_ERROR(CheckPolicyFits(policy, o.config, "policy"));
   RGMT_ASSIGN_OR_RETURN(sim::ModelPtr model, sim::LoadG1Model());
   return Runner(o, policy, ref, poll, std::move(model)).Run();

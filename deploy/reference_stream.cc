@@ -10,7 +10,8 @@ namespace {
 
 double Lerp(double a, double b, double u) { return a + (b - a) * u; }
 
-void Slerp(const std::array<double, 4>& a, std::array<double, 4> b, double u, std::array<double, 4>* out) {
+void Slerp(const std::array<double, 4>& a, std::array<double, 4> b, double u,
+           std::array<double, 4>* out) {
   double dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3];
   if (dot < 0) {
     for (double& v : b) v = -v;
@@ -33,14 +34,17 @@ void Slerp(const std::array<double, 4>& a, std::array<double, 4> b, double u, st
 
 // Heading-only quaternion (yaw of q, no roll / pitch).
 std::array<double, 4> Heading(const std::array<double, 4>& q) {
-  const double yaw = std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
+  const double yaw =
+      std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
   return {std::cos(yaw / 2), 0, 0, std::sin(yaw / 2)};
 }
 
 }  // namespace
 
 Status CheckRefFrame(RefFrame* f) {
-  auto finite = [](const auto& a) { return std::all_of(a.begin(), a.end(), [](double v) { return std::isfinite(v); }); };
+  auto finite = [](const auto& a) {
+    return std::all_of(a.begin(), a.end(), [](double v) { return std::isfinite(v); });
+  };
   if (!std::isfinite(f->t) || !finite(f->root_pos) || !finite(f->root_quat) || !finite(f->joints)) {
     return InvalidArgumentError("a value is not finite");
   }
@@ -52,10 +56,11 @@ Status CheckRefFrame(RefFrame* f) {
   return OkStatus();
 }
 
-ReferenceBuffer::ReferenceBuffer(const ReferenceOptions& options, bool live) : options_(options), live_(live) {}
+ReferenceBuffer::ReferenceBuffer(const ReferenceOptions& options, bool live)
+    : options_(options), live_(live) {}
 
-ReferenceBuffer::Added ReferenceBuffer::Add(const RefFrame& in, uint64_t number, const std::string& sender,
-                                            double now) {
+ReferenceBuffer::Added ReferenceBuffer::Add(const RefFrame& in, uint64_t number,
+                                            const std::string& sender, double now) {
   RefFrame f = in;
   if (!CheckRefFrame(&f).ok()) {
     ++counters_.malformed;
@@ -124,7 +129,8 @@ ReferenceBuffer::Added ReferenceBuffer::Add(const RefFrame& in, uint64_t number,
 bool ReferenceBuffer::ready() const {
   if (frames_.size() < 2) return started_ && !frames_.empty();
   if (!live_) return true;
-  return started_ || frames_.back().t - frames_.front().t >= options_.lookahead_frames * options_.dt;
+  return started_ ||
+         frames_.back().t - frames_.front().t >= options_.lookahead_frames * options_.dt;
 }
 
 bool ReferenceBuffer::finished() const {
@@ -196,7 +202,8 @@ RefSample ReferenceBuffer::At(int k) const {
       const RefFrame held = frames_.back();
       for (int c = 0; c < 3; ++c) f->root_pos[c] = Lerp(held.root_pos[c], stand.root_pos[c], fade_);
       Slerp(held.root_quat, stand.root_quat, fade_, &f->root_quat);
-      for (int j = 0; j < sim::kNumJoints; ++j) f->joints[j] = Lerp(held.joints[j], stand.joints[j], fade_);
+      for (int j = 0; j < sim::kNumJoints; ++j)
+        f->joints[j] = Lerp(held.joints[j], stand.joints[j], fade_);
     }
   }
   out.frame = a;

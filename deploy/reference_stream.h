@@ -30,22 +30,22 @@ namespace rgmt::deploy {
 
 // One reference frame in the simulator's terms.
 struct RefFrame {
-  double t = 0;                                // timestamp (s)
-  std::array<double, 3> root_pos{};            // world, m
-  std::array<double, 4> root_quat{1, 0, 0, 0}; // w x y z, unit
+  double t = 0;                                 // timestamp (s)
+  std::array<double, 3> root_pos{};             // world, m
+  std::array<double, 4> root_quat{1, 0, 0, 0};  // w x y z, unit
   std::array<double, sim::kNumJoints> joints{};
 };
 
 struct StreamCounters {
-  int64_t received = 0;      // frames accepted into the buffer
+  int64_t received = 0;  // frames accepted into the buffer
   int64_t duplicates = 0;
   int64_t out_of_order = 0;  // accepted, inserted before newer frames
   int64_t late = 0;          // dropped: behind playback
   int64_t malformed = 0;
   int64_t restarts = 0;
-  int64_t gaps = 0;          // missing frame numbers (dropped at the source or on the way)
-  int64_t stalls = 0;        // times the stream went silent for stall_hold_s
-  int64_t resyncs = 0;       // playback re-synced to the lookahead
+  int64_t gaps = 0;     // missing frame numbers (dropped at the source or on the way)
+  int64_t stalls = 0;   // times the stream went silent for stall_hold_s
+  int64_t resyncs = 0;  // playback re-synced to the lookahead
   bool operator==(const StreamCounters&) const = default;
 };
 
@@ -60,9 +60,9 @@ struct ReferenceOptions {
 
 // The reference state of one token time.
 struct RefSample {
-  RefFrame frame;                     // pose at the time
-  std::array<double, 3> lin_vel{};    // root, world (m/s)
-  std::array<double, 3> ang_vel{};    // root, world (rad/s)
+  RefFrame frame;                   // pose at the time
+  std::array<double, 3> lin_vel{};  // root, world (m/s)
+  std::array<double, 3> ang_vel{};  // root, world (rad/s)
 };
 
 class ReferenceBuffer {

@@ -4,8 +4,8 @@
 #include <mujoco/mujoco.h>
 
 #include <array>
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <vector>
@@ -34,8 +34,17 @@ class IgnoreSigpipe {
 class OffscreenGl {
  public:
   static StatusOr<std::unique_ptr<OffscreenGl>> Create(int width, int height) {
-    const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_STENCIL_BITS, 8,
-                           OSMESA_PROFILE, OSMESA_COMPAT_PROFILE, OSMESA_CONTEXT_MAJOR_VERSION, 2, 0};
+    const int attribs[] = {OSMESA_FORMAT,
+                           OSMESA_RGBA,
+                           OSMESA_DEPTH_BITS,
+                           24,
+                           OSMESA_STENCIL_BITS,
+                           8,
+                           OSMESA_PROFILE,
+                           OSMESA_COMPAT_PROFILE,
+                           OSMESA_CONTEXT_MAJOR_VERSION,
+                           2,
+                           0};
     OSMesaContext ctx = OSMesaCreateContextAttribs(attribs, nullptr);
     if (ctx == nullptr) return UnavailableError("render: OSMesa could not create a GL context");
     auto gl = std::unique_ptr<OffscreenGl>(new OffscreenGl(ctx, width, height));
@@ -56,7 +65,8 @@ class OffscreenGl {
 // MuJoCo's scene and render context, with the ghost pass.
 class Renderer {
  public:
-  Renderer(const mjModel* m, int width, int height, bool shadows) : m_(m), rect_{0, 0, width, height} {
+  Renderer(const mjModel* m, int width, int height, bool shadows)
+      : m_(m), rect_{0, 0, width, height} {
     mjv_defaultScene(&scene_);
     mjv_defaultCamera(&camera_);
     mjv_defaultOption(&option_);
@@ -82,7 +92,8 @@ class Renderer {
   // The robot (`robot`, solid) and the reference (`ghost`, translucent; solid when robot is
   // null: the replay) with the text;
   // returns the frame, rgb24, bottom row first (as glReadPixels).
-  const std::vector<unsigned char>& Draw(const mjData* robot, const mjData* ghost, const std::string& top_left, const std::string& top_right,
+  const std::vector<unsigned char>& Draw(const mjData* robot, const mjData* ghost,
+                                         const std::string& top_left, const std::string& top_right,
                                          const std::string& bottom) {
     const mjData* main = robot != nullptr ? robot : ghost;
     mjv_updateScene(m_, const_cast<mjData*>(main), &option_, nullptr, &camera_, mjCAT_ALL, &scene_);
@@ -125,18 +136,19 @@ std::string ShellQuote(const std::string& s) {
 // ffmpeg reading raw rgb24 frames on stdin, writing `path` (the container from its name).
 class Encoder {
  public:
-  static StatusOr<std::unique_ptr<Encoder>> Open(const std::string& path, const std::string& format, int width,
-                                                 int height, double fps, int crf) {
+  static StatusOr<std::unique_ptr<Encoder>> Open(const std::string& path, const std::string& format,
+                                                 int width, int height, double fps, int crf) {
     const bool gif = format == "gif";
     std::string codec = gif ? "-vf 'vflip,split[a][b];[a]palettegen[p];[b][p]paletteuse'"
-                            : "-vf vflip -pix_fmt yuv420p -c:v libx264 -preset veryfast -crf " + std::to_string(crf) +
-                                  " -movflags +faststart";
-    if (format == "webm") codec = "-vf vflip -pix_fmt yuv420p -c:v libvpx-vp9 -b:v 0 -crf 35 -deadline realtime";
+                            : "-vf vflip -pix_fmt yuv420p -c:v libx264 -preset veryfast -crf " +
+                                  std::to_string(crf) + " -movflags +faststart";
+    if (format == "webm")
+      codec = "-vf vflip -pix_fmt yuv420p -c:v libvpx-vp9 -b:v 0 -crf 35 -deadline realtime";
     char rate[32];
     std::snprintf(rate, sizeof(rate), "%.6g", fps);
-    const std::string cmd = "ffmpeg -nostdin -y -loglevel error -f rawvideo -pix_fmt rgb24 -s " + std::to_string(width) +
-                            "x" + std::to_string(height) + " -r " + rate + " -i - " + codec + " -f " +
-                            format + " " + ShellQuote(path) + " 2>&1";
+    const std::string cmd = "ffmpeg -nostdin -y -loglevel error -f rawvideo -pix_fmt rgb24 -s " +
+                            std::to_string(width) + "x" + std::to_string(height) + " -r " + rate +
+                            " -i - " + codec + " -f " + format + " " + ShellQuote(path) + " 2>&1";
     FILE* pipe = popen(cmd.c_str(), "w");
     if (pipe == nullptr) return UnavailableError("render: cannot start ffmpeg");
     return std::unique_ptr<Encoder>(new Encoder(pipe));
@@ -144,7 +156,9 @@ class Encoder {
   ~Encoder() {
     if (pipe_ != nullptr) pclose(pipe_);
   }
-  bool Write(const std::vector<unsigned char>& rgb) { return fwrite(rgb.data(), 1, rgb.size(), pipe_) == rgb.size(); }
+  bool Write(const std::vector<unsigned char>& rgb) {
+    return fwrite(rgb.data(), 1, rgb.size(), pipe_) == rgb.size();
+  }
   // ffmpeg's exit status.
   int Close() {
     const int status = pclose(pipe_);
@@ -171,18 +185,24 @@ std::string Fmt(const char* fmt, double v) {
 }  // namespace
 
 StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy* policy,
-                                  std::shared_ptr<const motion::MotionLibrary> library, const motion::ClipRef& clip,
-                                  const RenderOptions& o, const std::string& out) {
-  if (o.width < 64 || o.height < 64 || o.width > 4096 || o.height > 4096 || o.width % 2 || o.height % 2) {
+                                  std::shared_ptr<const motion::MotionLibrary> library,
+                                  const motion::ClipRef& clip, const RenderOptions& o,
+                                  const std::string& out) {
+  if (o.width < 64 || o.height < 64 || o.width > 4096 || o.height > 4096 || o.width % 2 ||
+      o.height % 2) {
     return InvalidArgumentError("render: --width / --height (" + std::to_string(o.width) + " x " +
                                 std::to_string(o.height) + ") must be even and in [64, 4096]");
   }
   const std::string format = Extension(out);
   if (format != "mp4" && format != "webm" && format != "gif" && format != "mkv") {
-    return InvalidArgumentError("render: " + out + ": the output must end in .mp4, .webm, .mkv or .gif");
+    return InvalidArgumentError("render: " + out +
+                                ": the output must end in .mp4, .webm, .mkv or .gif");
   }
-  if (!o.replay && policy == nullptr) return InvalidArgumentError("render: a policy is needed unless --replay");
-  if (o.frame_stride < 1) return InvalidArgumentError("render: frame_stride (" + std::to_string(o.frame_stride) + ") must be >= 1");
+  if (!o.replay && policy == nullptr)
+    return InvalidArgumentError("render: a policy is needed unless --replay");
+  if (o.frame_stride < 1)
+    return InvalidArgumentError("render: frame_stride (" + std::to_string(o.frame_stride) +
+                                ") must be >= 1");
   if (clip.num_frames < 2) return InvalidArgumentError("render: the clip has fewer than 2 frames");
   const motion::Motion& motion = library->motions(clip.motion);
   const motion::MotionView view(motion);
@@ -196,7 +216,8 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
   eo.env.mutable_randomization()->set_enabled(o.randomize);
   eo.num_envs = 1;
   eo.seed = o.seed;
-  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<env::BatchedEnv> env, env::BatchedEnv::Create(eo, library, {clip}, {}));
+  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<env::BatchedEnv> env,
+                        env::BatchedEnv::Create(eo, library, {clip}, {}));
   env->ResetEnvTo(0, 0, 0);
   const mjModel* m = env->model(0);
   const double dt = cfg.env().control().physics_dt_s() * cfg.env().control().decimation();
@@ -206,13 +227,15 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
   RGMT_ASSIGN_OR_RETURN(std::unique_ptr<OffscreenGl> gl, OffscreenGl::Create(o.width, o.height));
   Renderer renderer(m, o.width, o.height, o.shadows);
   if (!renderer.ok()) {
-    return InvalidArgumentError("render: the model's offscreen buffer is smaller than " + std::to_string(o.width) +
-                                " x " + std::to_string(o.height) + " (visual/global offwidth, offheight)");
+    return InvalidArgumentError("render: the model's offscreen buffer is smaller than " +
+                                std::to_string(o.width) + " x " + std::to_string(o.height) +
+                                " (visual/global offwidth, offheight)");
   }
   const IgnoreSigpipe sigpipe;
   const std::string tmp = out + ".tmp." + Extension(out);
-  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<Encoder> enc, Encoder::Open(tmp, format == "mkv" ? "matroska" : format,
-                                                                    o.width, o.height, report.fps, o.crf));
+  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<Encoder> enc,
+                        Encoder::Open(tmp, format == "mkv" ? "matroska" : format, o.width, o.height,
+                                      report.fps, o.crf));
   auto fail = [&](Status s) -> Status {
     enc.reset();
     std::error_code ec;
@@ -230,8 +253,10 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
   std::vector<double> robot_pos(3 * sim::kNumTracked), ref_pos(3 * sim::kNumTracked);
   Eigen::MatrixXf mean(env::kActionDim, 1);
   const int last = clip.num_frames - 1;
-  const int max_frames = o.max_seconds > 0 ? static_cast<int>(std::floor(o.max_seconds / dt)) + 1 : clip.num_frames;
-  const std::string mode = o.replay ? "reference (replay)" : "robot (solid), reference (green ghost)";
+  const int max_frames =
+      o.max_seconds > 0 ? static_cast<int>(std::floor(o.max_seconds / dt)) + 1 : clip.num_frames;
+  const std::string mode =
+      o.replay ? "reference (replay)" : "robot (solid), reference (green ghost)";
   double mpjpe_sum = 0;
   int steps = 0;  // policy steps (frames of the clip) gone through
   for (int k = 0;; ++k) {
@@ -254,9 +279,12 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
       err = "MPJPE " + Fmt("%.0f mm", tracker.last_frame_mpjpe_mm());
     }
     if (k % o.frame_stride == 0) {
-      const auto& rgb = renderer.Draw(o.replay ? nullptr : env->data(0), ghost.get(), report.clip_name,
-                                      "t = " + Fmt("%.2f s", frame * dt) + "\n" + err, "rgmt render: " + mode);
-      if (!enc->Write(rgb)) return fail(UnavailableError("render: ffmpeg stopped taking frames (see its message above)"));
+      const auto& rgb =
+          renderer.Draw(o.replay ? nullptr : env->data(0), ghost.get(), report.clip_name,
+                        "t = " + Fmt("%.2f s", frame * dt) + "\n" + err, "rgmt render: " + mode);
+      if (!enc->Write(rgb))
+        return fail(
+            UnavailableError("render: ffmpeg stopped taking frames (see its message above)"));
       ++report.frames;
     }
     ++steps;
@@ -273,10 +301,12 @@ StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy
   }
   report.mpjpe_mm = o.replay ? 0 : mpjpe_sum / std::max(1, steps);
   const int status = enc->Close();
-  if (status != 0) return fail(UnavailableError("render: ffmpeg failed (status " + std::to_string(status) + ")"));
+  if (status != 0)
+    return fail(UnavailableError("render: ffmpeg failed (status " + std::to_string(status) + ")"));
   std::error_code ec;
   std::filesystem::rename(tmp, out, ec);
-  if (ec) return fail(InternalError("render: cannot rename " + tmp + " to " + out + ": " + ec.message()));
+  if (ec)
+    return fail(InternalError("render: cannot rename " + tmp + " to " + out + ": " + ec.message()));
   return report;
 }
 

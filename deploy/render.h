@@ -31,10 +31,10 @@ struct RenderOptions {
 };
 
 struct RenderReport {
-  int frames = 0;          // video frames written
-  double fps = 0;          // their rate: the policy rate / frame_stride
-  bool fell = false;       // the rollout ended on the failure rule before the clip's end
-  double mpjpe_mm = 0;     // mean over the rendered frames (root-relative, as rgmt eval)
+  int frames = 0;       // video frames written
+  double fps = 0;       // their rate: the policy rate / frame_stride
+  bool fell = false;    // the rollout ended on the failure rule before the clip's end
+  double mpjpe_mm = 0;  // mean over the rendered frames (root-relative, as rgmt eval)
   std::string clip_name;
 };
 
@@ -43,8 +43,9 @@ struct RenderReport {
 // policy (null with options.replay) runs from the clip's first frame with the config's env.
 // kInvalidArgument for bad options, kUnavailable when no GL context or no ffmpeg.
 StatusOr<RenderReport> RenderClip(const config::RunConfig& cfg, const nn::Policy* policy,
-                                  std::shared_ptr<const motion::MotionLibrary> library, const motion::ClipRef& clip,
-                                  const RenderOptions& options, const std::string& out);
+                                  std::shared_ptr<const motion::MotionLibrary> library,
+                                  const motion::ClipRef& clip, const RenderOptions& options,
+                                  const std::string& out);
 
 }  // namespace rgmt::deploy
 

@@ -29,14 +29,14 @@ struct ReportOptions {
   // (label, checkpoint) to evaluate; empty = RUN/checkpoints/latest.rgmtw of each run, labelled
   // with the run folder's name.
   std::vector<std::pair<std::string, std::string>> checkpoints;
-  std::string out;                // the HTML file (written atomically)
-  config::RunConfig config;       // motions, env and eval settings of the evaluation
-  std::string sets_db;            // run.db with the stratification; "" = the first run's with one
-  int seeds = 0;                  // 0 = eval.num_seeds
-  std::string heatmap_motion;     // motion name; "" = the first clip of the specialist set
-  int threads = 0;                // evaluation threads, 0 = all cores
-  bool videos = true;             // the best / worst clip videos
-  double video_seconds = 4;       // of each clip, from its first frame
+  std::string out;             // the HTML file (written atomically)
+  config::RunConfig config;    // motions, env and eval settings of the evaluation
+  std::string sets_db;         // run.db with the stratification; "" = the first run's with one
+  int seeds = 0;               // 0 = eval.num_seeds
+  std::string heatmap_motion;  // motion name; "" = the first clip of the specialist set
+  int threads = 0;             // evaluation threads, 0 = all cores
+  bool videos = true;          // the best / worst clip videos
+  double video_seconds = 4;    // of each clip, from its first frame
 };
 
 // Errors: unreadable runs or checkpoints (naming them), evaluation, the output file.

@@ -24,11 +24,13 @@ int Init(const std::vector<std::string>& args) {
   int64_t days = 365;
   bool force = false;
   std::string organization = "rgmt";
-  FlagParser flags("rgmt security init DIR [--days N] [--force]",
-                   "Makes DIR: the run's CA (ca.pem, ca.key), DIR/<role>/cert.pem and key.pem for the roles\n"
-                   "coordinator, learner, actor and deploy, governance.p7s and permissions.p7s (S/MIME signed by\n"
-                   "the CA; .xml beside them to read). Each role may publish only its own topics. Written\n"
-                   "beside DIR and renamed into place: an error leaves nothing.");
+  FlagParser flags(
+      "rgmt security init DIR [--days N] [--force]",
+      "Makes DIR: the run's CA (ca.pem, ca.key), DIR/<role>/cert.pem and key.pem for the roles\n"
+      "coordinator, learner, actor and deploy, governance.p7s and permissions.p7s (S/MIME signed "
+      "by\n"
+      "the CA; .xml beside them to read). Each role may publish only its own topics. Written\n"
+      "beside DIR and renamed into place: an error leaves nothing.");
   flags.SetPositionals("DIR", &dirs, "the folder to make", 1);
   flags.AddInt("days", &days, "validity of the certificates and permission grants, from now");
   flags.AddBool("force", &force, "replace DIR if it exists and is not empty");
@@ -51,11 +53,13 @@ int Init(const std::vector<std::string>& args) {
     return ExitCodeFor(s);
   }
   if (Status s = bus::VerifySecurityDir(dirs[0]); !s.ok()) {
-    std::cerr << "rgmt security init: made " << dirs[0] << " but it does not verify: " << s.message() << "\n";
+    std::cerr << "rgmt security init: made " << dirs[0]
+              << " but it does not verify: " << s.message() << "\n";
     return kExitFailure;
   }
   std::cout << "security: " << dirs[0] << ": a CA, " << bus::SecurityRoles().size()
-            << " role certificates (coordinator, learner, actor, deploy), governance and permissions, valid "
+            << " role certificates (coordinator, learner, actor, deploy), governance and "
+               "permissions, valid "
             << o.valid_days << " days\n"
             << "  train with: --set runtime.security_dir=" << dirs[0] << "\n";
   return kExitOk;
@@ -63,9 +67,11 @@ int Init(const std::vector<std::string>& args) {
 
 int Verify(const std::vector<std::string>& args) {
   std::vector<std::string> dirs;
-  FlagParser flags("rgmt security verify DIR",
-                   "Checks DIR as a participant would: each role's certificate against DIR/ca.pem and its key,\n"
-                   "governance.p7s and permissions.p7s against the CA. Exit 2 naming the first file that fails.");
+  FlagParser flags(
+      "rgmt security verify DIR",
+      "Checks DIR as a participant would: each role's certificate against DIR/ca.pem and its key,\n"
+      "governance.p7s and permissions.p7s against the CA. Exit 2 naming the first file that "
+      "fails.");
   flags.SetPositionals("DIR", &dirs, "a folder made by rgmt security init", 1);
   if (auto rc = ParseOrExit(flags, args, "security verify")) return *rc;
   if (dirs.size() != 1) {

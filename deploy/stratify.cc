@@ -3,24 +3,26 @@
 #include <cstdio>
 #include <memory>
 
+#include "common/eval/evaluate.h"
 #include "common/motion/library.h"
 #include "common/motion/stats.h"
 #include "common/nn/network_io.h"
 #include "common/nn/weights_io.h"
 #include "common/store/run_db.h"
 #include "common/util/files.h"
-#include "common/eval/evaluate.h"
 
 namespace rgmt::deploy {
 
 StatusOr<StratifyReport> Stratify(const StratifyOptions& options) {
   const config::RunConfig& cfg = options.config;
-  RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib_value, motion::LoadConfiguredLibrary(cfg.motions()));
+  RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib_value,
+                        motion::LoadConfiguredLibrary(cfg.motions()));
   auto library = std::make_shared<const motion::MotionLibrary>(std::move(lib_value));
   RGMT_ASSIGN_OR_RETURN(nn::WeightsFile file, nn::ReadWeightsFile(options.checkpoint));
   RGMT_ASSIGN_OR_RETURN(std::unique_ptr<nn::Policy> policy, nn::LoadPolicy(options.checkpoint));
   const std::vector<motion::ClipRef> all = motion::AllClips(*library);
-  const std::vector<motion::ClipStats> stats = motion::ComputeLibraryStats(*library, cfg.motions().airborne_height_m());
+  const std::vector<motion::ClipStats> stats =
+      motion::ComputeLibraryStats(*library, cfg.motions().airborne_height_m());
   std::vector<motion::ClipRef> rollable;
   std::vector<int> rollable_index;
   for (size_t i = 0; i < all.size(); ++i) {
@@ -33,15 +35,19 @@ StatusOr<StratifyReport> Stratify(const StratifyOptions& options) {
   eo.env = eval::EvalEnv(cfg);
   eo.randomize = true;
   eo.threads = options.threads;
-  for (int s = 0; s < cfg.stratify().rollouts_per_clip(); ++s) eo.seeds.push_back(cfg.seed() * 7919 + s);
-  RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> results, eval::EvaluateClips(*policy, library, rollable, eo));
+  for (int s = 0; s < cfg.stratify().rollouts_per_clip(); ++s)
+    eo.seeds.push_back(cfg.seed() * 7919 + s);
+  RGMT_ASSIGN_OR_RETURN(std::vector<eval::RolloutResult> results,
+                        eval::EvaluateClips(*policy, library, rollable, eo));
 
   StratifyReport report;
   report.policy_version = file.GetInt("learner.version").value_or(0);
   std::vector<double> completion(all.size(), 0.0);
-  for (const eval::RolloutResult& r : results) completion[rollable_index[r.clip]] += r.metrics.success ? 1.0 : 0.0;
+  for (const eval::RolloutResult& r : results)
+    completion[rollable_index[r.clip]] += r.metrics.success ? 1.0 : 0.0;
   RGMT_RETURN_IF_ERROR(MakeDirs(options.run_dir));
-  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<store::RunDb> db, store::RunDb::Open(options.run_dir + "/run.db", store::Mode::kReadWrite));
+  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<store::RunDb> db,
+                        store::RunDb::Open(options.run_dir + "/run.db", store::Mode::kReadWrite));
   std::vector<store::MotionRow> motions;
   for (int m = 0; m < library->motions_size(); ++m) {
     const motion::Motion& mo = library->motions(m);
@@ -97,34 +103,39 @@ std::string StratifyReport::Table() const {
     air[k].push_back(c.airborne);
   }
   out += "Role-Specific Motion Sets (policy version " + std::to_string(policy_version) + ")\n";
-  std::snprintf(line, sizeof(line), "%-12s %-6s %6s %9s  %s\n", "Motion set", "Symbol", "Clips", "Hours", "Role");
+  std::snprintf(line, sizeof(line), "%-12s %-6s %6s %9s  %s\n", "Motion set", "Symbol", "Clips",
+                "Hours", "Role");
   out += line;
-  std::snprintf(line, sizeof(line), "%-12s %-6s %6d %9.4f  %s\n", "Mastered", "D_m", counts[0], hours[0],
-                "Consolidation and broad coverage");
+  std::snprintf(line, sizeof(line), "%-12s %-6s %6d %9.4f  %s\n", "Mastered", "D_m", counts[0],
+                hours[0], "Consolidation and broad coverage");
   out += line;
-  std::snprintf(line, sizeof(line), "%-12s %-6s %6d %9.4f  %s\n", "Challenging", "D_c", counts[1], hours[1],
-                "Highly dynamic acquisition");
+  std::snprintf(line, sizeof(line), "%-12s %-6s %6d %9.4f  %s\n", "Challenging", "D_c", counts[1],
+                hours[1], "Highly dynamic acquisition");
   out += line;
   out += "\nKinematic comparison (median over clips of per-clip 99th percentiles)\n";
-  std::snprintf(line, sizeof(line), "%-12s %14s %14s %14s %10s\n", "set", "root_v (m/s)", "root_w (rad/s)",
-                "joint_v (rad/s)", "airborne");
+  std::snprintf(line, sizeof(line), "%-12s %14s %14s %14s %10s\n", "set", "root_v (m/s)",
+                "root_w (rad/s)", "joint_v (rad/s)", "airborne");
   out += line;
   const char* names[2] = {"mastered", "challenging"};
   for (int k = 0; k < 2; ++k) {
     if (counts[k] == 0) {
-      std::snprintf(line, sizeof(line), "%-12s %14s %14s %14s %10s\n", names[k], "-", "-", "-", "-");
+      std::snprintf(line, sizeof(line), "%-12s %14s %14s %14s %10s\n", names[k], "-", "-", "-",
+                    "-");
     } else {
-      std::snprintf(line, sizeof(line), "%-12s %14.3f %14.3f %14.3f %10.3f\n", names[k], motion::Percentile(lin[k], 50),
-                    motion::Percentile(ang[k], 50), motion::Percentile(joint[k], 50), motion::Percentile(air[k], 50));
+      std::snprintf(line, sizeof(line), "%-12s %14.3f %14.3f %14.3f %10.3f\n", names[k],
+                    motion::Percentile(lin[k], 50), motion::Percentile(ang[k], 50),
+                    motion::Percentile(joint[k], 50), motion::Percentile(air[k], 50));
     }
     out += line;
   }
   out += "\nper clip:\n";
-  std::snprintf(line, sizeof(line), "%-24s %-10s %4s %7s %10s %s\n", "motion", "source", "clip", "dur_s", "completion", "set");
+  std::snprintf(line, sizeof(line), "%-24s %-10s %4s %7s %10s %s\n", "motion", "source", "clip",
+                "dur_s", "completion", "set");
   out += line;
   for (const ClipStratum& c : clips) {
-    std::snprintf(line, sizeof(line), "%-24s %-10s %4d %7.2f %10.2f %s\n", c.motion.c_str(), c.source.c_str(), c.clip,
-                  c.duration_s, c.completion, c.mastered ? "mastered" : "challenging");
+    std::snprintf(line, sizeof(line), "%-24s %-10s %4d %7.2f %10.2f %s\n", c.motion.c_str(),
+                  c.source.c_str(), c.clip, c.duration_s, c.completion,
+                  c.mastered ? "mastered" : "challenging");
     out += line;
   }
   return out;

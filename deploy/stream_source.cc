@@ -18,7 +18,8 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // Root pose and joints of the CSV at time t (lerp, slerp; wxyz out).
-void SampleCsv(const motion::CsvMotion& csv, double fps, double t, double* pos, double* quat_wxyz, double* joints) {
+void SampleCsv(const motion::CsvMotion& csv, double fps, double t, double* pos, double* quat_wxyz,
+               double* joints) {
   const double x = std::clamp(t * fps, 0.0, static_cast<double>(csv.num_frames - 1));
   const int i = std::min(static_cast<int>(x), csv.num_frames - 1);
   const int j = std::min(i + 1, csv.num_frames - 1);
@@ -41,23 +42,29 @@ void SampleCsv(const motion::CsvMotion& csv, double fps, double t, double* pos, 
   n = std::sqrt(n);
   for (int c = 0; c < 4; ++c) quat_wxyz[c] /= n;
   for (int k = 0; k < sim::kNumJoints; ++k) {
-    joints[k] = a[motion::kCsvJointColumn + k] + (b[motion::kCsvJointColumn + k] - a[motion::kCsvJointColumn + k]) * u;
+    joints[k] = a[motion::kCsvJointColumn + k] +
+                (b[motion::kCsvJointColumn + k] - a[motion::kCsvJointColumn + k]) * u;
   }
 }
 
 }  // namespace
 
 Status ValidateStreamOptions(const StreamOptions& o) {
-  if (!(o.source_fps > 0)) return InvalidArgumentError("--fps (" + std::to_string(o.source_fps) + ") must be > 0");
-  if (!(o.rate_hz >= 0)) return InvalidArgumentError("--rate (" + std::to_string(o.rate_hz) + ") must be >= 0");
-  if (!(o.jitter_ms >= 0)) return InvalidArgumentError("--jitter-ms (" + std::to_string(o.jitter_ms) + ") must be >= 0");
-  if (!(o.drop >= 0 && o.drop < 1)) return InvalidArgumentError("--drop (" + std::to_string(o.drop) + ") must be in [0, 1)");
+  if (!(o.source_fps > 0))
+    return InvalidArgumentError("--fps (" + std::to_string(o.source_fps) + ") must be > 0");
+  if (!(o.rate_hz >= 0))
+    return InvalidArgumentError("--rate (" + std::to_string(o.rate_hz) + ") must be >= 0");
+  if (!(o.jitter_ms >= 0))
+    return InvalidArgumentError("--jitter-ms (" + std::to_string(o.jitter_ms) + ") must be >= 0");
+  if (!(o.drop >= 0 && o.drop < 1))
+    return InvalidArgumentError("--drop (" + std::to_string(o.drop) + ") must be in [0, 1)");
   if (!(o.root_drift_m_per_s >= 0)) return InvalidArgumentError("--root-drift must be >= 0");
   if (!(o.pose_noise_rad >= 0)) return InvalidArgumentError("--pose-noise must be >= 0");
   return OkStatus();
 }
 
-StatusOr<StreamStats> RunStream(const StreamOptions& o, const motion::CsvMotion& csv, bus::Bus* bus) {
+StatusOr<StreamStats> RunStream(const StreamOptions& o, const motion::CsvMotion& csv,
+                                bus::Bus* bus) {
   RGMT_RETURN_IF_ERROR(ValidateStreamOptions(o));
   if (csv.num_frames < 1) return InvalidArgumentError("the motion has no frames");
   RGMT_ASSIGN_OR_RETURN(auto pub, protocol::MakePublisher(*bus, protocol::kMocap));
@@ -78,8 +85,9 @@ StatusOr<StreamStats> RunStream(const StreamOptions& o, const motion::CsvMotion&
   auto flush_due = [&](double now_s, bool all) -> Status {
     while (!pending.empty() && (all || pending.begin()->first <= now_s)) {
       if (o.realtime) {
-        std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(
-                                               std::chrono::duration<double>(pending.begin()->first)));
+        std::this_thread::sleep_until(t0 +
+                                      std::chrono::duration_cast<Clock::duration>(
+                                          std::chrono::duration<double>(pending.begin()->first)));
       }
       wire::MocapFrame& f = pending.begin()->second;
       stamper.Stamp(protocol::kMocap, f.mutable_header());

@@ -26,7 +26,7 @@ struct StreamOptions {
   double root_drift_m_per_s = 0;  // horizontal root drift
   double pose_noise_rad = 0;      // joint-angle noise (std)
   uint64_t seed = 1;
-  bool loop = false;              // start over at the end (same stream: timestamps go on)
+  bool loop = false;  // start over at the end (same stream: timestamps go on)
   bool realtime = true;
   double wait_for_reader_s = 10;  // wait this long for a subscriber before sending
   const std::atomic<bool>* stop = nullptr;
@@ -35,7 +35,7 @@ struct StreamOptions {
 };
 
 struct StreamStats {
-  int64_t frames = 0;   // frames generated
+  int64_t frames = 0;  // frames generated
   int64_t sent = 0;
   int64_t dropped = 0;
 };
@@ -44,7 +44,8 @@ struct StreamStats {
 Status ValidateStreamOptions(const StreamOptions& options);
 
 // Publishes `csv` until it ends (or forever with loop) or *stop. Errors: the bus.
-StatusOr<StreamStats> RunStream(const StreamOptions& options, const motion::CsvMotion& csv, bus::Bus* bus);
+StatusOr<StreamStats> RunStream(const StreamOptions& options, const motion::CsvMotion& csv,
+                                bus::Bus* bus);
 
 }  // namespace rgmt::deploy
 

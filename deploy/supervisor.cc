@@ -41,7 +41,8 @@ double RestartPolicy::Delay(int restarts) const {
 
 bool RestartPolicy::IsFinal(int status) const {
   const int code = ExitCodeOf(status);
-  return code >= 0 && std::find(final_exit_codes.begin(), final_exit_codes.end(), code) != final_exit_codes.end();
+  return code >= 0 && std::find(final_exit_codes.begin(), final_exit_codes.end(), code) !=
+                          final_exit_codes.end();
 }
 
 std::string DescribeStatus(int status) {
@@ -139,7 +140,8 @@ bool Supervisor::AnyRunning() const {
 }
 
 bool Supervisor::AnyPendingRestart() const {
-  return std::any_of(children_.begin(), children_.end(), [](const Child& c) { return c.restart_at >= 0; });
+  return std::any_of(children_.begin(), children_.end(),
+                     [](const Child& c) { return c.restart_at >= 0; });
 }
 
 bool Supervisor::Running(ChildRole role) const {
@@ -170,9 +172,9 @@ bool Supervisor::ScheduleRestart(Child& c) {
   if (policy_.IsFinal(c.status) || c.restarts >= policy_.max_restarts) return false;
   const double delay = policy_.Delay(c.restarts);
   c.restart_at = SteadySeconds() + delay;
-  RGMT_LOG(WARNING) << c.spec.name << " died (" << DescribeStatus(c.status) << "); starting it again in "
-                    << Seconds(delay) << " s (restart " << c.restarts + 1 << " of " << policy_.max_restarts
-                    << "; runtime.max_restarts)"
+  RGMT_LOG(WARNING) << c.spec.name << " died (" << DescribeStatus(c.status)
+                    << "); starting it again in " << Seconds(delay) << " s (restart "
+                    << c.restarts + 1 << " of " << policy_.max_restarts << "; runtime.max_restarts)"
                     << (c.spec.restart_note.empty() ? "" : " " + c.spec.restart_note) << "; see "
                     << c.spec.log_path;
   return true;
@@ -193,7 +195,8 @@ void Supervisor::StartDueRestarts(const std::function<void(Child&, const Status&
       continue;
     }
     ++c.restarts;
-    RGMT_LOG(INFO) << "started " << c.spec.name << " again (pid " << c.pid << ", restart " << c.restarts << ")";
+    RGMT_LOG(INFO) << "started " << c.spec.name << " again (pid " << c.pid << ", restart "
+                   << c.restarts << ")";
   }
 }
 

@@ -37,14 +37,14 @@ struct RestartPolicy {
 enum class ChildRole { kCoordinator, kLearner, kActor };
 
 struct ChildSpec {
-  std::string name;      // "learner", "coordinator", "actor 3": in logs and messages
+  std::string name;  // "learner", "coordinator", "actor 3": in logs and messages
   ChildRole role = ChildRole::kActor;
-  std::string path;      // the executable
+  std::string path;  // the executable
   std::vector<std::string> args;
   // The arguments of a restart; empty: args again.
   std::vector<std::string> restart_args;
   std::string restart_note;  // how a restart differs, for the log ("with --resume ...")
-  std::string log_path;  // stdout and stderr are appended here
+  std::string log_path;      // stdout and stderr are appended here
 };
 
 struct Child {

@@ -19,11 +19,13 @@ std::string F(double v, const char* fmt = "%.1f") {
 }
 
 std::string Open(const std::string& title, int points, int width = kW, int height = kH) {
-  return "<svg class=\"rgmt-chart\" xmlns=\"http://www.w3.org/2000/svg\" width=\"" + std::to_string(width) +
-         "\" height=\"" + std::to_string(height) + "\" viewBox=\"0 0 " + std::to_string(width) + " " +
-         std::to_string(height) + "\" data-title=\"" + Escape(title) + "\" data-points=\"" + std::to_string(points) +
-         "\"><title>" + Escape(title) + "</title><text x=\"" + std::to_string(width / 2) +
-         "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\" font-weight=\"bold\">" + Escape(title) + "</text>";
+  return "<svg class=\"rgmt-chart\" xmlns=\"http://www.w3.org/2000/svg\" width=\"" +
+         std::to_string(width) + "\" height=\"" + std::to_string(height) + "\" viewBox=\"0 0 " +
+         std::to_string(width) + " " + std::to_string(height) + "\" data-title=\"" + Escape(title) +
+         "\" data-points=\"" + std::to_string(points) + "\"><title>" + Escape(title) +
+         "</title><text x=\"" + std::to_string(width / 2) +
+         "\" y=\"18\" text-anchor=\"middle\" font-size=\"14\" font-weight=\"bold\">" +
+         Escape(title) + "</text>";
 }
 
 // Where a value sits along an axis, 0 at lo and 1 at hi.
@@ -40,12 +42,13 @@ std::string Label(const Ticks& t, double v) {
 // Frame, grid lines and labels at the ticks; `x` null draws no x ticks.
 std::string Axes(const Ticks* x, const Ticks& y, const std::string& xl, const std::string& yl) {
   const int pw = kW - kLeft - kRight, ph = kH - kTop - kBottom;
-  std::string s = "<rect x=\"" + std::to_string(kLeft) + "\" y=\"" + std::to_string(kTop) + "\" width=\"" +
-                  std::to_string(pw) + "\" height=\"" + std::to_string(ph) + "\" fill=\"none\" stroke=\"#999\"/>";
+  std::string s = "<rect x=\"" + std::to_string(kLeft) + "\" y=\"" + std::to_string(kTop) +
+                  "\" width=\"" + std::to_string(pw) + "\" height=\"" + std::to_string(ph) +
+                  "\" fill=\"none\" stroke=\"#999\"/>";
   for (double v : y.values) {
     const double fy = kTop + ph - ph * Frac(y, v);
-    s += "<line x1=\"" + F(kLeft) + "\" x2=\"" + F(kLeft + pw) + "\" y1=\"" + F(fy) + "\" y2=\"" + F(fy) +
-         "\" stroke=\"#eee\"/>";
+    s += "<line x1=\"" + F(kLeft) + "\" x2=\"" + F(kLeft + pw) + "\" y1=\"" + F(fy) + "\" y2=\"" +
+         F(fy) + "\" stroke=\"#eee\"/>";
     s += "<text class=\"y-tick\" x=\"" + F(kLeft - 4) + "\" y=\"" + F(fy + 4) +
          "\" text-anchor=\"end\" font-size=\"10\">" + Label(y, v) + "</text>";
   }
@@ -56,9 +59,10 @@ std::string Axes(const Ticks* x, const Ticks& y, const std::string& xl, const st
            "\" text-anchor=\"middle\" font-size=\"10\">" + Label(*x, v) + "</text>";
     }
   }
-  s += "<text x=\"" + F(kLeft + pw / 2.0) + "\" y=\"" + F(kH - 6) + "\" text-anchor=\"middle\" font-size=\"11\">" +
-       Escape(xl) + "</text>";
-  s += "<text x=\"14\" y=\"" + F(kTop + ph / 2.0) + "\" text-anchor=\"middle\" font-size=\"11\" transform=\"rotate(-90 14 " +
+  s += "<text x=\"" + F(kLeft + pw / 2.0) + "\" y=\"" + F(kH - 6) +
+       "\" text-anchor=\"middle\" font-size=\"11\">" + Escape(xl) + "</text>";
+  s += "<text x=\"14\" y=\"" + F(kTop + ph / 2.0) +
+       "\" text-anchor=\"middle\" font-size=\"11\" transform=\"rotate(-90 14 " +
        F(kTop + ph / 2.0) + ")\">" + Escape(yl) + (y.log ? " (log)" : "") + "</text>";
   return s;
 }
@@ -67,9 +71,10 @@ std::string Legend(const std::vector<std::string>& names) {
   std::string s;
   for (size_t i = 0; i < names.size(); ++i) {
     const double y = kTop + 10 + 16.0 * i;
-    s += "<rect x=\"" + F(kW - kRight + 10) + "\" y=\"" + F(y - 8) + "\" width=\"10\" height=\"10\" fill=\"" +
-         kPalette[i % 10] + "\"/><text x=\"" + F(kW - kRight + 24) + "\" y=\"" + F(y + 1) + "\" font-size=\"11\">" +
-         Escape(names[i]) + "</text>";
+    s += "<rect x=\"" + F(kW - kRight + 10) + "\" y=\"" + F(y - 8) +
+         "\" width=\"10\" height=\"10\" fill=\"" + kPalette[i % 10] + "\"/><text x=\"" +
+         F(kW - kRight + 24) + "\" y=\"" + F(y + 1) + "\" font-size=\"11\">" + Escape(names[i]) +
+         "</text>";
   }
   return s;
 }
@@ -80,11 +85,20 @@ std::string Escape(const std::string& t) {
   std::string o;
   for (char c : t) {
     switch (c) {
-      case '<': o += "&lt;"; break;
-      case '>': o += "&gt;"; break;
-      case '&': o += "&amp;"; break;
-      case '"': o += "&quot;"; break;
-      default: o += c;
+      case '<':
+        o += "&lt;";
+        break;
+      case '>':
+        o += "&gt;";
+        break;
+      case '&':
+        o += "&amp;";
+        break;
+      case '"':
+        o += "&quot;";
+        break;
+      default:
+        o += c;
     }
   }
   return o;
@@ -146,11 +160,13 @@ std::string TickLabel(double v, double step, bool scientific) {
   if (scientific || a < 1e-3 || a >= 1e5) {
     // m e k with as many mantissa digits as the step resolves: 2e-5, 1.5e-5.
     const int e = static_cast<int>(std::floor(std::log10(a) + 1e-9));
-    const int digits = std::max(1, e - static_cast<int>(std::floor(std::log10(std::abs(step)) + 1e-9)) + 1);
+    const int digits =
+        std::max(1, e - static_cast<int>(std::floor(std::log10(std::abs(step)) + 1e-9)) + 1);
     std::snprintf(b, sizeof(b), "%.*ge%d", digits, v / std::pow(10.0, e), e);
     return b;
   }
-  const int decimals = std::max(0, -static_cast<int>(std::floor(std::log10(std::abs(step)) + 1e-9)));
+  const int decimals =
+      std::max(0, -static_cast<int>(std::floor(std::log10(std::abs(step)) + 1e-9)));
   std::snprintf(b, sizeof(b), "%.*f", decimals, v);
   return b;
 }
@@ -199,22 +215,24 @@ std::string LineChart(const std::string& title, const std::string& xl, const std
     if (n == 1) {  // a single point: a marker with its value
       for (size_t i = 0; i < se.x.size() && i < se.y.size(); ++i) {
         if (drawn(se.y[i]) && std::isfinite(se.x[i])) {
-          s += "<circle class=\"marker\" cx=\"" + F(px(se.x[i])) + "\" cy=\"" + F(py(se.y[i])) + "\" r=\"4\" fill=\"" +
-               kPalette[k % 10] + "\"/><text class=\"marker-value\" x=\"" + F(px(se.x[i]) + 6) + "\" y=\"" +
-               F(py(se.y[i]) - 6) + "\" font-size=\"10\" fill=\"" + kPalette[k % 10] + "\">" + F(se.y[i], "%.4g") +
-               "</text>";
+          s += "<circle class=\"marker\" cx=\"" + F(px(se.x[i])) + "\" cy=\"" + F(py(se.y[i])) +
+               "\" r=\"4\" fill=\"" + kPalette[k % 10] + "\"/><text class=\"marker-value\" x=\"" +
+               F(px(se.x[i]) + 6) + "\" y=\"" + F(py(se.y[i]) - 6) + "\" font-size=\"10\" fill=\"" +
+               kPalette[k % 10] + "\">" + F(se.y[i], "%.4g") + "</text>";
         }
       }
       d.clear();
     }
     if (!d.empty()) {
-      s += "<path d=\"" + d + "\" fill=\"none\" stroke=\"" + kPalette[k % 10] + "\" stroke-width=\"1.5\"/>";
+      s += "<path d=\"" + d + "\" fill=\"none\" stroke=\"" + kPalette[k % 10] +
+           "\" stroke-width=\"1.5\"/>";
     }
   }
   return s + Legend(names) + "</svg>";
 }
 
-std::string BarChart(const std::string& title, const std::string& yl, const std::vector<std::string>& series_names,
+std::string BarChart(const std::string& title, const std::string& yl,
+                     const std::vector<std::string>& series_names,
                      const std::vector<BarGroup>& groups) {
   double y1 = 0;
   int points = 0;
@@ -238,9 +256,11 @@ std::string BarChart(const std::string& title, const std::string& yl, const std:
       const double v = g.values[k];
       if (!std::isfinite(v)) continue;
       const double h = ph * v / y1, x = kLeft + gw * gi + gw * 0.1 + bw * k;
-      s += "<rect x=\"" + F(x, "%.2f") + "\" y=\"" + F(kTop + ph - h, "%.2f") + "\" width=\"" + F(bw * 0.95, "%.2f") +
-           "\" height=\"" + F(std::max(h, 0.5), "%.2f") + "\" fill=\"" + kPalette[k % 10] + "\"><title>" +
-           Escape(g.name + " / " + (k < series_names.size() ? series_names[k] : "") + ": " + F(v, "%.3g")) +
+      s += "<rect x=\"" + F(x, "%.2f") + "\" y=\"" + F(kTop + ph - h, "%.2f") + "\" width=\"" +
+           F(bw * 0.95, "%.2f") + "\" height=\"" + F(std::max(h, 0.5), "%.2f") + "\" fill=\"" +
+           kPalette[k % 10] + "\"><title>" +
+           Escape(g.name + " / " + (k < series_names.size() ? series_names[k] : "") + ": " +
+                  F(v, "%.3g")) +
            "</title></rect>";
     }
     s += "<text x=\"" + F(kLeft + gw * (gi + 0.5)) + "\" y=\"" + F(kTop + ph + 26) +
@@ -250,7 +270,8 @@ std::string BarChart(const std::string& title, const std::string& yl, const std:
 }
 
 std::string Heatmap(const std::string& title, const std::string& xl, const std::string& value_label,
-                    const std::vector<std::string>& labels, const std::vector<std::vector<double>>& rows) {
+                    const std::vector<std::string>& labels,
+                    const std::vector<std::vector<double>>& rows) {
   double vmax = 0;
   int points = 0;
   size_t cols = 0;
@@ -263,37 +284,43 @@ std::string Heatmap(const std::string& title, const std::string& xl, const std::
     }
   }
   if (vmax <= 0) vmax = 1;
-  const int row_h = 28, height = kTop + row_h * static_cast<int>(std::max<size_t>(1, rows.size())) + 60;
+  const int row_h = 28,
+            height = kTop + row_h * static_cast<int>(std::max<size_t>(1, rows.size())) + 60;
   const int left = 150, pw = kW + 100 - left - 80;
   std::string s = Open(title, points, kW + 100, height);
   const double cw = pw / std::max<double>(1, cols);
   for (size_t r = 0; r < rows.size(); ++r) {
     const double y = kTop + row_h * r;
-    s += "<text x=\"" + F(left - 6) + "\" y=\"" + F(y + row_h / 2.0 + 4) + "\" text-anchor=\"end\" font-size=\"11\">" +
-         Escape(r < labels.size() ? labels[r] : "") + "</text>";
+    s += "<text x=\"" + F(left - 6) + "\" y=\"" + F(y + row_h / 2.0 + 4) +
+         "\" text-anchor=\"end\" font-size=\"11\">" + Escape(r < labels.size() ? labels[r] : "") +
+         "</text>";
     for (size_t c = 0; c < rows[r].size(); ++c) {
       const double v = rows[r][c];
       std::string fill = "#ccc";
       if (std::isfinite(v)) {
         const double u = std::clamp(v / vmax, 0.0, 1.0);
         const int g = static_cast<int>(255 * (1 - u)), rr = static_cast<int>(255 - 100 * u);
-        fill = "rgb(" + std::to_string(rr) + "," + std::to_string(g) + "," + std::to_string(g) + ")";
+        fill =
+            "rgb(" + std::to_string(rr) + "," + std::to_string(g) + "," + std::to_string(g) + ")";
       }
-      s += "<rect x=\"" + F(left + cw * c, "%.2f") + "\" y=\"" + F(y) + "\" width=\"" + F(cw + 0.3, "%.2f") +
-           "\" height=\"" + std::to_string(row_h - 2) + "\" fill=\"" + fill + "\"/>";
+      s += "<rect x=\"" + F(left + cw * c, "%.2f") + "\" y=\"" + F(y) + "\" width=\"" +
+           F(cw + 0.3, "%.2f") + "\" height=\"" + std::to_string(row_h - 2) + "\" fill=\"" + fill +
+           "\"/>";
     }
   }
   const double yb = kTop + row_h * rows.size() + 10;
-  s += "<text x=\"" + F(left + pw / 2.0) + "\" y=\"" + F(yb + 30) + "\" text-anchor=\"middle\" font-size=\"11\">" +
-       Escape(xl) + " (" + std::to_string(cols) + ")</text>";
+  s += "<text x=\"" + F(left + pw / 2.0) + "\" y=\"" + F(yb + 30) +
+       "\" text-anchor=\"middle\" font-size=\"11\">" + Escape(xl) + " (" + std::to_string(cols) +
+       ")</text>";
   for (int i = 0; i <= 10; ++i) {
     const double u = i / 10.0;
     const int g = static_cast<int>(255 * (1 - u)), rr = static_cast<int>(255 - 100 * u);
-    s += "<rect x=\"" + F(left + pw * 0.6 + 12.0 * i) + "\" y=\"" + F(yb) + "\" width=\"12\" height=\"10\" fill=\"rgb(" +
-         std::to_string(rr) + "," + std::to_string(g) + "," + std::to_string(g) + ")\"/>";
+    s += "<rect x=\"" + F(left + pw * 0.6 + 12.0 * i) + "\" y=\"" + F(yb) +
+         "\" width=\"12\" height=\"10\" fill=\"rgb(" + std::to_string(rr) + "," +
+         std::to_string(g) + "," + std::to_string(g) + ")\"/>";
   }
-  s += "<text x=\"" + F(left + pw * 0.6 + 140) + "\" y=\"" + F(yb + 9) + "\" font-size=\"10\">0 .. " + F(vmax) + " " +
-       Escape(value_label) + "</text>";
+  s += "<text x=\"" + F(left + pw * 0.6 + 140) + "\" y=\"" + F(yb + 9) +
+       "\" font-size=\"10\">0 .. " + F(vmax) + " " + Escape(value_label) + "</text>";
   return s + "</svg>";
 }
 

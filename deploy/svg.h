@@ -37,21 +37,24 @@ struct LineOptions {
 };
 // Lines over a shared x axis, auto-scaled, with a legend. A series with a single point is
 // drawn as a marker labelled with its value.
-std::string LineChart(const std::string& title, const std::string& x_label, const std::string& y_label,
-                      const std::vector<Series>& series, const LineOptions& options = {});
+std::string LineChart(const std::string& title, const std::string& x_label,
+                      const std::string& y_label, const std::vector<Series>& series,
+                      const LineOptions& options = {});
 
 struct BarGroup {
   std::string name;            // one group per category (e.g. a checkpoint)
   std::vector<double> values;  // one bar per series
 };
 // Grouped bars; `series_names` label the bars of each group (legend).
-std::string BarChart(const std::string& title, const std::string& y_label, const std::vector<std::string>& series_names,
+std::string BarChart(const std::string& title, const std::string& y_label,
+                     const std::vector<std::string>& series_names,
                      const std::vector<BarGroup>& groups);
 
 // Rows x columns of values as colour (white -> dark red, scale from 0 to the max), with row
 // labels and a colour bar. NaN cells are grey (e.g. after a fall).
-std::string Heatmap(const std::string& title, const std::string& x_label, const std::string& value_label,
-                    const std::vector<std::string>& row_labels, const std::vector<std::vector<double>>& rows);
+std::string Heatmap(const std::string& title, const std::string& x_label,
+                    const std::string& value_label, const std::vector<std::string>& row_labels,
+                    const std::vector<std::vector<double>>& rows);
 
 // HTML-escapes text.
 std::string Escape(const std::string& text);

@@ -24,7 +24,8 @@ int TrainMain(const std::vector<std::string>& args) {
       "rgmt train [--config FILE] [--set path=value]... [--run-dir DIR] [--stage 1|2 --from CKPT]",
       "Trains a tracking policy on the configured motions (Stage I: the generalist base policy;\n"
       "Stage II: PACE + STAR expansion from a Stage I checkpoint, on the mastered / challenging\n"
-      "sets of `rgmt stratify`). Without --config, the embedded defaults with the shipped motions.\n"
+      "sets of `rgmt stratify`). Without --config, the embedded defaults with the shipped "
+      "motions.\n"
       "Starts rgmt-coordinator, rgmt-learner and N rgmt-actor processes on this machine (their\n"
       "logs: RUN/logs/), or with --in-process the same parts as threads of this process.\n"
       "Writes RUN/config.textproto, run.db, metrics.csv, TensorBoard events and checkpoints/.\n"
@@ -33,16 +34,21 @@ int TrainMain(const std::vector<std::string>& args) {
   flags.AddString("config", &config_path, "run config (text format)");
   flags.AddRepeated("set", &sets, "override one config field, e.g. --set ppo.max_iterations=50");
   flags.AddString("run-dir", &run_dir, "run folder (default runs/<run_id>)");
-  flags.AddInt("stage", &stage, "1 or 2 (default: the config's stage); 2 sets variant FULL unless configured");
+  flags.AddInt("stage", &stage,
+               "1 or 2 (default: the config's stage); 2 sets variant FULL unless configured");
   flags.AddString("from", &from, "Stage II: the Stage I checkpoint pi_base");
   flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
   flags.AddInt("actors", &actors, "actor processes (default runtime.num_actors; 0 = one per core)");
-  flags.AddBool("in-process", &in_process, "coordinator, learner and actors as threads of this process");
-  flags.AddInt("learner-ranks", &learner_ranks,
-               "learner MPI ranks on this machine (mpirun -n K rgmt-learner); same bits as 1 [default 1]");
-  flags.AddString("bin-dir", &bin_dir, "where rgmt-coordinator, rgmt-learner, rgmt-actor are (default: beside rgmt)");
+  flags.AddBool("in-process", &in_process,
+                "coordinator, learner and actors as threads of this process");
+  flags.AddInt(
+      "learner-ranks", &learner_ranks,
+      "learner MPI ranks on this machine (mpirun -n K rgmt-learner); same bits as 1 [default 1]");
+  flags.AddString("bin-dir", &bin_dir,
+                  "where rgmt-coordinator, rgmt-learner, rgmt-actor are (default: beside rgmt)");
   flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw");
-  flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
+  flags.AddInt("inspect-update", &inspect,
+               "write update N's PACE/STAR internals to RUN/inspect_N.json");
   flags.AddBool("quiet", &quiet, "no progress lines");
   if (auto rc = ParseOrExit(flags, args, "train")) return *rc;
   if (stage == 2) {
@@ -57,7 +63,8 @@ int TrainMain(const std::vector<std::string>& args) {
     return kExitBadInput;
   }
   if (learner_ranks > 1 && in_process) {
-    std::cerr << "rgmt train: --learner-ranks runs rgmt-learner under mpirun; it does not go with --in-process\n";
+    std::cerr << "rgmt train: --learner-ranks runs rgmt-learner under mpirun; it does not go with "
+                 "--in-process\n";
     return kExitBadInput;
   }
   if (actors >= 0) sets.push_back("runtime.num_actors=" + std::to_string(actors));
@@ -105,7 +112,8 @@ int TrainMain(const std::vector<std::string>& args) {
       return r.exit_code;
     }
     if (r.restarts > 0) {
-      std::cout << "recovered from " << r.restarts << " process restart(s) (see " << o.run_dir << "/logs)\n";
+      std::cout << "recovered from " << r.restarts << " process restart(s) (see " << o.run_dir
+                << "/logs)\n";
     }
     std::cout << "run folder: " << o.run_dir << "\n";
     return kExitOk;

@@ -11,8 +11,9 @@
 namespace rgmt::deploy {
 
 int ResolveNumActors(const config::RuntimeConfig& runtime) {
-  return runtime.num_actors() > 0 ? runtime.num_actors()
-                                  : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  return runtime.num_actors() > 0
+             ? runtime.num_actors()
+             : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
 
 Status TrainInProcess(const TrainOptions& options) {
@@ -36,7 +37,8 @@ Status TrainInProcess(const TrainOptions& options) {
   lo.inspect_update = options.inspect_update;
   lo.stop = options.stop;
   lo.progress = options.progress;
-  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<learner::LearnerService> learner, learner::LearnerService::Create(lo, bus.get()));
+  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<learner::LearnerService> learner,
+                        learner::LearnerService::Create(lo, bus.get()));
 
   coordinator::CoordinatorOptions co;
   co.config = cfg;
@@ -50,7 +52,8 @@ Status TrainInProcess(const TrainOptions& options) {
     ao.config = cfg;
     ao.actor_id = a;
     ao.stop = &done;
-    RGMT_ASSIGN_OR_RETURN(std::unique_ptr<actor::ActorService> actor, actor::ActorService::Create(ao, bus.get()));
+    RGMT_ASSIGN_OR_RETURN(std::unique_ptr<actor::ActorService> actor,
+                          actor::ActorService::Create(ao, bus.get()));
     actors.push_back(std::move(actor));
   }
 

@@ -24,14 +24,14 @@
 namespace rgmt::deploy {
 
 struct TrainOptions {
-  config::RunConfig config;       // the whole run (validated)
-  std::string run_dir;            // created if missing
-  int64_t iterations = -1;        // updates to run; -1 = ppo.max_iterations
-  std::string from_checkpoint;    // Stage II: pi_base (a Stage I checkpoint)
-  bool resume = false;            // continue from run_dir/checkpoints/latest.rgmtw
-  int64_t inspect_update = -1;    // write update N's internals to run_dir/inspect_N.json
-  const std::atomic<bool>* stop = nullptr;            // checked between updates
-  std::function<void(const std::string&)> progress;   // one line per update
+  config::RunConfig config;                 // the whole run (validated)
+  std::string run_dir;                      // created if missing
+  int64_t iterations = -1;                  // updates to run; -1 = ppo.max_iterations
+  std::string from_checkpoint;              // Stage II: pi_base (a Stage I checkpoint)
+  bool resume = false;                      // continue from run_dir/checkpoints/latest.rgmtw
+  int64_t inspect_update = -1;              // write update N's internals to run_dir/inspect_N.json
+  const std::atomic<bool>* stop = nullptr;  // checked between updates
+  std::function<void(const std::string&)> progress;  // one line per update
 };
 
 // Runs the training; returns when the updates are done or *stop became true (after writing

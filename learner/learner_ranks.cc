@@ -23,16 +23,27 @@ namespace rgmt::learner {
 uint32_t ParamsCrc(const UpdateEngine& learner) {
   const Eigen::VectorXf& a = learner.policy().params();
   const Eigen::VectorXf& c = learner.critic().params();
-  std::string bytes(reinterpret_cast<const char*>(a.data()), static_cast<size_t>(a.size()) * sizeof(float));
-  bytes.append(reinterpret_cast<const char*>(c.data()), static_cast<size_t>(c.size()) * sizeof(float));
+  std::string bytes(reinterpret_cast<const char*>(a.data()),
+                    static_cast<size_t>(a.size()) * sizeof(float));
+  bytes.append(reinterpret_cast<const char*>(c.data()),
+               static_cast<size_t>(c.size()) * sizeof(float));
   return nn::Crc32(bytes);
 }
 
 std::vector<std::string> LocalMpirunCommand(int ranks) {
   const char* mpirun = std::getenv("RGMT_MPIRUN");
-  std::vector<std::string> argv = {mpirun != nullptr && *mpirun != '\0' ? mpirun : "mpirun", "-n", std::to_string(ranks),
-                                   "--oversubscribe", "--bind-to", "none", "--mca", "btl", "self,vader",
-                                   "--mca", "oob_tcp_if_include", "lo"};
+  std::vector<std::string> argv = {mpirun != nullptr && *mpirun != '\0' ? mpirun : "mpirun",
+                                   "-n",
+                                   std::to_string(ranks),
+                                   "--oversubscribe",
+                                   "--bind-to",
+                                   "none",
+                                   "--mca",
+                                   "btl",
+                                   "self,vader",
+                                   "--mca",
+                                   "oob_tcp_if_include",
+                                   "lo"};
   if (::geteuid() == 0) argv.push_back("--allow-run-as-root");
   return argv;
 }
@@ -130,7 +141,8 @@ void LearnerRanks::Broadcast(std::string* bytes) {
 }
 
 template <typename S>
-void LearnerRanks::ChainReduce(std::vector<nn::VecX<S>>* slots, int first, int end, nn::VecOut<S> out) {
+void LearnerRanks::ChainReduce(std::vector<nn::VecX<S>>* slots, int first, int end,
+                               nn::VecOut<S> out) {
   // Blocks of 256 Ki values: rank r + 1 adds block b while rank r adds block b + 1.
   constexpr nn::Index kBlock = nn::Index{1} << 18;
   constexpr nn::Index kSub = nn::Index{1} << 14;
@@ -140,7 +152,8 @@ void LearnerRanks::ChainReduce(std::vector<nn::VecX<S>>* slots, int first, int e
   for (nn::Index b = 0; b < n; b += kBlock) {
     const nn::Index len = std::min(kBlock, n - b);
     S* seg = out.data() + b;
-    if (rank_ > 0) MPI_Recv(seg, static_cast<int>(len), type, rank_ - 1, 7, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    if (rank_ > 0)
+      MPI_Recv(seg, static_cast<int>(len), type, rank_ - 1, 7, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
     const nn::Index subs = (len + kSub - 1) / kSub;
 #pragma omp parallel for schedule(static) num_threads(std::max(1, threads_))
     for (nn::Index k = 0; k < subs; ++k) {
@@ -158,10 +171,12 @@ void LearnerRanks::ChainReduce(std::vector<nn::VecX<S>>* slots, int first, int e
   }
 }
 
-void LearnerRanks::ReduceSlots(std::vector<nn::VecX<float>>* slots, int first, int end, nn::VecOut<float> out) {
+void LearnerRanks::ReduceSlots(std::vector<nn::VecX<float>>* slots, int first, int end,
+                               nn::VecOut<float> out) {
   ChainReduce<float>(slots, first, end, out);
 }
-void LearnerRanks::ReduceSlots(std::vector<nn::VecX<double>>* slots, int first, int end, nn::VecOut<double> out) {
+void LearnerRanks::ReduceSlots(std::vector<nn::VecX<double>>* slots, int first, int end,
+                               nn::VecOut<double> out) {
   ChainReduce<double>(slots, first, end, out);
 }
 
@@ -177,7 +192,8 @@ bool LearnerRanks::Available() { return false; }
 
 StatusOr<std::unique_ptr<LearnerRanks>> LearnerRanks::Init(int*, char***) {
   return FailedPreconditionError(
-      "this rgmt-learner was built without MPI (install libopenmpi-dev and rebuild; deploy/install-deps.sh does)");
+      "this rgmt-learner was built without MPI (install libopenmpi-dev and rebuild; "
+      "deploy/install-deps.sh does)");
 }
 
 LearnerRanks::~LearnerRanks() = default;
@@ -207,7 +223,8 @@ void LearnerRanks::SendInit(const LearnerOptions& options, const UpdateEngine& l
   Broadcast(&bytes);
 }
 
-void LearnerRanks::SendUpdate(UpdateEngine& learner, const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
+void LearnerRanks::SendUpdate(UpdateEngine& learner,
+                              const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
                               std::span<const double> acq_bin_probs) {
   wire::LearnerRankMessage m;
   m.set_op(wire::LearnerRankMessage::UPDATE);
@@ -219,7 +236,8 @@ void LearnerRanks::SendUpdate(UpdateEngine& learner, const Eigen::Ref<const Eige
   Broadcast(&bytes);
   for (std::span<std::byte> b : learner.storage().InputBuffers()) Broadcast(b);
   Eigen::MatrixXf last = last_critic_obs;
-  Broadcast(std::span<std::byte>(reinterpret_cast<std::byte*>(last.data()), static_cast<size_t>(last.size()) * sizeof(float)));
+  Broadcast(std::span<std::byte>(reinterpret_cast<std::byte*>(last.data()),
+                                 static_cast<size_t>(last.size()) * sizeof(float)));
 }
 
 void LearnerRanks::SendStop() {
@@ -246,7 +264,8 @@ Status LearnerRanks::Follow() {
     std::string bytes;
     Broadcast(&bytes);
     wire::LearnerRankMessage m;
-    if (!m.ParseFromString(bytes)) return DataLossError(me + ": a message from rank 0 does not parse");
+    if (!m.ParseFromString(bytes))
+      return DataLossError(me + ": a message from rank 0 does not parse");
     if (m.op() == wire::LearnerRankMessage::STOP) {
       if (learner) {
         RGMT_LOG(INFO) << me << ": stopped at update " << learner->version();
@@ -267,16 +286,19 @@ Status LearnerRanks::Follow() {
       options->group = this;
       threads_ = nn::ResolveThreads({.threads = options->config.runtime().threads()});
       RGMT_ASSIGN_OR_RETURN(learner, MakeUpdateEngine(*options));
-      RGMT_ASSIGN_OR_RETURN(nn::WeightsFile ckpt, nn::DecodeWeights(m.checkpoint(), "rank 0's learner state"));
+      RGMT_ASSIGN_OR_RETURN(nn::WeightsFile ckpt,
+                            nn::DecodeWeights(m.checkpoint(), "rank 0's learner state"));
       RGMT_RETURN_IF_ERROR(learner->Restore(ckpt, "rank 0's learner state"));
-      RGMT_LOG(INFO) << me << " of " << size_ << ": following rank 0 from update " << learner->version();
+      RGMT_LOG(INFO) << me << " of " << size_ << ": following rank 0 from update "
+                     << learner->version();
       continue;
     }
     if (!learner) return FailedPreconditionError(me + ": an update from rank 0 before its init");
     if (m.version() != learner->version() || m.params_crc() != ParamsCrc(*learner)) {
-      return InternalError(me + ": state differs from rank 0's before update " + std::to_string(m.version() + 1) +
-                           " (version " + std::to_string(learner->version()) + ", parameter CRC " +
-                           std::to_string(ParamsCrc(*learner)) + " vs " + std::to_string(m.params_crc()) + ")");
+      return InternalError(
+          me + ": state differs from rank 0's before update " + std::to_string(m.version() + 1) +
+          " (version " + std::to_string(learner->version()) + ", parameter CRC " +
+          std::to_string(ParamsCrc(*learner)) + " vs " + std::to_string(m.params_crc()) + ")");
     }
     learner->SetNumEnvs(m.update_num_envs());
     RolloutStorage& s = learner->storage();
@@ -284,7 +306,8 @@ Status LearnerRanks::Follow() {
     for (std::span<std::byte> b : s.InputBuffers()) Broadcast(b);
     s.MarkStepsWritten();
     Eigen::MatrixXf last(options->critic_dim, m.update_num_envs());
-    Broadcast(std::span<std::byte>(reinterpret_cast<std::byte*>(last.data()), static_cast<size_t>(last.size()) * sizeof(float)));
+    Broadcast(std::span<std::byte>(reinterpret_cast<std::byte*>(last.data()),
+                                   static_cast<size_t>(last.size()) * sizeof(float)));
     const std::vector<double> probs(m.acq_bin_probs().begin(), m.acq_bin_probs().end());
     learner->Update(last, probs);
   }

@@ -43,8 +43,10 @@ class LearnerRanks final : public nn::SlotGroup {
 
   int rank() const override { return rank_; }
   int size() const override { return size_; }
-  void ReduceSlots(std::vector<nn::VecX<float>>* slots, int first, int end, nn::VecOut<float> out) override;
-  void ReduceSlots(std::vector<nn::VecX<double>>* slots, int first, int end, nn::VecOut<double> out) override;
+  void ReduceSlots(std::vector<nn::VecX<float>>* slots, int first, int end,
+                   nn::VecOut<float> out) override;
+  void ReduceSlots(std::vector<nn::VecX<double>>* slots, int first, int end,
+                   nn::VecOut<double> out) override;
   void SumDisjoint(double* values, size_t count) override;
 
   // Rank 0's bytes on every rank (collective).

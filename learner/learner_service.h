@@ -42,7 +42,7 @@ struct LearnerServiceOptions {
   // Benchmarks: count what arrives, never update (measures ingest without the learner's
   // compute; weights stay at their first version).
   bool ingest_only = false;
-  double ingest_seconds = 10;   // ingest_only: how long to measure
+  double ingest_seconds = 10;  // ingest_only: how long to measure
   // The learner's other MPI ranks (this process is rank 0 of them); nullptr or one rank = none.
   LearnerRanks* ranks = nullptr;
   const std::atomic<bool>* stop = nullptr;           // checked between and inside waits
@@ -58,7 +58,8 @@ class LearnerService {
  public:
   // Checks the options (a Stage II variant needs from_checkpoint or a checkpoint to resume),
   // writes run_dir/config.textproto, opens the endpoints.
-  static StatusOr<std::unique_ptr<LearnerService>> Create(const LearnerServiceOptions& options, bus::Bus* bus);
+  static StatusOr<std::unique_ptr<LearnerService>> Create(const LearnerServiceOptions& options,
+                                                          bus::Bus* bus);
   ~LearnerService();
 
   // Trains until the updates are done or *stop (then a checkpoint) and publishes STOP.

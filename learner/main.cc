@@ -30,25 +30,30 @@ int main(int argc, char** argv) {
   int64_t iterations = -1, until = -1, inspect = -1;
   bool resume = false, quiet = false;
   double ingest_seconds = 0;
-  rgmt::FlagParser flags("rgmt-learner --config FILE --run-dir RUN [--from CKPT] [--resume] [--set path=value]...",
-                         "The run's learner: PPO with PACE and STAR on the actors' trajectory chunks; publishes\n"
-                         "weights, writes checkpoints, TensorBoard / CSV metrics and the iterations table.\n"
-                         "SIGINT / SIGTERM: stops after the current update, checkpoints, ends the run.\n"
-                         "Under mpirun -n K or srun --mpi=pmix: K data-parallel ranks; rank 0 is this learner,\n"
-                         "the others share every update's gradient slots (same bits as one rank;\n"
-                         "docs/learner_scaling.md).");
+  rgmt::FlagParser flags(
+      "rgmt-learner --config FILE --run-dir RUN [--from CKPT] [--resume] [--set path=value]...",
+      "The run's learner: PPO with PACE and STAR on the actors' trajectory chunks; publishes\n"
+      "weights, writes checkpoints, TensorBoard / CSV metrics and the iterations table.\n"
+      "SIGINT / SIGTERM: stops after the current update, checkpoints, ends the run.\n"
+      "Under mpirun -n K or srun --mpi=pmix: K data-parallel ranks; rank 0 is this learner,\n"
+      "the others share every update's gradient slots (same bits as one rank;\n"
+      "docs/learner_scaling.md).");
   flags.AddString("run-dir", &run_dir, "run folder (default runs/<run_id>)");
   flags.AddString("from", &from, "Stage II: the Stage I checkpoint pi_base");
   flags.AddInt("iterations", &iterations, "updates to run now (default: up to ppo.max_iterations)");
-  flags.AddInt("until", &until, "run up to update N (absolute; wins over --iterations): a supervisor's restart");
+  flags.AddInt("until", &until,
+               "run up to update N (absolute; wins over --iterations): a supervisor's restart");
   flags.AddBool("resume", &resume, "continue from RUN/checkpoints/latest.rgmtw when it exists");
-  flags.AddInt("inspect-update", &inspect, "write update N's PACE/STAR internals to RUN/inspect_N.json");
+  flags.AddInt("inspect-update", &inspect,
+               "write update N's PACE/STAR internals to RUN/inspect_N.json");
   flags.AddBool("quiet", &quiet, "no progress lines");
   flags.AddDouble("ingest-seconds", &ingest_seconds,
-                  "benchmark: only receive chunks for S seconds (no updates), print the ingest rate, end the run");
+                  "benchmark: only receive chunks for S seconds (no updates), print the ingest "
+                  "rate, end the run");
   return rgmt::protocol::ProcessMain(
       "rgmt-learner", argc, argv, flags,
-      [&](const rgmt::config::RunConfig& cfg, rgmt::bus::Bus* bus, const std::atomic<bool>* stop) -> rgmt::Status {
+      [&](const rgmt::config::RunConfig& cfg, rgmt::bus::Bus* bus,
+          const std::atomic<bool>* stop) -> rgmt::Status {
         rgmt::learner::LearnerServiceOptions o;
         o.config = cfg;
         o.run_dir = run_dir.empty() ? "runs/" + cfg.run_id() : run_dir;
@@ -66,8 +71,9 @@ int main(int argc, char** argv) {
         RGMT_RETURN_IF_ERROR(l->Run());
         if (o.ingest_only) {
           const rgmt::learner::IngestStats s = l->ingest();
-          std::printf("ingest chunks %lld bytes %lld samples %lld seconds %.3f\n", static_cast<long long>(s.chunks),
-                      static_cast<long long>(s.bytes), static_cast<long long>(s.samples), s.seconds);
+          std::printf("ingest chunks %lld bytes %lld samples %lld seconds %.3f\n",
+                      static_cast<long long>(s.chunks), static_cast<long long>(s.bytes),
+                      static_cast<long long>(s.samples), s.seconds);
         }
         return rgmt::OkStatus();
       });

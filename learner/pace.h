@@ -14,8 +14,8 @@
 #include <span>
 #include <string>
 
-#include "common/util/status.h"
 #include "common/config/variant.h"
+#include "common/util/status.h"
 #include "learner/rollout_storage.h"
 #include "proto/config.pb.h"
 

@@ -27,17 +27,20 @@ void Gather(std::span<const float> src, const std::vector<int32_t>& idx, Eigen::
   for (size_t k = 0; k < idx.size(); ++k) (*dst)[static_cast<Eigen::Index>(k)] = src[idx[k]];
 }
 
-
 // The running input statistics Checkpoint() writes; nothing changes on error.
-Status ReadMoments(const nn::WeightsFile& file, const std::string& source, nn::RunningMoments* actor,
-                   nn::RunningMoments* critic) {
+Status ReadMoments(const nn::WeightsFile& file, const std::string& source,
+                   nn::RunningMoments* actor, nn::RunningMoments* critic) {
   nn::RunningMoments a = *actor, c = *critic;
-  for (const auto& [name, moments] : {std::pair<const char*, nn::RunningMoments*>("actor", &a), {"critic", &c}}) {
+  for (const auto& [name, moments] :
+       {std::pair<const char*, nn::RunningMoments*>("actor", &a), {"critic", &c}}) {
     if (moments->dim() == 0) continue;
-    const nn::WeightsBlock* block = file.FindBlock(std::string("learner.") + name + "_input_moments");
-    const std::optional<double> count = file.GetDouble(std::string("learner.") + name + "_input_count");
+    const nn::WeightsBlock* block =
+        file.FindBlock(std::string("learner.") + name + "_input_moments");
+    const std::optional<double> count =
+        file.GetDouble(std::string("learner.") + name + "_input_count");
     if (block == nullptr || !count) {
-      return InvalidArgumentError(source + ": no " + name + " input statistics (empirical_normalization is on)");
+      return InvalidArgumentError(source + ": no " + name +
+                                  " input statistics (empirical_normalization is on)");
     }
     RGMT_RETURN_IF_ERROR(moments->Restore(*count, block->data).WithPrefix(source + ": " + name));
   }
@@ -67,9 +70,10 @@ std::vector<uint8_t> ValidTransitions(const RolloutStorage& s) {
 PpoLearner::PpoLearner(const LearnerOptions& options, VariantSettings settings)
     : options_(options),
       settings_(std::move(settings)),
-      storage_(options.num_envs, options.config.ppo().horizon(), options.io.obs_dim(), options.critic_dim,
-               options.io.action_dim),
-      schedule_(options.config.ppo().learning_rate(), AdaptiveKlOptions::FromConfig(options.config.ppo())),
+      storage_(options.num_envs, options.config.ppo().horizon(), options.io.obs_dim(),
+               options.critic_dim, options.io.action_dim),
+      schedule_(options.config.ppo().learning_rate(),
+                AdaptiveKlOptions::FromConfig(options.config.ppo())),
       weight_(PaceOptions::FromConfig(options.config.pace()), settings_.lambda_mode) {
   parallel_.threads = options.config.runtime().threads();
   parallel_.chunk_size = options.config.runtime().learner_chunk_size();
@@ -79,17 +83,23 @@ PpoLearner::PpoLearner(const LearnerOptions& options, VariantSettings settings)
 }
 
 StatusOr<std::unique_ptr<PpoLearner>> PpoLearner::Create(const LearnerOptions& options) {
-  if (options.num_envs < 1) return InvalidArgumentError("learner: num_envs (" + std::to_string(options.num_envs) + ") must be >= 1");
+  if (options.num_envs < 1)
+    return InvalidArgumentError("learner: num_envs (" + std::to_string(options.num_envs) +
+                                ") must be >= 1");
   if (options.critic_dim < 1) return InvalidArgumentError("learner: critic_dim must be >= 1");
-  RGMT_ASSIGN_OR_RETURN(VariantSettings settings, SettingsForVariant(options.config.variant(), options.config.pace()));
+  RGMT_ASSIGN_OR_RETURN(VariantSettings settings,
+                        SettingsForVariant(options.config.variant(), options.config.pace()));
   nn::SetGemmBackend(nn::GemmBackendOf(options.config.runtime()));
-  if (Status s = nn::GemmPrecisionStatus(nn::LearnerPrecisionOf(options.config.runtime())); !s.ok()) {
+  if (Status s = nn::GemmPrecisionStatus(nn::LearnerPrecisionOf(options.config.runtime()));
+      !s.ok()) {
     return FailedPreconditionError("runtime.learner_precision: " + s.message());
   }
   std::unique_ptr<PpoLearner> l(new PpoLearner(options, std::move(settings)));
   const uint64_t seed = options.config.seed();
-  RGMT_ASSIGN_OR_RETURN(l->policy_, nn::Policy::Create(options.config.policy(), options.io, SplitMix64(seed ^ 0xA1)));
-  l->critic_ = std::make_unique<nn::Critic>(l->policy_->config(), options.critic_dim, SplitMix64(seed ^ 0xC1));
+  RGMT_ASSIGN_OR_RETURN(
+      l->policy_, nn::Policy::Create(options.config.policy(), options.io, SplitMix64(seed ^ 0xA1)));
+  l->critic_ = std::make_unique<nn::Critic>(l->policy_->config(), options.critic_dim,
+                                            SplitMix64(seed ^ 0xC1));
   const config::PpoConfig& ppo = options.config.ppo();
   nn::AdamOptions adam;
   adam.learning_rate = ppo.learning_rate();
@@ -123,12 +133,14 @@ void PpoLearner::UpdateInputNormalization() {
 }
 
 void PpoLearner::MomentsFromNetworks(double count) {
-  auto from = [count](const nn::InputNorm<float>& norm, const Eigen::VectorXf& params, nn::RunningMoments* m) {
+  auto from = [count](const nn::InputNorm<float>& norm, const Eigen::VectorXf& params,
+                      nn::RunningMoments* m) {
     if (norm.dim() == 0) return;
     const Eigen::VectorXd mean = norm.mean(params).cast<double>();
     Eigen::VectorXf state(2 * norm.dim());
     for (Eigen::Index i = 0; i < norm.dim(); ++i) {
-      const double sd = std::max(0.0, 1.0 / static_cast<double>(norm.inv_std(params)[i]) - nn::kNormStdEps);
+      const double sd =
+          std::max(0.0, 1.0 / static_cast<double>(norm.inv_std(params)[i]) - nn::kNormStdEps);
       state[i] = static_cast<float>(mean[i]);
       state[norm.dim() + i] = static_cast<float>(sd * sd * count);
     }
@@ -141,13 +153,15 @@ void PpoLearner::MomentsFromNetworks(double count) {
 void PpoLearner::SetNumEnvs(int num_envs) {
   RGMT_CHECK(num_envs >= 1) << "num_envs " << num_envs;
   if (num_envs == storage_.num_envs()) return;
-  storage_ = RolloutStorage(num_envs, storage_.horizon(), storage_.obs_dim(), storage_.critic_dim(), storage_.action_dim());
+  storage_ = RolloutStorage(num_envs, storage_.horizon(), storage_.obs_dim(), storage_.critic_dim(),
+                            storage_.action_dim());
   options_.num_envs = num_envs;
 }
 
 Status PpoLearner::InitFromBase(const nn::WeightsFile& base, const std::string& source) {
   const bool has_critic = base.FindBlock("critic") != nullptr;
-  RGMT_RETURN_IF_ERROR(nn::LoadNetworks(base, source, policy_.get(), has_critic ? critic_.get() : nullptr));
+  RGMT_RETURN_IF_ERROR(
+      nn::LoadNetworks(base, source, policy_.get(), has_critic ? critic_.get() : nullptr));
   reference_ = std::make_unique<nn::Policy>(policy_->config(), policy_->io(), 0);
   reference_->params() = policy_->params();
   // The base's running statistics go on from where Stage I left them; a plain policy file
@@ -187,15 +201,16 @@ struct PpoLearner::UpdatePlan {
   std::unique_ptr<StarPlan> star;
   std::unique_ptr<StarMiniBatchSampler> star_sampler;
   bool use_lcon = false;
-  Eigen::MatrixXf ref_mean;            // pi_ref's actions, one column per consolidation index
-  std::vector<int32_t> con_column;     // storage index -> column of ref_mean, or -1
+  Eigen::MatrixXf ref_mean;                // pi_ref's actions, one column per consolidation index
+  std::vector<int32_t> con_column;         // storage index -> column of ref_mean, or -1
   std::vector<MiniBatch> all_acq_batches;  // kept for the inspection file only
   // Mini-batch buffers, resized per step.
   Eigen::MatrixXf obs_b, crit_b, act_b, mean_b, std_b, con_obs_b, con_ref_b;
   Eigen::VectorXf oldlp_b, adv_b, ret_b, val_b;
   Eigen::VectorXf actor_grads, critic_grads;
   // Sums over the mini-batch steps.
-  double sum_kl = 0, sum_surr = 0, sum_value = 0, sum_entropy = 0, sum_clipped = 0, sum_lcon = 0, sum_norm = 0;
+  double sum_kl = 0, sum_surr = 0, sum_value = 0, sum_entropy = 0, sum_clipped = 0, sum_lcon = 0,
+         sum_norm = 0;
   double sum_lr = 0;
   int64_t clip_den = 0;
   int steps = 0;
@@ -205,13 +220,14 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
                                std::span<const double> acq_bin_probs) {
   UpdateStats st;
   UpdateTimer timer;
-  ValuesAndGae(last_critic_obs, &st);                             // 1
+  ValuesAndGae(last_critic_obs, &st);  // 1
   UpdatePlan plan;
-  plan.lambda = PaceWeight(&st);                                  // 2
-  PlanMiniBatches(acq_bin_probs, &plan, &st);                     // 3
+  plan.lambda = PaceWeight(&st);               // 2
+  PlanMiniBatches(acq_bin_probs, &plan, &st);  // 3
   ConsolidationTargets(&plan);
   timer.Lap(&st.seconds_prepare);
-  std::mt19937_64 rng(SplitMix64(options_.config.seed() * 0x5851f42d4c957f2dULL + static_cast<uint64_t>(version_)));
+  std::mt19937_64 rng(
+      SplitMix64(options_.config.seed() * 0x5851f42d4c957f2dULL + static_cast<uint64_t>(version_)));
   for (int epoch = 0; epoch < options_.config.ppo().num_epochs(); ++epoch) {  // 4
     RunEpoch(epoch, &rng, &plan, &timer, &st);
   }
@@ -221,12 +237,14 @@ UpdateStats PpoLearner::Update(const Eigen::Ref<const Eigen::MatrixXf>& last_cri
   timer.Lap(&st.seconds_prepare);  // the statistics after the steps
   UpdateInputNormalization();
   timer.Lap(&st.seconds_normalization);
-  if (options_.inspect_update == version_ && !options_.inspect_path.empty()) WriteInspection(plan, st);
+  if (options_.inspect_update == version_ && !options_.inspect_path.empty())
+    WriteInspection(plan, st);
   st.seconds_total = timer.Total();
   return st;
 }
 
-void PpoLearner::ValuesAndGae(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs, UpdateStats* st) {
+void PpoLearner::ValuesAndGae(const Eigen::Ref<const Eigen::MatrixXf>& last_critic_obs,
+                              UpdateStats* st) {
   RolloutStorage& s = storage_;
   const int N = s.size();
   Eigen::MatrixXf v(1, N), last(1, s.num_envs());
@@ -236,8 +254,8 @@ void PpoLearner::ValuesAndGae(const Eigen::Ref<const Eigen::MatrixXf>& last_crit
   for (int i = 0; i < N; ++i) values[i] = v(0, i);
   s.SetLastValues(last.row(0).transpose());
   RGMT_CHECK(s.complete()) << "Update on a rollout with unwritten steps or envs";
-  const GaeStats gae = ComputeGae(GaeInputsFrom(s), GaeOptions::FromConfig(options_.config.ppo()), s.advantages(),
-                                  s.returns());
+  const GaeStats gae = ComputeGae(GaeInputsFrom(s), GaeOptions::FromConfig(options_.config.ppo()),
+                                  s.advantages(), s.returns());
   st->failures = gae.failures;
   st->timeouts = gae.timeouts;
   st->diverged = gae.diverged;
@@ -259,7 +277,8 @@ double PpoLearner::PaceWeight(UpdateStats* st) {
   return lambda;
 }
 
-void PpoLearner::PlanMiniBatches(std::span<const double> acq_bin_probs, UpdatePlan* plan, UpdateStats* st) {
+void PpoLearner::PlanMiniBatches(std::span<const double> acq_bin_probs, UpdatePlan* plan,
+                                 UpdateStats* st) {
   RolloutStorage& s = storage_;
   const int N = s.size();
   plan->acq = s.RoleIndices(Role::kAcquisition);
@@ -275,7 +294,8 @@ void PpoLearner::PlanMiniBatches(std::span<const double> acq_bin_probs, UpdatePl
     std::vector<float> w(static_cast<size_t>(N), 1.0f);
     DifficultyWeights(acq_bins, acq_bin_probs, options_.num_acquisition_bins, w);
     plan->star = std::make_unique<StarPlan>(
-        PlanStar(StarInputsFrom(s, w), StarOptions::FromConfig(options_.config.star()), s.normalized_advantages()));
+        PlanStar(StarInputsFrom(s, w), StarOptions::FromConfig(options_.config.star()),
+                 s.normalized_advantages()));
     plan->star_sampler = std::make_unique<StarMiniBatchSampler>(*plan->star, plan->K);
     st->star_pool = static_cast<int64_t>(plan->star->pool.size());
   } else {
@@ -293,16 +313,21 @@ void PpoLearner::ConsolidationTargets(UpdatePlan* plan) {
   Gather(s.actor_obs(), plan->con, &con_obs);
   plan->ref_mean.resize(policy_->action_dim(), static_cast<Eigen::Index>(plan->con.size()));
   reference_->ForwardParallel(con_obs, plan->ref_mean, parallel_, &reference_ws_);
-  for (size_t k = 0; k < plan->con.size(); ++k) plan->con_column[plan->con[k]] = static_cast<int32_t>(k);
+  for (size_t k = 0; k < plan->con.size(); ++k)
+    plan->con_column[plan->con[k]] = static_cast<int32_t>(k);
 }
 
-void PpoLearner::RunEpoch(int epoch, std::mt19937_64* rng, UpdatePlan* plan, UpdateTimer* timer, UpdateStats* st) {
+void PpoLearner::RunEpoch(int epoch, std::mt19937_64* rng, UpdatePlan* plan, UpdateTimer* timer,
+                          UpdateStats* st) {
   std::vector<MiniBatch> acq_batches, con_batches;
-  if (plan->star_sampler) plan->star_sampler->NextEpoch(epoch, *rng, &acq_batches);
-  else PartitionMiniBatches(plan->acq, plan->K, epoch, *rng, &acq_batches);
+  if (plan->star_sampler)
+    plan->star_sampler->NextEpoch(epoch, *rng, &acq_batches);
+  else
+    PartitionMiniBatches(plan->acq, plan->K, epoch, *rng, &acq_batches);
   PartitionMiniBatches(plan->con, plan->K, epoch, *rng, &con_batches);
   if (options_.inspect_update == version_ + 1) {
-    plan->all_acq_batches.insert(plan->all_acq_batches.end(), acq_batches.begin(), acq_batches.end());
+    plan->all_acq_batches.insert(plan->all_acq_batches.end(), acq_batches.begin(),
+                                 acq_batches.end());
   }
   for (int k = 0; k < plan->K; ++k) {
     const std::vector<int32_t>& ia = acq_batches[k].indices;
@@ -317,15 +342,16 @@ void PpoLearner::RunEpoch(int epoch, std::mt19937_64* rng, UpdatePlan* plan, Upd
   }
 }
 
-double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePlan* p, UpdateTimer* timer,
-                                        UpdateStats* st) {
+double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePlan* p,
+                                        UpdateTimer* timer, UpdateStats* st) {
   const RolloutStorage& s = storage_;
   const config::PpoConfig& ppo = options_.config.ppo();
   const double M = static_cast<double>(ia.size());
   const nn::ParallelOptions par = nn::ForBatch(parallel_, static_cast<Eigen::Index>(ia.size()));
   std::vector<ChunkStats> cs(static_cast<size_t>(par.slots));
   auto stats_of = [&](Eigen::Index begin) -> ChunkStats& {
-    return cs[static_cast<size_t>(nn::SlotOf(begin, static_cast<Eigen::Index>(ia.size()), par.slots))];
+    return cs[static_cast<size_t>(
+        nn::SlotOf(begin, static_cast<Eigen::Index>(ia.size()), par.slots))];
   };
   Gather(s.actor_obs(), ia, &p->obs_b);
   Gather(s.critic_obs(), ia, &p->crit_b);
@@ -340,13 +366,14 @@ double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePl
   const double clip = ppo.clip_param();
   const double value_clip = ppo.clipped_value_loss() ? ppo.value_clip() : 0.0;
   const Eigen::VectorXf old_log_std = p->std_b.col(0).array().log().matrix();
-  auto ppo_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>& log_std,
-                      nn::MatOut<float> dmean, nn::VecOut<float> dlog_std) -> double {
+  auto ppo_loss = [&](Eigen::Index begin, const nn::MatIn<float>& mean,
+                      const nn::VecIn<float>& log_std, nn::MatOut<float> dmean,
+                      nn::VecOut<float> dlog_std) -> double {
     const Eigen::Index n = mean.cols();
     const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(1.0 / M));
-    const double surr = nn::PpoSurrogateLoss<float>(mean, log_std, p->act_b.middleCols(begin, n),
-                                                    p->oldlp_b.segment(begin, n), p->adv_b.segment(begin, n), w, clip,
-                                                    dmean, dlog_std);
+    const double surr = nn::PpoSurrogateLoss<float>(
+        mean, log_std, p->act_b.middleCols(begin, n), p->oldlp_b.segment(begin, n),
+        p->adv_b.segment(begin, n), w, clip, dmean, dlog_std);
     const double ent = nn::EntropyLoss<float>(log_std, -ppo.entropy_coef() * n / M, dlog_std);
     Eigen::VectorXf logp(n), klv(n);
     nn::GaussianLogProb<float>(mean, log_std, p->act_b.middleCols(begin, n), logp);
@@ -356,16 +383,19 @@ double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePl
     c.entropy += nn::GaussianEntropy<float>(log_std) * n / M;
     c.kl += klv.cast<double>().sum() / M;
     for (Eigen::Index i = 0; i < n; ++i) {
-      c.clipped += std::fabs(std::exp(static_cast<double>(logp[i]) - p->oldlp_b[begin + i]) - 1.0) > clip;
+      c.clipped +=
+          std::fabs(std::exp(static_cast<double>(logp[i]) - p->oldlp_b[begin + i]) - 1.0) > clip;
     }
     return surr + ent;
   };
   policy_->ForwardBackward(p->obs_b, ppo_loss, p->actor_grads, par, &policy_ws_);
-  auto value_loss = [&](Eigen::Index begin, const nn::VecIn<float>& value, nn::VecOut<float> dvalue) -> double {
+  auto value_loss = [&](Eigen::Index begin, const nn::VecIn<float>& value,
+                        nn::VecOut<float> dvalue) -> double {
     const Eigen::Index n = value.size();
-    const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(ppo.value_loss_coef() / M));
-    const double l = nn::ValueLoss<float>(value, p->val_b.segment(begin, n), p->ret_b.segment(begin, n), w,
-                                          value_clip, dvalue);
+    const Eigen::VectorXf w =
+        Eigen::VectorXf::Constant(n, static_cast<float>(ppo.value_loss_coef() / M));
+    const double l = nn::ValueLoss<float>(value, p->val_b.segment(begin, n),
+                                          p->ret_b.segment(begin, n), w, value_clip, dvalue);
     stats_of(begin).value += ppo.value_loss_coef() > 0 ? l / ppo.value_loss_coef() : 0;
     return l;
   };
@@ -384,8 +414,8 @@ double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePl
   return kl;
 }
 
-void PpoLearner::ConsolidationGradients(const std::vector<int32_t>& ic, UpdatePlan* p, UpdateTimer* timer,
-                                        UpdateStats* st) {
+void PpoLearner::ConsolidationGradients(const std::vector<int32_t>& ic, UpdatePlan* p,
+                                        UpdateTimer* timer, UpdateStats* st) {
   Gather(storage_.actor_obs(), ic, &p->con_obs_b);
   timer->Lap(&st->seconds_gather);
   p->con_ref_b.resize(policy_->action_dim(), static_cast<Eigen::Index>(ic.size()));
@@ -401,7 +431,8 @@ void PpoLearner::ConsolidationGradients(const std::vector<int32_t>& ic, UpdatePl
                       nn::MatOut<float> dmean, nn::VecOut<float>) -> double {
     const Eigen::Index n = mean.cols();
     const Eigen::VectorXf w = Eigen::VectorXf::Constant(n, static_cast<float>(lambda / Mc));
-    const double l = nn::ConsolidationLoss<float>(mean, p->con_ref_b.middleCols(begin, n), w, dmean);
+    const double l =
+        nn::ConsolidationLoss<float>(mean, p->con_ref_b.middleCols(begin, n), w, dmean);
     lcon[static_cast<size_t>(nn::SlotOf(begin, n_con, par.slots))] += l / lambda;
     return l;
   };
@@ -430,7 +461,8 @@ void PpoLearner::OptimizerStep(bool has_acquisition, double kl, UpdatePlan* p) {
 void PpoLearner::SumOverRanks(std::vector<ChunkStats>* cs) const {
   if (parallel_.group == nullptr) return;
   std::vector<double> flat;
-  for (const ChunkStats& c : *cs) flat.insert(flat.end(), {c.surrogate, c.entropy, c.kl, c.clipped, c.value, c.l_con});
+  for (const ChunkStats& c : *cs)
+    flat.insert(flat.end(), {c.surrogate, c.entropy, c.kl, c.clipped, c.value, c.l_con});
   nn::SumDisjoint(&flat, parallel_);
   for (size_t i = 0; i < cs->size(); ++i) {
     const double* f = &flat[6 * i];
@@ -476,10 +508,12 @@ void PpoLearner::Summarize(const UpdatePlan& p, UpdateStats* st) const {
 void PpoLearner::WriteInspection(const UpdatePlan& p, const UpdateStats& st) const {
   const std::string json =
       "{\"update\": " + std::to_string(version_) + ", \"rho\": " + std::to_string(st.rho) +
-      ", \"rho_bar\": " + std::to_string(st.rho_bar) + ", \"lambda_con\": " + std::to_string(st.lambda_con) +
-      ", \"losses\": {\"policy\": " + std::to_string(st.policy_loss) + ", \"value\": " +
-      std::to_string(st.value_loss) + ", \"entropy\": " + std::to_string(st.entropy) + ", \"l_con\": " +
-      std::to_string(st.l_con) + ", \"kl\": " + std::to_string(st.kl) + "}, \"star\": " +
+      ", \"rho_bar\": " + std::to_string(st.rho_bar) +
+      ", \"lambda_con\": " + std::to_string(st.lambda_con) +
+      ", \"losses\": {\"policy\": " + std::to_string(st.policy_loss) +
+      ", \"value\": " + std::to_string(st.value_loss) +
+      ", \"entropy\": " + std::to_string(st.entropy) + ", \"l_con\": " + std::to_string(st.l_con) +
+      ", \"kl\": " + std::to_string(st.kl) + "}, \"star\": " +
       (p.star ? StarPlanToJson(*p.star, p.all_acq_batches) : std::string("null")) + "}\n";
   (void)WriteFileAtomic(options_.inspect_path, json);
 }
@@ -498,8 +532,9 @@ nn::WeightsFile PpoLearner::Checkpoint() const {
   file.SetDouble("learner.rho", weight_.rho());
   file.SetDouble("learner.rho_bar", weight_.rho_bar());
   file.SetInt("learner.pace_updates", weight_.updates());
-  for (const auto& [name, moments] : {std::pair<const char*, const nn::RunningMoments*>("actor", &actor_moments_),
-                                     {"critic", &critic_moments_}}) {
+  for (const auto& [name, moments] :
+       {std::pair<const char*, const nn::RunningMoments*>("actor", &actor_moments_),
+        {"critic", &critic_moments_}}) {
     if (moments->dim() == 0) continue;
     nn::WeightsBlock block;
     block.name = std::string("learner.") + name + "_input_moments";
@@ -519,11 +554,13 @@ Status PpoLearner::Restore(const nn::WeightsFile& file, const std::string& sourc
   if (!version || !lr || !rho || !rho_bar || !pace_updates) {
     return InvalidArgumentError(source + ": not a learner checkpoint (learner.* counters missing)");
   }
-  if (file.FindBlock("critic") == nullptr) return InvalidArgumentError(source + ": checkpoint has no critic");
+  if (file.FindBlock("critic") == nullptr)
+    return InvalidArgumentError(source + ": checkpoint has no critic");
   const nn::WeightsBlock* ref = file.FindBlock("reference");
   if (ref != nullptr && ref->data.size() != policy_->num_params()) {
-    return InvalidArgumentError(source + ": reference policy has " + std::to_string(ref->data.size()) +
-                                " parameters, expected " + std::to_string(policy_->num_params()));
+    return InvalidArgumentError(source + ": reference policy has " +
+                                std::to_string(ref->data.size()) + " parameters, expected " +
+                                std::to_string(policy_->num_params()));
   }
   // Load into copies first so that nothing changes on error.
   nn::Policy actor(policy_->config(), policy_->io(), 0);

@@ -105,8 +105,10 @@ class PpoLearner final : public UpdateEngine {
   void ConsolidationTargets(UpdatePlan* plan);
   // 4. One epoch of mini-batch steps: the acquisition loss's gradients (returns the batch's KL
   //    to the acting policy), L_con's, then clipping, the adaptive rate and Adam.
-  void RunEpoch(int epoch, std::mt19937_64* rng, UpdatePlan* plan, UpdateTimer* timer, UpdateStats* st);
-  double AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePlan* plan, UpdateTimer* timer, UpdateStats* st);
+  void RunEpoch(int epoch, std::mt19937_64* rng, UpdatePlan* plan, UpdateTimer* timer,
+                UpdateStats* st);
+  double AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePlan* plan, UpdateTimer* timer,
+                              UpdateStats* st);
   void ConsolidationGradients(const std::vector<int32_t>& ic, UpdatePlan* plan, UpdateTimer* timer,
                               UpdateStats* st);
   void OptimizerStep(bool has_acquisition, double kl, UpdatePlan* plan);

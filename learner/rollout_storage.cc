@@ -89,7 +89,8 @@ void RolloutStorage::AddEnvs(int step, int env_offset, const StepBatch& batch) {
   CopyInto(batch.policy_version, n, policy_versions_, offset, "policy_version");
   for (size_t i = offset; i < offset + n; ++i) {
     RGMT_CHECK(roles_[i] <= static_cast<uint8_t>(Role::kConsolidation))
-        << "role " << static_cast<int>(roles_[i]) << " of env " << (i - offset + env_offset) << " is not a Role";
+        << "role " << static_cast<int>(roles_[i]) << " of env " << (i - offset + env_offset)
+        << " is not a Role";
   }
   const int before = step_written_[step];
   step_written_[step] = std::min(num_envs_, before + static_cast<int>(e));
@@ -119,13 +120,17 @@ std::vector<int32_t> RolloutStorage::RoleIndices(Role role) const {
 }
 
 std::vector<std::span<std::byte>> RolloutStorage::InputBuffers() {
-  auto bytes = [](auto* data, size_t n) { return std::span<std::byte>(reinterpret_cast<std::byte*>(data), n * sizeof(*data)); };
+  auto bytes = [](auto* data, size_t n) {
+    return std::span<std::byte>(reinterpret_cast<std::byte*>(data), n * sizeof(*data));
+  };
   std::vector<std::span<std::byte>> out;
   for (Eigen::MatrixXf* m : {&actor_obs_, &critic_obs_, &actions_, &action_mean_, &action_std_}) {
     out.push_back(bytes(m->data(), static_cast<size_t>(m->size())));
   }
-  for (Eigen::VectorXf* v : {&log_prob_, &values_, &rewards_}) out.push_back(bytes(v->data(), static_cast<size_t>(v->size())));
-  for (std::vector<uint8_t>* v : {&failure_, &timeout_, &diverged_, &roles_}) out.push_back(bytes(v->data(), v->size()));
+  for (Eigen::VectorXf* v : {&log_prob_, &values_, &rewards_})
+    out.push_back(bytes(v->data(), static_cast<size_t>(v->size())));
+  for (std::vector<uint8_t>* v : {&failure_, &timeout_, &diverged_, &roles_})
+    out.push_back(bytes(v->data(), v->size()));
   for (std::vector<int32_t>* v : {&clips_, &bins_}) out.push_back(bytes(v->data(), v->size()));
   out.push_back(bytes(policy_versions_.data(), policy_versions_.size()));
   return out;

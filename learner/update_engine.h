@@ -28,10 +28,10 @@
 namespace rgmt::learner {
 
 struct LearnerOptions {
-  config::RunConfig config;  // ppo, pace, star, policy, variant, runtime.threads, seed
-  nn::PolicyIo io;           // the actor's observation layout
-  int critic_dim = 0;        // privileged observation size
-  int num_envs = 0;          // E, all actors together
+  config::RunConfig config;      // ppo, pace, star, policy, variant, runtime.threads, seed
+  nn::PolicyIo io;               // the actor's observation layout
+  int critic_dim = 0;            // privileged observation size
+  int num_envs = 0;              // E, all actors together
   int num_acquisition_bins = 1;  // B of the acquisition sampling table (STAR's w = B p)
   // Writes the update's internals as JSON to inspect_path at update inspect_update (-1: never).
   int64_t inspect_update = -1;
@@ -43,29 +43,31 @@ struct LearnerOptions {
 
 // Everything a practitioner watches, per update.
 struct UpdateStats {
-  int64_t update = 0;           // 1-based count of updates done
-  double policy_loss = 0;       // clipped surrogate, mean over mini-batches
+  int64_t update = 0;      // 1-based count of updates done
+  double policy_loss = 0;  // clipped surrogate, mean over mini-batches
   double value_loss = 0;
-  double entropy = 0;           // per-sample Gaussian entropy
-  double kl = 0;                // mean KL(old || new) over mini-batches
-  double learning_rate = 0;     // after the schedule
-  double clip_fraction = 0;     // |r - 1| > clip share of acquisition samples
+  double entropy = 0;        // per-sample Gaussian entropy
+  double kl = 0;             // mean KL(old || new) over mini-batches
+  double learning_rate = 0;  // after the schedule
+  double clip_fraction = 0;  // |r - 1| > clip share of acquisition samples
   double explained_variance = 0;
-  double grad_norm = 0;         // mean pre-clip global norm
-  double l_con = 0;             // consolidation loss (0 without consolidation samples)
+  double grad_norm = 0;  // mean pre-clip global norm
+  double l_con = 0;      // consolidation loss (0 without consolidation samples)
   double lambda_con = 0;
   double rho = 0, rho_bar = 0;
   int64_t acquisition_samples = 0, consolidation_samples = 0;
   int64_t valid_acquisition = 0, valid_consolidation = 0;
   int64_t failures = 0, timeouts = 0, diverged = 0;
   double mean_advantage = 0, mean_return = 0, mean_value = 0;
-  int64_t star_pool = 0;        // |P| (0 without STAR)
-  double action_std = 0;        // mean exp(log_std)
-  double mean_learning_rate = 0;  // the adaptive schedule's rate averaged over the update's mini-batch steps
+  int64_t star_pool = 0;  // |P| (0 without STAR)
+  double action_std = 0;  // mean exp(log_std)
+  double mean_learning_rate =
+      0;  // the adaptive schedule's rate averaged over the update's mini-batch steps
   // Where the update's wall time went (seconds): values, GAE, PACE, STAR and pi_ref's
   // actions; gathering mini-batch columns; forward + backward (incl. the slot sums);
   // gradient clipping + Adam; the input statistics; the whole update.
-  double seconds_prepare = 0, seconds_gather = 0, seconds_forward_backward = 0, seconds_optimizer = 0;
+  double seconds_prepare = 0, seconds_gather = 0, seconds_forward_backward = 0,
+         seconds_optimizer = 0;
   double seconds_normalization = 0, seconds_total = 0;
 };
 

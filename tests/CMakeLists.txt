@@ -50,6 +50,10 @@ function(rgmt_bench name)
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bench)
 endfunction()
 
+# The tree's C++ follows .clang-format (Google, 100 columns).
+add_test(NAME Format.ClangFormat COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(Format.ClangFormat PROPERTIES TIMEOUT 300 LABELS format)
+
 add_subdirectory(testing)
 add_subdirectory(common)
 add_subdirectory(deploy)

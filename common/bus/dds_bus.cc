@@ -113,12 +113,17 @@ bool FastDdsLogRequested() {
 class RefusalListener final : public dds::DomainParticipantListener {
  public:
   RefusalListener(std::string where, std::string ca_subject, bool log_discovery)
-      : where_(std::move(where)), ca_subject_(std::move(ca_subject)), log_discovery_(log_discovery) {}
+      : where_(std::move(where)),
+        ca_subject_(std::move(ca_subject)),
+        log_discovery_(log_discovery) {}
   // Fast DDS drops both kinds silently on one side (an open participant's security mask does
   // not match; a handshake this side starts with another CA's participant is never answered).
-  void on_participant_discovery(dds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
+  void on_participant_discovery(dds::DomainParticipant*,
+                                rtps::ParticipantDiscoveryInfo&& info) override {
     if (log_discovery_) LogDiscovery(info);
-    if (ca_subject_.empty() || info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) return;
+    if (ca_subject_.empty() ||
+        info.status != rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT)
+      return;
     const std::string name = info.info.m_participantName.to_string();
     const rtps::IdentityToken& token = info.info.identity_token_;
     if (token.is_nil()) {
@@ -127,13 +132,16 @@ class RefusalListener final : public dds::DomainParticipantListener {
     }
     for (const rtps::Property& p : token.properties()) {
       if (p.name() == "dds.ca.sn" && p.value() != ca_subject_) {
-        Refuse(info.info.m_guid, ("its certificate is of another CA (" + p.value() + ")").c_str(), name);
+        Refuse(info.info.m_guid, ("its certificate is of another CA (" + p.value() + ")").c_str(),
+               name);
       }
     }
   }
-  void onParticipantAuthentication(dds::DomainParticipant*, rtps::ParticipantAuthenticationInfo&& info) override {
+  void onParticipantAuthentication(dds::DomainParticipant*,
+                                   rtps::ParticipantAuthenticationInfo&& info) override {
     if (info.status == rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) {
-      Refuse(info.guid, "its authentication failed (a certificate of another CA, or a bad handshake)", "");
+      Refuse(info.guid,
+             "its authentication failed (a certificate of another CA, or a bad handshake)", "");
     }
   }
   uint64_t refused() const { return refused_.load(); }
@@ -141,16 +149,16 @@ class RefusalListener final : public dds::DomainParticipantListener {
  private:
   void LogDiscovery(const rtps::ParticipantDiscoveryInfo& info) {
     using S = rtps::ParticipantDiscoveryInfo;
-    const char* what = info.status == S::DISCOVERED_PARTICIPANT ? "discovered"
+    const char* what = info.status == S::DISCOVERED_PARTICIPANT    ? "discovered"
                        : info.status == S::CHANGED_QOS_PARTICIPANT ? nullptr
-                       : info.status == S::REMOVED_PARTICIPANT ? "removed"
-                       : info.status == S::DROPPED_PARTICIPANT ? "dropped (lease expired)"
-                                                               : "ignored";
+                       : info.status == S::REMOVED_PARTICIPANT     ? "removed"
+                       : info.status == S::DROPPED_PARTICIPANT     ? "dropped (lease expired)"
+                                                                   : "ignored";
     if (what == nullptr) return;
     std::ostringstream line;
-    line << where_ << ": participant " << info.info.m_guid.guidPrefix << " '" << info.info.m_participantName.to_string()
-         << "' " << what << "; metatraffic " << info.info.metatraffic_locators << ", user "
-         << info.info.default_locators;
+    line << where_ << ": participant " << info.info.m_guid.guidPrefix << " '"
+         << info.info.m_participantName.to_string() << "' " << what << "; metatraffic "
+         << info.info.metatraffic_locators << ", user " << info.info.default_locators;
     RGMT_LOG(INFO) << line.str();
   }
   void Refuse(const rtps::GUID_t& guid, const char* why, const std::string& name) {
@@ -161,8 +169,9 @@ class RefusalListener final : public dds::DomainParticipantListener {
       if (!seen_.insert(id.str()).second) return;
     }
     const uint64_t n = refused_.fetch_add(1) + 1;
-    RGMT_LOG(WARNING) << where_ << ": refused participant " << id.str() << (name.empty() ? "" : " '" + name + "'")
-                      << ": " << why << "; nothing it sends is read (" << n << " refused so far)";
+    RGMT_LOG(WARNING) << where_ << ": refused participant " << id.str()
+                      << (name.empty() ? "" : " '" + name + "'") << ": " << why
+                      << "; nothing it sends is read (" << n << " refused so far)";
   }
   const std::string where_;
   const std::string ca_subject_;  // empty: not secured
@@ -189,13 +198,16 @@ class DdsBus::Participant {
         return s.WithPrefix(where + ": security folder");
       }
       RGMT_ASSIGN_OR_RETURN(std::string ca_subject, IdentityCaSubject(options.security_dir));
-      p->refusals_ = std::make_unique<RefusalListener>(where + ", secured as " + options.security_role,
-                                                       std::move(ca_subject), FastDdsLogRequested());
+      p->refusals_ =
+          std::make_unique<RefusalListener>(where + ", secured as " + options.security_role,
+                                            std::move(ca_subject), FastDdsLogRequested());
     } else if (FastDdsLogRequested()) {
-      p->refusals_ = std::make_unique<RefusalListener>(where + ", pid " + std::to_string(::getpid()), "", true);
+      p->refusals_ = std::make_unique<RefusalListener>(
+          where + ", pid " + std::to_string(::getpid()), "", true);
     }
     if (options.transport == DdsTransport::kShm) {
-      StatusOr<std::unique_ptr<ShmDiscoveryLock>> lock = ShmDiscoveryLock::Acquire(options.domain_id, "/dev/shm");
+      StatusOr<std::unique_ptr<ShmDiscoveryLock>> lock =
+          ShmDiscoveryLock::Acquire(options.domain_id, "/dev/shm");
       if (lock.ok()) {
         p->discovery_lock_ = std::move(lock).value();
       } else {
@@ -203,11 +215,12 @@ class DdsBus::Participant {
                           << " (a SIGKILL of another participant may then split discovery)";
       }
     }
-    p->participant_ =
-        factory->create_participant(options.domain_id, pq, p->refusals_.get(), dds::StatusMask::none());
+    p->participant_ = factory->create_participant(options.domain_id, pq, p->refusals_.get(),
+                                                  dds::StatusMask::none());
     if (p->participant_ != nullptr && FastDdsLogRequested()) {
       std::ostringstream line;
-      line << where << ", pid " << ::getpid() << ": this participant is " << p->participant_->guid().guidPrefix << " (participant id "
+      line << where << ", pid " << ::getpid() << ": this participant is "
+           << p->participant_->guid().guidPrefix << " (participant id "
            << pq.wire_protocol().participant_id << ")";
       RGMT_LOG(INFO) << line.str();
     }
@@ -216,8 +229,9 @@ class DdsBus::Participant {
       // another participant of this process on that id would fail too.
       MarkShmParticipantIdUnusable(pq.wire_protocol().participant_id);
       if (!options.security_dir.empty()) {
-        return InvalidArgumentError(where + ": Fast DDS refused the secured participant (security folder '" +
-                                    options.security_dir + "', role " + options.security_role + "; see its log above)");
+        return InvalidArgumentError(
+            where + ": Fast DDS refused the secured participant (security folder '" +
+            options.security_dir + "', role " + options.security_role + "; see its log above)");
       }
       return InternalError(where + ": Fast DDS refused the participant (see its log above)");
     }
@@ -260,11 +274,12 @@ class DdsBus::Participant {
     return writer;
   }
 
-  StatusOr<dds::DataReader*> CreateReader(const std::string& name, QosKind kind, int queue_capacity) {
+  StatusOr<dds::DataReader*> CreateReader(const std::string& name, QosKind kind,
+                                          int queue_capacity) {
     std::lock_guard<std::mutex> lock(mu_);
     RGMT_ASSIGN_OR_RETURN(dds::Topic * topic, AcquireTopicLocked(name));
-    dds::DataReader* reader = subscriber_->create_datareader(topic, MakeReaderQos(kind, options_, queue_capacity),
-                                                             nullptr, dds::StatusMask::none());
+    dds::DataReader* reader = subscriber_->create_datareader(
+        topic, MakeReaderQos(kind, options_, queue_capacity), nullptr, dds::StatusMask::none());
     if (reader == nullptr) {
       ReleaseTopicLocked(name);
       return InternalError("bus topic '" + name + "': Fast DDS refused the " + QosKindName(kind) +
@@ -316,8 +331,10 @@ class DdsBus::Participant {
   }
 
   const DdsBusOptions options_;
-  std::unique_ptr<ShmDiscoveryLock> discovery_lock_;  // kShm; released after participant_ is deleted
-  std::unique_ptr<RefusalListener> refusals_;  // secured only; outlives participant_ (declared first)
+  std::unique_ptr<ShmDiscoveryLock>
+      discovery_lock_;  // kShm; released after participant_ is deleted
+  std::unique_ptr<RefusalListener>
+      refusals_;  // secured only; outlives participant_ (declared first)
   dds::DomainParticipant* participant_ = nullptr;
   dds::Publisher* publisher_ = nullptr;
   dds::Subscriber* subscriber_ = nullptr;
@@ -618,17 +635,20 @@ Status DdsBusOptions::Validate() const {
       rtps::RemoteServerList_t servers;
       RGMT_RETURN_IF_ERROR(ParseDiscoveryServer(discovery_server, &servers));
       if (!initial_peers.empty()) {
-        return bad("initial_peers", initial_peers.front() + ",...", "and discovery_server exclude each other");
+        return bad("initial_peers", initial_peers.front() + ",...",
+                   "and discovery_server exclude each other");
       }
       if (!security_dir.empty()) {
-        return bad("discovery_server", discovery_server,
-                   "cannot be used on a secured bus: Fast DDS 2.9.1's Discovery Server is not secured "
-                   "(that came in 2.10); give the hosts as runtime.initial_peers instead");
+        return bad(
+            "discovery_server", discovery_server,
+            "cannot be used on a secured bus: Fast DDS 2.9.1's Discovery Server is not secured "
+            "(that came in 2.10); give the hosts as runtime.initial_peers instead");
       }
     }
     for (const std::string& peer : initial_peers) {
       in_addr addr{};
-      if (::inet_pton(AF_INET, peer.c_str(), &addr) != 1) return bad("initial_peers", peer, "must be IPv4 addresses");
+      if (::inet_pton(AF_INET, peer.c_str(), &addr) != 1)
+        return bad("initial_peers", peer, "must be IPv4 addresses");
     }
     if (initial_peers_range < 1 || initial_peers_range > 120) {
       return bad("initial_peers_range", std::to_string(initial_peers_range), "must be in 1..120");
@@ -641,7 +661,8 @@ Status DdsBusOptions::Validate() const {
   }
   if (!security_dir.empty()) {
     if (security_role.empty()) {
-      return InvalidArgumentError("dds bus security_dir (" + security_dir + ") is set but this process has no role");
+      return InvalidArgumentError("dds bus security_dir (" + security_dir +
+                                  ") is set but this process has no role");
     }
     RGMT_RETURN_IF_ERROR(FindSecurityFiles(security_dir, security_role).status());
   }
@@ -662,8 +683,9 @@ class FastDdsLogToRgmtLog : public eprosima::fastdds::dds::LogConsumer {
  public:
   void Consume(const eprosima::fastdds::dds::Log::Entry& e) override {
     using eprosima::fastdds::dds::Log;
-    const std::string line = std::string("fastdds ") + (e.context.category ? e.context.category : "?") + ": " +
-                             e.message + " (" + (e.context.function ? e.context.function : "?") + ")";
+    const std::string line = std::string("fastdds ") +
+                             (e.context.category ? e.context.category : "?") + ": " + e.message +
+                             " (" + (e.context.function ? e.context.function : "?") + ")";
     if (e.kind == Log::Error) {
       RGMT_LOG(ERROR) << line;
     } else if (e.kind == Log::Warning) {
@@ -708,7 +730,8 @@ StatusOr<std::unique_ptr<Publisher>> DdsBus::CreatePublisher(const std::string& 
   RGMT_RETURN_IF_ERROR(ValidateTopicName(topic));
   if (!options_.security_dir.empty()) {
     // Fast DDS would refuse the writer too (permissions.p7s); this names why.
-    RGMT_ASSIGN_OR_RETURN(std::vector<std::string> allowed, RolePublishTopics(options_.security_role));
+    RGMT_ASSIGN_OR_RETURN(std::vector<std::string> allowed,
+                          RolePublishTopics(options_.security_role));
     if (std::find(allowed.begin(), allowed.end(), topic) == allowed.end()) {
       return FailedPreconditionError("bus topic '" + topic + "': the " + options_.security_role +
                                      " role may not publish it (security permissions)");
@@ -727,7 +750,8 @@ StatusOr<std::unique_ptr<Subscriber>> DdsBus::CreateSubscriber(const std::string
                                 std::to_string(queue_capacity) + ") must be >= 1");
   }
   const std::string name = FullTopicName(run_id(), topic);
-  RGMT_ASSIGN_OR_RETURN(dds::DataReader * reader, participant_->CreateReader(name, qos, queue_capacity));
+  RGMT_ASSIGN_OR_RETURN(dds::DataReader * reader,
+                        participant_->CreateReader(name, qos, queue_capacity));
   return std::unique_ptr<Subscriber>(
       new DdsSubscriber(participant_, name, qos, reader, static_cast<size_t>(queue_capacity)));
 }

@@ -1,6 +1,5 @@
 #include "common/bus/dds_qos.h"
 
-#include <algorithm>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/attributes/LibrarySettingsAttributes.h>
@@ -12,6 +11,7 @@
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <algorithm>
 
 #include <cerrno>
 #include <chrono>
@@ -93,7 +93,8 @@ Status ParseDiscoveryServer(const std::string& address,
 // The QoS table of DESIGN.md section 2, shared by writers and readers (both Qos types have
 // the same reliability / durability / history / resource-limit accessors).
 template <typename Qos>
-void SetKindQos(QosKind kind, const DdsBusOptions& o, int best_effort_depth, int latest_depth, Qos* q) {
+void SetKindQos(QosKind kind, const DdsBusOptions& o, int best_effort_depth, int latest_depth,
+                Qos* q) {
   switch (kind) {
     case QosKind::kLatestState:
       q->reliability().kind = dds::RELIABLE_RELIABILITY_QOS;
@@ -154,14 +155,16 @@ namespace {
 // RTPS well-known ports: PB 7400 + DG 250 per domain; then d1 10 (metatraffic unicast) and
 // d3 11 (user unicast) + PG 2 per participant id. SHM names its port files after them.
 int DomainPortBase(int domain_id) { return 7400 + 250 * domain_id; }
-constexpr int kMaxShmParticipantIds = 120;  // (DG - d1) / PG: beyond, ports run into the next domain's
+constexpr int kMaxShmParticipantIds =
+    120;  // (DG - d1) / PG: beyond, ports run into the next domain's
 }  // namespace
 
 std::string ShmDiscoveryLockPath(int domain_id, const std::string& shm_dir) {
   return shm_dir + "/fastrtps_port" + std::to_string(DomainPortBase(domain_id)) + "_sl";
 }
 
-StatusOr<std::unique_ptr<ShmDiscoveryLock>> ShmDiscoveryLock::Acquire(int domain_id, const std::string& shm_dir) {
+StatusOr<std::unique_ptr<ShmDiscoveryLock>> ShmDiscoveryLock::Acquire(int domain_id,
+                                                                      const std::string& shm_dir) {
   std::string path = ShmDiscoveryLockPath(domain_id, shm_dir);
   std::string last_error;
   // An exclusive holder (Fast DDS's zombie test, a last participant removing the file) holds
@@ -177,8 +180,8 @@ StatusOr<std::unique_ptr<ShmDiscoveryLock>> ShmDiscoveryLock::Acquire(int domain
       continue;
     }
     struct stat held, named;
-    if (::fstat(fd, &held) == 0 && ::stat(path.c_str(), &named) == 0 && held.st_ino == named.st_ino &&
-        held.st_dev == named.st_dev) {
+    if (::fstat(fd, &held) == 0 && ::stat(path.c_str(), &named) == 0 &&
+        held.st_ino == named.st_ino && held.st_dev == named.st_dev) {
       return std::unique_ptr<ShmDiscoveryLock>(new ShmDiscoveryLock(fd, std::move(path)));
     }
     last_error = "the file was replaced while it was being locked";
@@ -266,7 +269,9 @@ std::vector<uint32_t> ShmMetatrafficPeers(int domain_id, int own_id, const std::
 Status AddSecurityProperties(const DdsBusOptions& o, dds::DomainParticipantQos* pq) {
   RGMT_ASSIGN_OR_RETURN(SecurityFiles f, FindSecurityFiles(o.security_dir, o.security_role));
   auto& props = pq->properties().properties();
-  const auto add = [&](const char* name, const std::string& value) { props.emplace_back(name, value); };
+  const auto add = [&](const char* name, const std::string& value) {
+    props.emplace_back(name, value);
+  };
   add("dds.sec.auth.plugin", "builtin.PKI-DH");
   add("dds.sec.auth.builtin.PKI-DH.identity_ca", "file://" + f.identity_ca);
   add("dds.sec.auth.builtin.PKI-DH.identity_certificate", "file://" + f.certificate);
@@ -281,8 +286,8 @@ Status AddSecurityProperties(const DdsBusOptions& o, dds::DomainParticipantQos* 
 
 Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq) {
   // Participant announcements (SPDP) are plaintext even on a secured bus: no run id there.
-  pq->name((o.security_dir.empty() ? "rgmt/" + o.run_id : "rgmt/secured/" + o.security_role) + "/pid" +
-           std::to_string(::getpid()));
+  pq->name((o.security_dir.empty() ? "rgmt/" + o.run_id : "rgmt/secured/" + o.security_role) +
+           "/pid" + std::to_string(::getpid()));
   if (!o.security_dir.empty()) RGMT_RETURN_IF_ERROR(AddSecurityProperties(o, pq));
   auto& discovery = pq->wire_protocol().builtin.discovery_config;
   discovery.leaseDuration = Duration_t(o.lease_duration_s);
@@ -298,14 +303,16 @@ Status MakeParticipantQos(const DdsBusOptions& o, dds::DomainParticipantQos* pq)
     // a non-empty initial peer list replaces Fast DDS's default, which is that port alone.
     const auto shm_locator = [](uint32_t port, char type) {
       rtps::Locator_t l(LOCATOR_KIND_SHM, port);
-      l.address[0] = static_cast<rtps::octet>(type);  // 'M'ulticast or 'U'nicast (Fast DDS's SHMLocator)
+      l.address[0] =
+          static_cast<rtps::octet>(type);  // 'M'ulticast or 'U'nicast (Fast DDS's SHMLocator)
       l.address[1] = static_cast<rtps::octet>(FastDdsHostId());
       l.address[2] = static_cast<rtps::octet>(FastDdsHostId() >> 8);
       return l;
     };
     auto& peers = pq->wire_protocol().builtin.initialPeersList;
     peers.push_back(shm_locator(static_cast<uint32_t>(DomainPortBase(o.domain_id)), 'M'));
-    for (uint32_t port : ShmMetatrafficPeers(o.domain_id, id, "/dev/shm")) peers.push_back(shm_locator(port, 'U'));
+    for (uint32_t port : ShmMetatrafficPeers(o.domain_id, id, "/dev/shm"))
+      peers.push_back(shm_locator(port, 'U'));
     auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
     shm->segment_size(static_cast<uint32_t>(o.shm_segment_bytes));
     shm->max_message_size(ShmMaxMessageSize(o));

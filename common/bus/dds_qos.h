@@ -9,10 +9,10 @@
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 
 #include <cstdint>
-#include <memory>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <memory>
 #include <string>
 
 #include "common/bus/bus.h"
@@ -52,7 +52,8 @@ class ShmDiscoveryLock {
  public:
   // The lock of `domain_id` in `shm_dir`, or an error naming the file (the participant then
   // starts without it, as with Fast DDS alone).
-  static StatusOr<std::unique_ptr<ShmDiscoveryLock>> Acquire(int domain_id, const std::string& shm_dir);
+  static StatusOr<std::unique_ptr<ShmDiscoveryLock>> Acquire(int domain_id,
+                                                             const std::string& shm_dir);
   // Unlocks; removes the file if no one else holds it (as Fast DDS does for its own lock).
   ~ShmDiscoveryLock();
   ShmDiscoveryLock(const ShmDiscoveryLock&) = delete;

@@ -16,8 +16,8 @@ namespace {
 Status CheckNonce(const config::RuntimeConfig& runtime) {
   for (char c : runtime.run_nonce()) {
     if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-') {
-      return InvalidArgumentError("runtime.run_nonce '" + runtime.run_nonce() + "' has '" + std::string(1, c) +
-                                  "': only [A-Za-z0-9_-] are allowed");
+      return InvalidArgumentError("runtime.run_nonce '" + runtime.run_nonce() + "' has '" +
+                                  std::string(1, c) + "': only [A-Za-z0-9_-] are allowed");
     }
   }
   return OkStatus();
@@ -42,8 +42,9 @@ std::string NewRunNonce() {
     std::fclose(f);
   }
   if (!got) {
-    uint64_t x = static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
-                 (static_cast<uint64_t>(::getpid()) << 40);
+    uint64_t x =
+        static_cast<uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count()) ^
+        (static_cast<uint64_t>(::getpid()) << 40);
     for (unsigned char& b : bytes) {
       b = static_cast<unsigned char>(x);
       x = (x >> 8) | (x << 56);
@@ -55,7 +56,8 @@ std::string NewRunNonce() {
 }
 
 StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& runtime,
-                                                const std::string& run_id, const std::string& role) {
+                                                const std::string& run_id,
+                                                const std::string& role) {
   RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   DdsBusOptions o;
   o.run_id = BusRunId(runtime, run_id);
@@ -104,7 +106,8 @@ StatusOr<std::unique_ptr<Bus>> MakeBus(const config::RuntimeConfig& runtime,
   RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   if (runtime.transport() == config::INPROCESS) {
     if (!runtime.security_dir().empty()) {
-      return InvalidArgumentError("runtime.security_dir secures the DDS bus; transport INPROCESS has none");
+      return InvalidArgumentError(
+          "runtime.security_dir secures the DDS bus; transport INPROCESS has none");
     }
     InMemoryBusOptions o;
     o.run_id = BusRunId(runtime, run_id);

@@ -32,7 +32,8 @@ std::string NewRunNonce();
 // With runtime.security_dir set, the bus is secured as `role` (coordinator, learner, actor,
 // deploy; common/bus/security.h); kInvalidArgument without a role, kNotFound for a missing file.
 StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& runtime,
-                                                const std::string& run_id, const std::string& role = "");
+                                                const std::string& run_id,
+                                                const std::string& role = "");
 
 // transport INPROCESS: an InMemoryBus on the process-wide default domain (every MakeBus of
 // the process talks to every other); SHM / UDP (or unset: SHM): a DdsBus. Errors as

@@ -67,7 +67,8 @@ StatusOr<Key> NewKey() {
 // permission grants must name it exactly so.
 std::string SubjectRfc2253(X509* cert) {
   Bio bio(BIO_new(BIO_s_mem()));
-  X509_NAME_print_ex(bio.get(), X509_get_subject_name(cert), 0, XN_FLAG_RFC2253 & ~ASN1_STRFLGS_ESC_MSB);
+  X509_NAME_print_ex(bio.get(), X509_get_subject_name(cert), 0,
+                     XN_FLAG_RFC2253 & ~ASN1_STRFLGS_ESC_MSB);
   return BioText(bio.get());
 }
 
@@ -76,14 +77,16 @@ Status AddExtension(X509* cert, X509* issuer, int nid, const char* value) {
   X509V3_set_ctx_nodb(&ctx);
   X509V3_set_ctx(&ctx, issuer, cert, nullptr, nullptr, 0);
   Extension ext(X509V3_EXT_conf_nid(nullptr, &ctx, nid, value));
-  if (!ext || X509_add_ext(cert, ext.get(), -1) != 1) return SslError(std::string("extension ") + value);
+  if (!ext || X509_add_ext(cert, ext.get(), -1) != 1)
+    return SslError(std::string("extension ") + value);
   return OkStatus();
 }
 
 // A certificate for `key` with subject O=organization, OU=unit, CN=common_name, signed by
 // (issuer, issuer_key), or self-signed when issuer is null (the CA).
-StatusOr<Cert> NewCertificate(const std::string& common_name, const std::string& unit, const SecurityInitOptions& o,
-                              EVP_PKEY* key, X509* issuer, EVP_PKEY* issuer_key) {
+StatusOr<Cert> NewCertificate(const std::string& common_name, const std::string& unit,
+                              const SecurityInitOptions& o, EVP_PKEY* key, X509* issuer,
+                              EVP_PKEY* issuer_key) {
   Cert cert(X509_new());
   if (!cert) return SslError("X509_new");
   unsigned char serial[16];
@@ -98,7 +101,9 @@ StatusOr<Cert> NewCertificate(const std::string& common_name, const std::string&
     return SslError("certificate fields of '" + common_name + "'");
   }
   X509_NAME* name = X509_get_subject_name(cert.get());
-  const auto text = [](const std::string& s) { return reinterpret_cast<const unsigned char*>(s.c_str()); };
+  const auto text = [](const std::string& s) {
+    return reinterpret_cast<const unsigned char*>(s.c_str());
+  };
   if (X509_NAME_add_entry_by_txt(name, "O", MBSTRING_UTF8, text(o.organization), -1, -1, 0) != 1 ||
       X509_NAME_add_entry_by_txt(name, "OU", MBSTRING_UTF8, text(unit), -1, -1, 0) != 1 ||
       X509_NAME_add_entry_by_txt(name, "CN", MBSTRING_UTF8, text(common_name), -1, -1, 0) != 1) {
@@ -106,14 +111,20 @@ StatusOr<Cert> NewCertificate(const std::string& common_name, const std::string&
   }
   const bool is_ca = issuer == nullptr;
   X509* signer = is_ca ? cert.get() : issuer;
-  if (X509_set_issuer_name(cert.get(), X509_get_subject_name(signer)) != 1) return SslError("issuer name");
-  RGMT_RETURN_IF_ERROR(AddExtension(cert.get(), signer, NID_basic_constraints, is_ca ? "critical,CA:TRUE" : "critical,CA:FALSE"));
+  if (X509_set_issuer_name(cert.get(), X509_get_subject_name(signer)) != 1)
+    return SslError("issuer name");
+  RGMT_RETURN_IF_ERROR(AddExtension(cert.get(), signer, NID_basic_constraints,
+                                    is_ca ? "critical,CA:TRUE" : "critical,CA:FALSE"));
   // The CA signs the governance and permissions documents too (S/MIME): digitalSignature.
   RGMT_RETURN_IF_ERROR(AddExtension(cert.get(), signer, NID_key_usage,
-                                    is_ca ? "critical,keyCertSign,cRLSign,digitalSignature" : "critical,digitalSignature,keyAgreement"));
+                                    is_ca ? "critical,keyCertSign,cRLSign,digitalSignature"
+                                          : "critical,digitalSignature,keyAgreement"));
   RGMT_RETURN_IF_ERROR(AddExtension(cert.get(), signer, NID_subject_key_identifier, "hash"));
-  if (!is_ca) RGMT_RETURN_IF_ERROR(AddExtension(cert.get(), signer, NID_authority_key_identifier, "keyid:always"));
-  if (X509_sign(cert.get(), is_ca ? key : issuer_key, EVP_sha256()) <= 0) return SslError("signing '" + common_name + "'");
+  if (!is_ca)
+    RGMT_RETURN_IF_ERROR(
+        AddExtension(cert.get(), signer, NID_authority_key_identifier, "keyid:always"));
+  if (X509_sign(cert.get(), is_ca ? key : issuer_key, EVP_sha256()) <= 0)
+    return SslError("signing '" + common_name + "'");
   return cert;
 }
 
@@ -125,7 +136,8 @@ StatusOr<std::string> CertPem(X509* cert) {
 
 StatusOr<std::string> KeyPem(EVP_PKEY* key) {
   Bio bio(BIO_new(BIO_s_mem()));
-  if (PEM_write_bio_PrivateKey(bio.get(), key, nullptr, nullptr, 0, nullptr, nullptr) != 1) return SslError("PEM key");
+  if (PEM_write_bio_PrivateKey(bio.get(), key, nullptr, nullptr, 0, nullptr, nullptr) != 1)
+    return SslError("PEM key");
   return BioText(bio.get());
 }
 
@@ -138,7 +150,8 @@ StatusOr<std::string> SmimeSign(const std::string& text, X509* ca, EVP_PKEY* ca_
   if (!p7) return SslError("S/MIME signature");
   Bio data(BIO_new_mem_buf(text.data(), static_cast<int>(text.size())));
   Bio out(BIO_new(BIO_s_mem()));
-  if (SMIME_write_PKCS7(out.get(), p7.get(), data.get(), kFlags) != 1) return SslError("S/MIME output");
+  if (SMIME_write_PKCS7(out.get(), p7.get(), data.get(), kFlags) != 1)
+    return SslError("S/MIME output");
   return BioText(out.get());
 }
 
@@ -230,7 +243,8 @@ std::string PermissionsXml(const std::vector<Grant>& grants, const SecurityInitO
 
 Status WriteTo(const fs::path& path, const std::string& bytes, bool secret) {
   RGMT_RETURN_IF_ERROR(WriteFileAtomic(path.string(), bytes));
-  if (secret && ::chmod(path.c_str(), 0600) != 0) return InternalError(path.string() + ": chmod 600 failed");
+  if (secret && ::chmod(path.c_str(), 0600) != 0)
+    return InternalError(path.string() + ": chmod 600 failed");
   return OkStatus();
 }
 
@@ -244,7 +258,8 @@ Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   char hex[9];
   std::snprintf(hex, sizeof hex, "%02x%02x%02x%02x", id[0], id[1], id[2], id[3]);
   const std::string unit = std::string("run ") + hex;
-  RGMT_ASSIGN_OR_RETURN(Cert ca, NewCertificate("rgmt run CA", unit, o, ca_key.get(), nullptr, nullptr));
+  RGMT_ASSIGN_OR_RETURN(Cert ca,
+                        NewCertificate("rgmt run CA", unit, o, ca_key.get(), nullptr, nullptr));
   RGMT_ASSIGN_OR_RETURN(std::string ca_pem, CertPem(ca.get()));
   RGMT_ASSIGN_OR_RETURN(std::string ca_key_pem, KeyPem(ca_key.get()));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "ca.pem", ca_pem, false));
@@ -252,7 +267,8 @@ Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   std::vector<Grant> grants;
   for (const std::string& role : SecurityRoles()) {
     RGMT_ASSIGN_OR_RETURN(Key key, NewKey());
-    RGMT_ASSIGN_OR_RETURN(Cert cert, NewCertificate(role, unit, o, key.get(), ca.get(), ca_key.get()));
+    RGMT_ASSIGN_OR_RETURN(Cert cert,
+                          NewCertificate(role, unit, o, key.get(), ca.get(), ca_key.get()));
     RGMT_ASSIGN_OR_RETURN(std::string cert_pem, CertPem(cert.get()));
     RGMT_ASSIGN_OR_RETURN(std::string key_pem, KeyPem(key.get()));
     std::error_code ec;
@@ -265,7 +281,8 @@ Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   const std::string governance = GovernanceXml();
   const std::string permissions = PermissionsXml(grants, o);
   RGMT_ASSIGN_OR_RETURN(std::string governance_p7s, SmimeSign(governance, ca.get(), ca_key.get()));
-  RGMT_ASSIGN_OR_RETURN(std::string permissions_p7s, SmimeSign(permissions, ca.get(), ca_key.get()));
+  RGMT_ASSIGN_OR_RETURN(std::string permissions_p7s,
+                        SmimeSign(permissions, ca.get(), ca_key.get()));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "governance.xml", governance, false));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "governance.p7s", governance_p7s, false));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "permissions.xml", permissions, false));
@@ -317,7 +334,8 @@ StatusOr<std::vector<std::string>> RolePublishTopics(const std::string& role) {
   const std::vector<std::string>& roles = SecurityRoles();
   const auto it = std::find(roles.begin(), roles.end(), role);
   if (it == roles.end()) {
-    return InvalidArgumentError("security role '" + role + "' is not one of coordinator, learner, actor, deploy");
+    return InvalidArgumentError("security role '" + role +
+                                "' is not one of coordinator, learner, actor, deploy");
   }
   const uint8_t bit = static_cast<uint8_t>(1u << (it - roles.begin()));
   std::vector<std::string> topics;
@@ -328,21 +346,27 @@ StatusOr<std::vector<std::string>> RolePublishTopics(const std::string& role) {
 }
 
 Status InitSecurityDir(const std::string& dir_text, const SecurityInitOptions& o) {
-  if (o.valid_days < 1) return InvalidArgumentError("valid days (" + std::to_string(o.valid_days) + ") must be >= 1");
+  if (o.valid_days < 1)
+    return InvalidArgumentError("valid days (" + std::to_string(o.valid_days) + ") must be >= 1");
   if (dir_text.empty()) return InvalidArgumentError("security folder: empty path");
   std::error_code ec;
   const fs::path dir = fs::absolute(fs::path(dir_text)).lexically_normal();
   const fs::path target = dir.has_filename() ? dir : dir.parent_path();
   const bool exists = fs::exists(target, ec);
-  if (exists && !fs::is_directory(target, ec)) return FailedPreconditionError(target.string() + ": exists and is not a folder");
+  if (exists && !fs::is_directory(target, ec))
+    return FailedPreconditionError(target.string() + ": exists and is not a folder");
   if (exists && !fs::is_empty(target, ec) && !o.force) {
-    return FailedPreconditionError(target.string() + ": exists and is not empty (--force replaces it)");
+    return FailedPreconditionError(target.string() +
+                                   ": exists and is not empty (--force replaces it)");
   }
-  if (!fs::exists(target.parent_path(), ec)) RGMT_RETURN_IF_ERROR(MakeDirs(target.parent_path().string()));
+  if (!fs::exists(target.parent_path(), ec))
+    RGMT_RETURN_IF_ERROR(MakeDirs(target.parent_path().string()));
   // Built beside the target, renamed into place.
-  const fs::path tmp = target.parent_path() / ("." + target.filename().string() + ".tmp" + std::to_string(::getpid()));
+  const fs::path tmp = target.parent_path() /
+                       ("." + target.filename().string() + ".tmp" + std::to_string(::getpid()));
   fs::remove_all(tmp, ec);
-  if (!fs::create_directory(tmp, ec) || ec) return InternalError(tmp.string() + ": " + ec.message());
+  if (!fs::create_directory(tmp, ec) || ec)
+    return InternalError(tmp.string() + ": " + ec.message());
   ::chmod(tmp.c_str(), 0700);
   Status s = WriteDir(tmp, o);
   if (s.ok() && exists) {
@@ -367,10 +391,11 @@ StatusOr<SecurityFiles> FindSecurityFiles(const std::string& dir_text, const std
   f.private_key = (dir / role / "key.pem").string();
   f.governance = (dir / "governance.p7s").string();
   f.permissions = (dir / "permissions.p7s").string();
-  for (const std::string* p : {&f.identity_ca, &f.certificate, &f.private_key, &f.governance, &f.permissions}) {
+  for (const std::string* p :
+       {&f.identity_ca, &f.certificate, &f.private_key, &f.governance, &f.permissions}) {
     if (!fs::is_regular_file(*p, ec)) {
-      return NotFoundError("security folder '" + dir_text + "': " + *p + " is missing (run `rgmt security init " +
-                           dir_text + "`)");
+      return NotFoundError("security folder '" + dir_text + "': " + *p +
+                           " is missing (run `rgmt security init " + dir_text + "`)");
     }
   }
   return f;
@@ -380,16 +405,18 @@ Status VerifySecurityRole(const std::string& dir, const std::string& role) {
   RGMT_ASSIGN_OR_RETURN(SecurityFiles f, FindSecurityFiles(dir, role));
   RGMT_ASSIGN_OR_RETURN(Cert ca, ReadCert(f.identity_ca));
   Store store(X509_STORE_new());
-  if (!store || X509_STORE_add_cert(store.get(), ca.get()) != 1) return SslError("certificate store");
+  if (!store || X509_STORE_add_cert(store.get(), ca.get()) != 1)
+    return SslError("certificate store");
   RGMT_ASSIGN_OR_RETURN(Cert cert, ReadCert(f.certificate));
   RGMT_ASSIGN_OR_RETURN(Key key, ReadKey(f.private_key));
   StoreCtx ctx(X509_STORE_CTX_new());
-  if (!ctx || X509_STORE_CTX_init(ctx.get(), store.get(), cert.get(), nullptr) != 1) return SslError("verify context");
+  if (!ctx || X509_STORE_CTX_init(ctx.get(), store.get(), cert.get(), nullptr) != 1)
+    return SslError("verify context");
   if (X509_verify_cert(ctx.get()) != 1) {
     const int err = X509_STORE_CTX_get_error(ctx.get());
     ERR_clear_error();
-    return InvalidArgumentError(f.certificate + ": does not verify against " + f.identity_ca + " (" +
-                                X509_verify_cert_error_string(err) + ")");
+    return InvalidArgumentError(f.certificate + ": does not verify against " + f.identity_ca +
+                                " (" + X509_verify_cert_error_string(err) + ")");
   }
   if (X509_check_private_key(cert.get(), key.get()) != 1) {
     ERR_clear_error();
@@ -410,7 +437,8 @@ StatusOr<std::string> IdentityCaSubject(const std::string& dir) {
 }
 
 Status VerifySecurityDir(const std::string& dir) {
-  for (const std::string& role : SecurityRoles()) RGMT_RETURN_IF_ERROR(VerifySecurityRole(dir, role));
+  for (const std::string& role : SecurityRoles())
+    RGMT_RETURN_IF_ERROR(VerifySecurityRole(dir, role));
   return OkStatus();
 }
 

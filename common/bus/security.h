@@ -26,9 +26,9 @@ namespace rgmt::bus {
 const std::vector<std::string>& SecurityRoles();
 
 struct SecurityInitOptions {
-  int valid_days = 365;        // certificates and permission grants, from now
+  int valid_days = 365;               // certificates and permission grants, from now
   std::string organization = "rgmt";  // O= of every subject
-  bool force = false;          // replace a DIR that exists and is not empty
+  bool force = false;                 // replace a DIR that exists and is not empty
 };
 
 // Makes DIR (see above) with a fresh CA. Written beside DIR and renamed into place: on any
@@ -38,11 +38,11 @@ Status InitSecurityDir(const std::string& dir, const SecurityInitOptions& option
 
 // The absolute paths a participant of `role` loads from DIR.
 struct SecurityFiles {
-  std::string identity_ca;   // DIR/ca.pem (identity and permissions CA)
-  std::string certificate;   // DIR/<role>/cert.pem
-  std::string private_key;   // DIR/<role>/key.pem
-  std::string governance;    // DIR/governance.p7s
-  std::string permissions;   // DIR/permissions.p7s
+  std::string identity_ca;  // DIR/ca.pem (identity and permissions CA)
+  std::string certificate;  // DIR/<role>/cert.pem
+  std::string private_key;  // DIR/<role>/key.pem
+  std::string governance;   // DIR/governance.p7s
+  std::string permissions;  // DIR/permissions.p7s
 };
 
 // kInvalidArgument for an unknown role; kNotFound naming the first missing file ("run

@@ -34,13 +34,13 @@ struct TopicSpec {
 };
 
 inline constexpr TopicSpec kRunTopics[] = {
-    {"weights", QosKind::kLatestState, kLearnerRole},     // the policy after each update
-    {"control", QosKind::kLatestState, kLearnerRole},     // RUN after each update, STOP at the end
+    {"weights", QosKind::kLatestState, kLearnerRole},  // the policy after each update
+    {"control", QosKind::kLatestState, kLearnerRole},  // RUN after each update, STOP at the end
     {"sampling", QosKind::kLatestState, kCoordinatorRole},  // the per-bin sampling table
-    {"trajectories", QosKind::kStream, kActorRole},       // rollout chunks for the learner
-    {"episodes", QosKind::kStream, kActorRole},           // finished episodes for the coordinator
-    {"heartbeats", QosKind::kBestEffort, kActorRole},     // actor liveness
-    {"mocap", QosKind::kStream, kDeployRole},             // a live reference stream
+    {"trajectories", QosKind::kStream, kActorRole},         // rollout chunks for the learner
+    {"episodes", QosKind::kStream, kActorRole},             // finished episodes for the coordinator
+    {"heartbeats", QosKind::kBestEffort, kActorRole},       // actor liveness
+    {"mocap", QosKind::kStream, kDeployRole},               // a live reference stream
 };
 
 // The row named `name`; in a constant expression an unknown name does not compile.

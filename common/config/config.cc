@@ -36,21 +36,28 @@ std::string LineOf(const std::string& text, int line) {
 // Turns protobuf's parse errors into "file:line: message", naming the field on that line.
 class Collector : public pb::io::ErrorCollector {
  public:
-  Collector(std::string filename, const std::string& text) : filename_(std::move(filename)), text_(text) {}
+  Collector(std::string filename, const std::string& text)
+      : filename_(std::move(filename)), text_(text) {}
   void AddError(int line, pb::io::ColumnNumber column, const std::string& message) override {
     std::string field = Trim(LineOf(text_, line));
     const size_t colon = field.find_first_of(":{");
     std::string name = colon == std::string::npos ? "" : Trim(field.substr(0, colon));
     std::string value = colon == std::string::npos ? "" : Trim(field.substr(colon + 1));
     std::string what = message;
-    if (message.rfind("Expected integer", 0) == 0) what = "must be an integer";
-    else if (message.rfind("Expected double", 0) == 0) what = "must be a number";
-    else if (message.rfind("Expected identifier", 0) == 0) what = "must be a name";
-    else if (message.find("Invalid value for boolean") != std::string::npos) what = "must be true or false";
-    else if (message.find("Integer out of range") != std::string::npos) what = "is out of the integer range";
+    if (message.rfind("Expected integer", 0) == 0)
+      what = "must be an integer";
+    else if (message.rfind("Expected double", 0) == 0)
+      what = "must be a number";
+    else if (message.rfind("Expected identifier", 0) == 0)
+      what = "must be a name";
+    else if (message.find("Invalid value for boolean") != std::string::npos)
+      what = "must be true or false";
+    else if (message.find("Integer out of range") != std::string::npos)
+      what = "is out of the integer range";
     else if (message.find("has no field named") != std::string::npos) {
       const size_t q = message.find("named \"");
-      const std::string unknown = q == std::string::npos ? name : message.substr(q + 7, message.find('"', q + 7) - q - 7);
+      const std::string unknown =
+          q == std::string::npos ? name : message.substr(q + 7, message.find('"', q + 7) - q - 7);
       errors_.push_back(filename_ + ":" + std::to_string(line + 1) + ": unknown field '" + unknown +
                         "' (" + message + ")");
       return;
@@ -58,10 +65,11 @@ class Collector : public pb::io::ErrorCollector {
       what = "is not a known value (" + message + ")";
     }
     if (!name.empty() && what != message) {
-      errors_.push_back(filename_ + ":" + std::to_string(line + 1) + ": " + name + " (" + value + ") " + what);
+      errors_.push_back(filename_ + ":" + std::to_string(line + 1) + ": " + name + " (" + value +
+                        ") " + what);
     } else {
-      errors_.push_back(filename_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " +
-                        message);
+      errors_.push_back(filename_ + ":" + std::to_string(line + 1) + ":" +
+                        std::to_string(column + 1) + ": " + message);
     }
   }
   const std::vector<std::string>& errors() const { return errors_; }
@@ -88,7 +96,8 @@ void RecordSources(const pb::Message& msg, const pb::TextFormat::ParseInfoTree* 
       if (loc.line >= 0) (*out)[key] = filename + ":" + std::to_string(loc.line + 1);
       if (f->is_repeated() && loc.line >= 0 && !out->count(path)) (*out)[path] = (*out)[key];
       if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
-        const pb::Message& sub = f->is_repeated() ? refl->GetRepeatedMessage(msg, f, i) : refl->GetMessage(msg, f);
+        const pb::Message& sub =
+            f->is_repeated() ? refl->GetRepeatedMessage(msg, f, i) : refl->GetMessage(msg, f);
         const pb::TextFormat::ParseInfoTree* subtree = tree->GetTreeForNested(f, index);
         if (subtree != nullptr) RecordSources(sub, subtree, key, filename, out);
       }
@@ -106,13 +115,20 @@ double NumericValue(const pb::Message& msg, const pb::FieldDescriptor* f, int in
   const pb::Reflection* r = msg.GetReflection();
   const bool rep = index >= 0;
   switch (f->cpp_type()) {
-    case pb::FieldDescriptor::CPPTYPE_INT32: return rep ? r->GetRepeatedInt32(msg, f, index) : r->GetInt32(msg, f);
-    case pb::FieldDescriptor::CPPTYPE_INT64: return static_cast<double>(rep ? r->GetRepeatedInt64(msg, f, index) : r->GetInt64(msg, f));
-    case pb::FieldDescriptor::CPPTYPE_UINT32: return rep ? r->GetRepeatedUInt32(msg, f, index) : r->GetUInt32(msg, f);
-    case pb::FieldDescriptor::CPPTYPE_UINT64: return static_cast<double>(rep ? r->GetRepeatedUInt64(msg, f, index) : r->GetUInt64(msg, f));
-    case pb::FieldDescriptor::CPPTYPE_FLOAT: return rep ? r->GetRepeatedFloat(msg, f, index) : r->GetFloat(msg, f);
-    case pb::FieldDescriptor::CPPTYPE_DOUBLE: return rep ? r->GetRepeatedDouble(msg, f, index) : r->GetDouble(msg, f);
-    default: return 0;
+    case pb::FieldDescriptor::CPPTYPE_INT32:
+      return rep ? r->GetRepeatedInt32(msg, f, index) : r->GetInt32(msg, f);
+    case pb::FieldDescriptor::CPPTYPE_INT64:
+      return static_cast<double>(rep ? r->GetRepeatedInt64(msg, f, index) : r->GetInt64(msg, f));
+    case pb::FieldDescriptor::CPPTYPE_UINT32:
+      return rep ? r->GetRepeatedUInt32(msg, f, index) : r->GetUInt32(msg, f);
+    case pb::FieldDescriptor::CPPTYPE_UINT64:
+      return static_cast<double>(rep ? r->GetRepeatedUInt64(msg, f, index) : r->GetUInt64(msg, f));
+    case pb::FieldDescriptor::CPPTYPE_FLOAT:
+      return rep ? r->GetRepeatedFloat(msg, f, index) : r->GetFloat(msg, f);
+    case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+      return rep ? r->GetRepeatedDouble(msg, f, index) : r->GetDouble(msg, f);
+    default:
+      return 0;
   }
 }
 
@@ -123,8 +139,10 @@ bool IsNumeric(const pb::FieldDescriptor* f) {
     case pb::FieldDescriptor::CPPTYPE_UINT32:
     case pb::FieldDescriptor::CPPTYPE_UINT64:
     case pb::FieldDescriptor::CPPTYPE_FLOAT:
-    case pb::FieldDescriptor::CPPTYPE_DOUBLE: return true;
-    default: return false;
+    case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+      return true;
+    default:
+      return false;
   }
 }
 
@@ -165,7 +183,8 @@ class Checker {
       }
       if (opt.GetExtension(nonempty)) {
         if (f->is_repeated() ? r->FieldSize(msg, f) == 0
-                             : (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && r->GetString(msg, f).empty())) {
+                             : (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING &&
+                                r->GetString(msg, f).empty())) {
           Fail(path, "", "must not be empty");
         }
       }
@@ -177,17 +196,22 @@ class Checker {
         const double v = NumericValue(msg, f, index);
         const std::string vs = FormatNumber(v);
         if (!std::isfinite(v)) Fail(p, vs, "must be finite");
-        if (opt.HasExtension(ge) && !(v >= opt.GetExtension(ge))) Fail(p, vs, "must be >= " + FormatNumber(opt.GetExtension(ge)));
-        if (opt.HasExtension(gt) && !(v > opt.GetExtension(gt))) Fail(p, vs, "must be > " + FormatNumber(opt.GetExtension(gt)));
-        if (opt.HasExtension(le) && !(v <= opt.GetExtension(le))) Fail(p, vs, "must be <= " + FormatNumber(opt.GetExtension(le)));
-        if (opt.HasExtension(lt) && !(v < opt.GetExtension(lt))) Fail(p, vs, "must be < " + FormatNumber(opt.GetExtension(lt)));
+        if (opt.HasExtension(ge) && !(v >= opt.GetExtension(ge)))
+          Fail(p, vs, "must be >= " + FormatNumber(opt.GetExtension(ge)));
+        if (opt.HasExtension(gt) && !(v > opt.GetExtension(gt)))
+          Fail(p, vs, "must be > " + FormatNumber(opt.GetExtension(gt)));
+        if (opt.HasExtension(le) && !(v <= opt.GetExtension(le)))
+          Fail(p, vs, "must be <= " + FormatNumber(opt.GetExtension(le)));
+        if (opt.HasExtension(lt) && !(v < opt.GetExtension(lt)))
+          Fail(p, vs, "must be < " + FormatNumber(opt.GetExtension(lt)));
       }
     }
   }
 
   // "path (lo) must be <= other (hi)" for a [lo, hi] pair of fields.
   void Ordered(const std::string& lo_path, double lo, const std::string& hi_path, double hi) {
-    if (lo > hi) Fail(lo_path, FormatNumber(lo), "must be <= " + hi_path + " (" + FormatNumber(hi) + ")");
+    if (lo > hi)
+      Fail(lo_path, FormatNumber(lo), "must be <= " + hi_path + " (" + FormatNumber(hi) + ")");
   }
 
   const std::vector<std::string>& errors() const { return errors_; }
@@ -202,31 +226,42 @@ void CrossChecks(const RunConfig& c, Checker* ck) {
   const RandomizationConfig& dr = c.env().randomization();
   const std::string r = "env.randomization.";
   ck->Ordered(r + "friction_min", dr.friction_min(), r + "friction_max", dr.friction_max());
-  ck->Ordered(r + "added_base_mass_min_kg", dr.added_base_mass_min_kg(), r + "added_base_mass_max_kg", dr.added_base_mass_max_kg());
-  ck->Ordered(r + "motor_strength_min", dr.motor_strength_min(), r + "motor_strength_max", dr.motor_strength_max());
-  ck->Ordered(r + "pd_gain_scale_min", dr.pd_gain_scale_min(), r + "pd_gain_scale_max", dr.pd_gain_scale_max());
-  ck->Ordered(r + "armature_scale_min", dr.armature_scale_min(), r + "armature_scale_max", dr.armature_scale_max());
-  ck->Ordered(r + "push_interval_min_s", dr.push_interval_min_s(), r + "push_interval_max_s", dr.push_interval_max_s());
+  ck->Ordered(r + "added_base_mass_min_kg", dr.added_base_mass_min_kg(),
+              r + "added_base_mass_max_kg", dr.added_base_mass_max_kg());
+  ck->Ordered(r + "motor_strength_min", dr.motor_strength_min(), r + "motor_strength_max",
+              dr.motor_strength_max());
+  ck->Ordered(r + "pd_gain_scale_min", dr.pd_gain_scale_min(), r + "pd_gain_scale_max",
+              dr.pd_gain_scale_max());
+  ck->Ordered(r + "armature_scale_min", dr.armature_scale_min(), r + "armature_scale_max",
+              dr.armature_scale_max());
+  ck->Ordered(r + "push_interval_min_s", dr.push_interval_min_s(), r + "push_interval_max_s",
+              dr.push_interval_max_s());
   const PpoConfig& p = c.ppo();
   ck->Ordered("ppo.lr_min", p.lr_min(), "ppo.lr_max", p.lr_max());
   ck->Ordered("ppo.lr_min", p.lr_min(), "ppo.learning_rate", p.learning_rate());
   ck->Ordered("ppo.learning_rate", p.learning_rate(), "ppo.lr_max", p.lr_max());
   ck->Ordered("pace.lambda_base", c.pace().lambda_base(), "pace.lambda_max", c.pace().lambda_max());
-  if (c.sampling().bin_duration_s() < c.env().control().physics_dt_s() * c.env().control().decimation()) {
+  if (c.sampling().bin_duration_s() <
+      c.env().control().physics_dt_s() * c.env().control().decimation()) {
     ck->Fail("sampling.bin_duration_s", FormatNumber(c.sampling().bin_duration_s()),
              "must be at least one policy step");
   }
   const PolicyConfig& pol = c.policy();
-  auto dims = [&](const std::string& name, const pb::RepeatedField<int32_t>& v, int first, int min_size) {
+  auto dims = [&](const std::string& name, const pb::RepeatedField<int32_t>& v, int first,
+                  int min_size) {
     if (v.size() < min_size) {
-      ck->Fail("policy." + name, std::to_string(v.size()) + " entries", "must have at least " + std::to_string(min_size));
+      ck->Fail("policy." + name, std::to_string(v.size()) + " entries",
+               "must have at least " + std::to_string(min_size));
       return;
     }
     if (first > 0 && v.Get(0) != first) {
-      ck->Fail("policy." + name + "[0]", std::to_string(v.Get(0)), "must be " + std::to_string(first) + " (the input size)");
+      ck->Fail("policy." + name + "[0]", std::to_string(v.Get(0)),
+               "must be " + std::to_string(first) + " (the input size)");
     }
     for (int i = 0; i < v.size(); ++i) {
-      if (v.Get(i) < 1) ck->Fail("policy." + name + "[" + std::to_string(i) + "]", std::to_string(v.Get(i)), "must be >= 1");
+      if (v.Get(i) < 1)
+        ck->Fail("policy." + name + "[" + std::to_string(i) + "]", std::to_string(v.Get(i)),
+                 "must be >= 1");
     }
   };
   dims("state_encoder_dims", pol.state_encoder_dims(), 64, 2);
@@ -234,39 +269,55 @@ void CrossChecks(const RunConfig& c, Checker* ck) {
   dims("command_encoder_dims", pol.command_encoder_dims(), 38, 2);
   dims("actor_hidden_dims", pol.actor_hidden_dims(), 0, 1);
   dims("critic_hidden_dims", pol.critic_hidden_dims(), 0, 1);
-  if (pol.state_encoder_dims_size() > 0 && pol.action_encoder_dims_size() > 0 && pol.command_encoder_dims_size() > 0) {
+  if (pol.state_encoder_dims_size() > 0 && pol.action_encoder_dims_size() > 0 &&
+      pol.command_encoder_dims_size() > 0) {
     const int latent = pol.state_encoder_dims(pol.state_encoder_dims_size() - 1);
     const int a_out = pol.action_encoder_dims(pol.action_encoder_dims_size() - 1);
     const int g_out = pol.command_encoder_dims(pol.command_encoder_dims_size() - 1);
-    if (a_out != latent) ck->Fail("policy.action_encoder_dims", std::to_string(a_out) + " output", "must equal the state encoder output (" + std::to_string(latent) + ")");
-    if (g_out != latent) ck->Fail("policy.command_encoder_dims", std::to_string(g_out) + " output", "must equal the state encoder output (" + std::to_string(latent) + ")");
+    if (a_out != latent)
+      ck->Fail("policy.action_encoder_dims", std::to_string(a_out) + " output",
+               "must equal the state encoder output (" + std::to_string(latent) + ")");
+    if (g_out != latent)
+      ck->Fail("policy.command_encoder_dims", std::to_string(g_out) + " output",
+               "must equal the state encoder output (" + std::to_string(latent) + ")");
     // Heads < 1 are refused by their own bound above; no division by them here.
-    if (pol.history_heads() > 0 && latent % pol.history_heads() != 0) ck->Fail("policy.history_heads", std::to_string(pol.history_heads()), "must divide the latent size " + std::to_string(latent));
-    if (pol.cross_attention_heads() > 0 && latent % pol.cross_attention_heads() != 0) ck->Fail("policy.cross_attention_heads", std::to_string(pol.cross_attention_heads()), "must divide the latent size " + std::to_string(latent));
+    if (pol.history_heads() > 0 && latent % pol.history_heads() != 0)
+      ck->Fail("policy.history_heads", std::to_string(pol.history_heads()),
+               "must divide the latent size " + std::to_string(latent));
+    if (pol.cross_attention_heads() > 0 && latent % pol.cross_attention_heads() != 0)
+      ck->Fail("policy.cross_attention_heads", std::to_string(pol.cross_attention_heads()),
+               "must divide the latent size " + std::to_string(latent));
     if (pol.use_fsq() && int64_t{pol.fsq_tokens()} * pol.fsq_token_dim() != latent) {
       ck->Fail("policy.fsq_token_dim", std::to_string(pol.fsq_token_dim()),
-               "times policy.fsq_tokens (" + std::to_string(pol.fsq_tokens()) + ") must equal the latent size " + std::to_string(latent));
+               "times policy.fsq_tokens (" + std::to_string(pol.fsq_tokens()) +
+                   ") must equal the latent size " + std::to_string(latent));
     }
   }
   if (!c.runtime().sync() && c.runtime().max_policy_lag() < 1) {
-    ck->Fail("runtime.max_policy_lag", std::to_string(c.runtime().max_policy_lag()), "must be >= 1 in async mode (runtime.sync false)");
+    ck->Fail("runtime.max_policy_lag", std::to_string(c.runtime().max_policy_lag()),
+             "must be >= 1 in async mode (runtime.sync false)");
   }
-  if (c.runtime().gemm_backend() == GEMM_BACKEND_UNSET) ck->Fail("runtime.gemm_backend", "GEMM_BACKEND_UNSET", "must be GEMM_ONEDNN or GEMM_EIGEN");
+  if (c.runtime().gemm_backend() == GEMM_BACKEND_UNSET)
+    ck->Fail("runtime.gemm_backend", "GEMM_BACKEND_UNSET", "must be GEMM_ONEDNN or GEMM_EIGEN");
   if (c.runtime().learner_precision() == LEARNER_PRECISION_UNSET) {
     ck->Fail("runtime.learner_precision", "LEARNER_PRECISION_UNSET", "must be FP32 or BF16");
   }
   if (c.runtime().learner_precision() == BF16 && c.runtime().gemm_backend() != GEMM_ONEDNN) {
     ck->Fail("runtime.learner_precision", "BF16", "needs runtime.gemm_backend GEMM_ONEDNN");
   }
-  if (c.runtime().transport() == UDP && c.runtime().discovery_server().empty() && c.runtime().initial_peers().empty()) {
-    ck->Fail("runtime.discovery_server", "", "or runtime.initial_peers must be set with runtime.transport UDP");
+  if (c.runtime().transport() == UDP && c.runtime().discovery_server().empty() &&
+      c.runtime().initial_peers().empty()) {
+    ck->Fail("runtime.discovery_server", "",
+             "or runtime.initial_peers must be set with runtime.transport UDP");
   }
   if (!c.runtime().discovery_server().empty() && !c.runtime().initial_peers().empty()) {
-    ck->Fail("runtime.initial_peers", c.runtime().initial_peers(), "and runtime.discovery_server exclude each other");
+    ck->Fail("runtime.initial_peers", c.runtime().initial_peers(),
+             "and runtime.discovery_server exclude each other");
   }
   if (!c.runtime().security_dir().empty() && !c.runtime().discovery_server().empty()) {
     ck->Fail("runtime.discovery_server", c.runtime().discovery_server(),
-             "cannot be used with runtime.security_dir: Fast DDS 2.9.1 cannot secure its Discovery Server "
+             "cannot be used with runtime.security_dir: Fast DDS 2.9.1 cannot secure its Discovery "
+             "Server "
              "(2.10 can); give the hosts as runtime.initial_peers");
   }
 }
@@ -295,7 +346,8 @@ void ApplyDefaults(RunConfig* c) {
 Status ApplyOverride(const std::string& assignment, RunConfig* config, FieldSources* sources) {
   const std::string where = "--set " + assignment;
   const size_t eq = assignment.find('=');
-  if (eq == std::string::npos || eq == 0) return InvalidArgumentError(where + ": must be path=value");
+  if (eq == std::string::npos || eq == 0)
+    return InvalidArgumentError(where + ": must be path=value");
   const std::string path = Trim(assignment.substr(0, eq));
   const std::string value = Trim(assignment.substr(eq + 1));
   pb::Message* msg = config;
@@ -303,10 +355,12 @@ Status ApplyOverride(const std::string& assignment, RunConfig* config, FieldSour
   size_t start = 0;
   while (true) {
     const size_t dot = path.find('.', start);
-    const std::string name = path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    const std::string name =
+        path.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
     const pb::FieldDescriptor* f = msg->GetDescriptor()->FindFieldByName(name);
     if (f == nullptr) {
-      return InvalidArgumentError(where + ": no field '" + name + "' in " + (walked.empty() ? "the run config" : walked));
+      return InvalidArgumentError(where + ": no field '" + name + "' in " +
+                                  (walked.empty() ? "the run config" : walked));
     }
     walked += (walked.empty() ? "" : ".") + name;
     if (dot == std::string::npos) {
@@ -320,7 +374,8 @@ Status ApplyOverride(const std::string& assignment, RunConfig* config, FieldSour
       }
       if (f->is_repeated()) {
         msg->GetReflection()->ClearField(msg, f);
-        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && (text.empty() || text.front() != '[')) {
+        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING &&
+            (text.empty() || text.front() != '[')) {
           // a,b,c -> ["a", "b", "c"]
           std::string quoted;
           size_t begin = 0;
@@ -374,40 +429,81 @@ void Overlay(const pb::Message& layer, pb::Message* base) {
       br->ClearField(base, f);
       for (int k = 0; k < n; ++k) {
         switch (f->cpp_type()) {
-          case pb::FieldDescriptor::CPPTYPE_INT32: br->AddInt32(base, f, r->GetRepeatedInt32(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_INT64: br->AddInt64(base, f, r->GetRepeatedInt64(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_UINT32: br->AddUInt32(base, f, r->GetRepeatedUInt32(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_UINT64: br->AddUInt64(base, f, r->GetRepeatedUInt64(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_FLOAT: br->AddFloat(base, f, r->GetRepeatedFloat(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_DOUBLE: br->AddDouble(base, f, r->GetRepeatedDouble(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_BOOL: br->AddBool(base, f, r->GetRepeatedBool(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_ENUM: br->AddEnum(base, f, r->GetRepeatedEnum(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_STRING: br->AddString(base, f, r->GetRepeatedString(layer, f, k)); break;
-          case pb::FieldDescriptor::CPPTYPE_MESSAGE: br->AddMessage(base, f)->CopyFrom(r->GetRepeatedMessage(layer, f, k)); break;
+          case pb::FieldDescriptor::CPPTYPE_INT32:
+            br->AddInt32(base, f, r->GetRepeatedInt32(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_INT64:
+            br->AddInt64(base, f, r->GetRepeatedInt64(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_UINT32:
+            br->AddUInt32(base, f, r->GetRepeatedUInt32(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_UINT64:
+            br->AddUInt64(base, f, r->GetRepeatedUInt64(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_FLOAT:
+            br->AddFloat(base, f, r->GetRepeatedFloat(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+            br->AddDouble(base, f, r->GetRepeatedDouble(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_BOOL:
+            br->AddBool(base, f, r->GetRepeatedBool(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_ENUM:
+            br->AddEnum(base, f, r->GetRepeatedEnum(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_STRING:
+            br->AddString(base, f, r->GetRepeatedString(layer, f, k));
+            break;
+          case pb::FieldDescriptor::CPPTYPE_MESSAGE:
+            br->AddMessage(base, f)->CopyFrom(r->GetRepeatedMessage(layer, f, k));
+            break;
         }
       }
       continue;
     }
     if (!r->HasField(layer, f)) continue;
     switch (f->cpp_type()) {
-      case pb::FieldDescriptor::CPPTYPE_INT32: br->SetInt32(base, f, r->GetInt32(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_INT64: br->SetInt64(base, f, r->GetInt64(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_UINT32: br->SetUInt32(base, f, r->GetUInt32(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_UINT64: br->SetUInt64(base, f, r->GetUInt64(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_FLOAT: br->SetFloat(base, f, r->GetFloat(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_DOUBLE: br->SetDouble(base, f, r->GetDouble(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_BOOL: br->SetBool(base, f, r->GetBool(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_ENUM: br->SetEnum(base, f, r->GetEnum(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_STRING: br->SetString(base, f, r->GetString(layer, f)); break;
-      case pb::FieldDescriptor::CPPTYPE_MESSAGE: Overlay(r->GetMessage(layer, f), br->MutableMessage(base, f)); break;
+      case pb::FieldDescriptor::CPPTYPE_INT32:
+        br->SetInt32(base, f, r->GetInt32(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_INT64:
+        br->SetInt64(base, f, r->GetInt64(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_UINT32:
+        br->SetUInt32(base, f, r->GetUInt32(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_UINT64:
+        br->SetUInt64(base, f, r->GetUInt64(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_FLOAT:
+        br->SetFloat(base, f, r->GetFloat(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+        br->SetDouble(base, f, r->GetDouble(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_BOOL:
+        br->SetBool(base, f, r->GetBool(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_ENUM:
+        br->SetEnum(base, f, r->GetEnum(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_STRING:
+        br->SetString(base, f, r->GetString(layer, f));
+        break;
+      case pb::FieldDescriptor::CPPTYPE_MESSAGE:
+        Overlay(r->GetMessage(layer, f), br->MutableMessage(base, f));
+        break;
     }
   }
 }
 
 }  // namespace
 
-StatusOr<RunConfig> ParseRunConfigLayers(const std::vector<std::pair<std::string, std::string>>& layers,
-                                         const std::vector<std::string>& overrides) {
+StatusOr<RunConfig> ParseRunConfigLayers(
+    const std::vector<std::pair<std::string, std::string>>& layers,
+    const std::vector<std::string>& overrides) {
   RunConfig config;
   FieldSources sources;
   std::string last = "defaults";
@@ -419,8 +515,9 @@ StatusOr<RunConfig> ParseRunConfigLayers(const std::vector<std::pair<std::string
     pb::TextFormat::ParseInfoTree tree;
     parser.WriteLocationsTo(&tree);
     if (!parser.ParseFromString(text, &layer)) {
-      return JoinErrors(collector.errors().empty() ? std::vector<std::string>{filename + ": cannot parse"}
-                                                   : collector.errors());
+      return JoinErrors(collector.errors().empty()
+                            ? std::vector<std::string>{filename + ": cannot parse"}
+                            : collector.errors());
     }
     RecordSources(layer, &tree, "", filename, &sources);
     Overlay(layer, &config);
@@ -437,7 +534,8 @@ StatusOr<RunConfig> ParseRunConfig(const std::string& text, const std::string& f
   return ParseRunConfigLayers({{text, filename}}, overrides);
 }
 
-StatusOr<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std::string>& overrides) {
+StatusOr<RunConfig> LoadRunConfig(const std::string& path,
+                                  const std::vector<std::string>& overrides) {
   if (path.empty()) return ParseRunConfig("", "defaults", overrides);
   std::vector<std::pair<std::string, std::string>> layers;
   size_t start = 0;
@@ -445,7 +543,8 @@ StatusOr<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std
     size_t comma = path.find(',', start);
     if (comma == std::string::npos) comma = path.size();
     const std::string file = path.substr(start, comma - start);
-    if (file.empty()) return InvalidArgumentError("--config (" + path + "): an empty file name in the list");
+    if (file.empty())
+      return InvalidArgumentError("--config (" + path + "): an empty file name in the list");
     StatusOr<std::string> text = ReadFile(file);
     if (!text.ok()) return text.status();
     layers.push_back({std::move(*text), file});
@@ -454,7 +553,8 @@ StatusOr<RunConfig> LoadRunConfig(const std::string& path, const std::vector<std
   return ParseRunConfigLayers(layers, overrides);
 }
 
-Status ValidateRunConfig(const RunConfig& config, const FieldSources& sources, const std::string& default_where) {
+Status ValidateRunConfig(const RunConfig& config, const FieldSources& sources,
+                         const std::string& default_where) {
   Checker checker(sources, default_where);
   checker.Walk(config, "");
   CrossChecks(config, &checker);
@@ -483,16 +583,35 @@ std::string ToText(const RunConfig& config) {
       }
       if (r->HasField(*m, f)) continue;
       switch (f->cpp_type()) {
-        case pb::FieldDescriptor::CPPTYPE_INT32: r->SetInt32(m, f, r->GetInt32(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_INT64: r->SetInt64(m, f, r->GetInt64(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_UINT32: r->SetUInt32(m, f, r->GetUInt32(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_UINT64: r->SetUInt64(m, f, r->GetUInt64(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_FLOAT: r->SetFloat(m, f, r->GetFloat(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_DOUBLE: r->SetDouble(m, f, r->GetDouble(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_BOOL: r->SetBool(m, f, r->GetBool(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_ENUM: r->SetEnum(m, f, r->GetEnum(*m, f)); break;
-        case pb::FieldDescriptor::CPPTYPE_STRING: r->SetString(m, f, r->GetString(*m, f)); break;
-        default: break;
+        case pb::FieldDescriptor::CPPTYPE_INT32:
+          r->SetInt32(m, f, r->GetInt32(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_INT64:
+          r->SetInt64(m, f, r->GetInt64(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_UINT32:
+          r->SetUInt32(m, f, r->GetUInt32(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_UINT64:
+          r->SetUInt64(m, f, r->GetUInt64(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_FLOAT:
+          r->SetFloat(m, f, r->GetFloat(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+          r->SetDouble(m, f, r->GetDouble(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_BOOL:
+          r->SetBool(m, f, r->GetBool(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_ENUM:
+          r->SetEnum(m, f, r->GetEnum(*m, f));
+          break;
+        case pb::FieldDescriptor::CPPTYPE_STRING:
+          r->SetString(m, f, r->GetString(*m, f));
+          break;
+        default:
+          break;
       }
     }
   };

@@ -6,8 +6,8 @@
 #define RGMT_COMMON_CONFIG_CONFIG_H_
 
 #include <map>
-#include <utility>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/util/status.h"
@@ -28,8 +28,9 @@ StatusOr<RunConfig> ParseRunConfig(const std::string& text, const std::string& f
 // Several (text, filename) layers, each over the previous one: a field a later layer sets
 // replaces the earlier value (a repeated field as a whole), so an experiment file can hold
 // only what it changes. Then the overrides; errors name the layer a value came from.
-StatusOr<RunConfig> ParseRunConfigLayers(const std::vector<std::pair<std::string, std::string>>& layers,
-                                         const std::vector<std::string>& overrides = {});
+StatusOr<RunConfig> ParseRunConfigLayers(
+    const std::vector<std::pair<std::string, std::string>>& layers,
+    const std::vector<std::string>& overrides = {});
 
 // ParseRunConfig on the contents of `path`; an empty path means the embedded defaults.
 // `path` may list several files separated by commas, applied in order (ParseRunConfigLayers):

@@ -91,8 +91,7 @@ const char* LambdaModeName(LambdaMode mode) {
 //  FIXED_LAMBDA: "retains the complete mechanism" with lambda_con = pace.fixed_lambda_con.
 //  NO_STAR: PACE with adaptive lambda_con, plain PPO normalisation and mini-batches.
 //  FULL: PACE + STAR.
-StatusOr<VariantSettings> SettingsForVariant(Variant variant,
-                                             const PaceConfig& pace) {
+StatusOr<VariantSettings> SettingsForVariant(Variant variant, const PaceConfig& pace) {
   switch (variant) {
     case STAGE1:
       return AllAcquisition(variant, MotionSet::kFull, false);

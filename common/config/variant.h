@@ -39,9 +39,9 @@ const char* LambdaModeName(LambdaMode mode);
 
 // What one variant of the paper switches on.
 struct VariantSettings {
-  Variant variant = VARIANT_UNSET;  // the variant these settings are for
-  bool init_from_base = false;                      // start from pi_base (every Stage II variant)
-  bool has_consolidation_envs = false;              // a 1 - xi share of envs consolidates
+  Variant variant = VARIANT_UNSET;               // the variant these settings are for
+  bool init_from_base = false;                   // start from pi_base (every Stage II variant)
+  bool has_consolidation_envs = false;           // a 1 - xi share of envs consolidates
   double acquisition_fraction = 1.0;             // xi actually used: 1 without consolidation envs
   MotionSet acquisition_set = MotionSet::kFull;  // what acquisition envs track
   SamplingMode acquisition_sampling = SamplingMode::kAdaptive;
@@ -55,8 +55,7 @@ struct VariantSettings {
 
 // The settings of `variant` (see pace.cc for the reading of each). kInvalidArgument for
 // VARIANT_UNSET or an unknown value.
-StatusOr<VariantSettings> SettingsForVariant(Variant variant,
-                                             const PaceConfig& pace);
+StatusOr<VariantSettings> SettingsForVariant(Variant variant, const PaceConfig& pace);
 
 // Env counts of each role for `num_envs` envs: acquisition = round(xi * num_envs) clamped
 // to [0, num_envs] (so xi = 0.8 of 64 envs gives 51 + 13).

@@ -14,14 +14,17 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Elapsed(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double Elapsed(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 int RoleIndex(Role r) { return r == Role::kAcquisition ? 0 : 1; }
 
 // MuJoCo's counters of the states it found unstable and silently reset (bad qpos, qvel or
 // qacc: mj_checkPos / mj_checkVel / mj_checkAcc).
 int InstabilityWarnings(const mjData* d) {
-  return d->warning[mjWARN_BADQPOS].number + d->warning[mjWARN_BADQVEL].number + d->warning[mjWARN_BADQACC].number;
+  return d->warning[mjWARN_BADQPOS].number + d->warning[mjWARN_BADQVEL].number +
+         d->warning[mjWARN_BADQACC].number;
 }
 
 }  // namespace
@@ -37,7 +40,6 @@ void ResetDynamicState(const mjModel* m, mjData* d) {
   for (int w = 0; w < mjNWARNING; ++w) d->warning[w].number = d->warning[w].lastinfo = 0;
 }
 
-
 PdGains PdGains::FromConfig(const config::ControlConfig& control) {
   PdGains g;
   const double w = 2.0 * M_PI * control.pd_natural_freq_hz();
@@ -52,7 +54,8 @@ PdGains PdGains::FromConfig(const config::ControlConfig& control) {
 }
 
 Status EnvOptions::Validate() const {
-  if (num_envs < 1) return InvalidArgumentError("num_envs (" + std::to_string(num_envs) + ") must be >= 1");
+  if (num_envs < 1)
+    return InvalidArgumentError("num_envs (" + std::to_string(num_envs) + ") must be >= 1");
   if (num_consolidation < 0 || num_consolidation > num_envs) {
     return InvalidArgumentError("num_consolidation (" + std::to_string(num_consolidation) +
                                 ") must be in [0, num_envs (" + std::to_string(num_envs) + ")]");
@@ -79,8 +82,8 @@ struct BatchedEnv::Slot {
   explicit Slot(int history) : hist(history) {}
 };
 
-BatchedEnv::BatchedEnv(const EnvOptions& options, std::shared_ptr<const motion::MotionLibrary> library,
-                       sim::ModelPtr nominal)
+BatchedEnv::BatchedEnv(const EnvOptions& options,
+                       std::shared_ptr<const motion::MotionLibrary> library, sim::ModelPtr nominal)
     : options_(options),
       library_(std::move(library)),
       nominal_(std::move(nominal)),
@@ -89,33 +92,38 @@ BatchedEnv::BatchedEnv(const EnvOptions& options, std::shared_ptr<const motion::
 
 BatchedEnv::~BatchedEnv() = default;
 
-StatusOr<std::unique_ptr<BatchedEnv>> BatchedEnv::Create(const EnvOptions& options,
-                                                         std::shared_ptr<const motion::MotionLibrary> library,
-                                                         std::vector<motion::ClipRef> acquisition_clips,
-                                                         std::vector<motion::ClipRef> consolidation_clips) {
+StatusOr<std::unique_ptr<BatchedEnv>> BatchedEnv::Create(
+    const EnvOptions& options, std::shared_ptr<const motion::MotionLibrary> library,
+    std::vector<motion::ClipRef> acquisition_clips,
+    std::vector<motion::ClipRef> consolidation_clips) {
   RGMT_RETURN_IF_ERROR(options.Validate());
   if (library == nullptr) return InvalidArgumentError("no motion library");
   const int num_acq = options.num_envs - options.num_consolidation;
-  if (num_acq > 0 && acquisition_clips.empty()) return InvalidArgumentError("acquisition envs need a nonempty clip set");
+  if (num_acq > 0 && acquisition_clips.empty())
+    return InvalidArgumentError("acquisition envs need a nonempty clip set");
   if (options.num_consolidation > 0 && consolidation_clips.empty()) {
     return InvalidArgumentError("consolidation envs need a nonempty clip set");
   }
-  const double fps = 1.0 / (options.env.control().physics_dt_s() * options.env.control().decimation());
+  const double fps =
+      1.0 / (options.env.control().physics_dt_s() * options.env.control().decimation());
   for (const auto* set : {&acquisition_clips, &consolidation_clips}) {
     for (const motion::ClipRef& c : *set) {
       if (c.motion < 0 || c.motion >= library->motions_size()) {
-        return InvalidArgumentError("clip refers to motion " + std::to_string(c.motion) + " of a library of " +
-                                    std::to_string(library->motions_size()));
+        return InvalidArgumentError("clip refers to motion " + std::to_string(c.motion) +
+                                    " of a library of " + std::to_string(library->motions_size()));
       }
       const motion::Motion& m = library->motions(c.motion);
       if (c.start_frame < 0 || c.num_frames < 2 || c.start_frame + c.num_frames > m.num_frames()) {
-        return InvalidArgumentError("motion '" + m.name() + "': clip [" + std::to_string(c.start_frame) + ", +" +
+        return InvalidArgumentError("motion '" + m.name() + "': clip [" +
+                                    std::to_string(c.start_frame) + ", +" +
                                     std::to_string(c.num_frames) + ") is not inside its " +
                                     std::to_string(m.num_frames()) + " frames (clips need >= 2)");
       }
       if (std::fabs(m.fps() - fps) > 1e-6) {
         char msg[160];
-        std::snprintf(msg, sizeof(msg), "' is at %g fps; the policy runs at %g Hz (import it at that rate)", m.fps(), fps);
+        std::snprintf(msg, sizeof(msg),
+                      "' is at %g fps; the policy runs at %g Hz (import it at that rate)", m.fps(),
+                      fps);
         return InvalidArgumentError("motion '" + m.name() + msg);
       }
     }
@@ -137,17 +145,19 @@ StatusOr<std::unique_ptr<BatchedEnv>> BatchedEnv::Create(const EnvOptions& optio
     return sim::BinLayout(frames, fps, options.sampling.bin_duration_s());
   };
   if (!env->clips_[0].empty()) {
-    env->acq_sampler_ = std::make_unique<sim::BinSampler>(layout_of(env->clips_[0]),
-                                                          sim::SamplingOptions::FromConfig(options.sampling));
+    env->acq_sampler_ = std::make_unique<sim::BinSampler>(
+        layout_of(env->clips_[0]), sim::SamplingOptions::FromConfig(options.sampling));
   }
-  if (!env->clips_[1].empty()) env->con_sampler_ = std::make_unique<sim::UniformSampler>(layout_of(env->clips_[1]));
+  if (!env->clips_[1].empty())
+    env->con_sampler_ = std::make_unique<sim::UniformSampler>(layout_of(env->clips_[1]));
 
   const mjModel* m = env->nominal_.get();
   env->body_ids_ = sim::TrackedBodyIds(m);
   for (int f = 0; f < 2; ++f) env->foot_ids_[f] = mj_name2id(m, mjOBJ_BODY, sim::kFootBodies[f]);
   env->undesired_body_.assign(m->nbody, 1);
   env->undesired_body_[0] = 0;  // world
-  for (const char* name : {"left_ankle_roll_link", "right_ankle_roll_link", "left_wrist_yaw_link", "right_wrist_yaw_link"}) {
+  for (const char* name : {"left_ankle_roll_link", "right_ankle_roll_link", "left_wrist_yaw_link",
+                           "right_wrist_yaw_link"}) {
     const int id = mj_name2id(m, mjOBJ_BODY, name);
     if (id >= 0) env->undesired_body_[id] = 0;
   }
@@ -165,7 +175,8 @@ StatusOr<std::unique_ptr<BatchedEnv>> BatchedEnv::Create(const EnvOptions& optio
     slot->m.reset(mj_copyModel(nullptr, m));
     slot->d = sim::MakeData(slot->m.get());
     slot->role = i >= E - options.num_consolidation ? Role::kConsolidation : Role::kAcquisition;
-    slot->rng.seed(SplitMix64(options.seed * 0x632be59bd9b4e019ULL + static_cast<uint64_t>(options.first_env_index + i)));
+    slot->rng.seed(SplitMix64(options.seed * 0x632be59bd9b4e019ULL +
+                              static_cast<uint64_t>(options.first_env_index + i)));
     env->slots_.push_back(std::move(slot));
   }
   env->actor_obs_.setZero(env->layout_.actor_dim(), E);
@@ -200,7 +211,9 @@ const sim::BinLayout& BatchedEnv::layout_of(Role role) const {
   return con_sampler_->layout();
 }
 
-int BatchedEnv::ClipFrames(const Slot& s) const { return clips_[RoleIndex(s.role)][s.clip].num_frames; }
+int BatchedEnv::ClipFrames(const Slot& s) const {
+  return clips_[RoleIndex(s.role)][s.clip].num_frames;
+}
 
 int BatchedEnv::MotionFrame(const Slot& s, int frame) const {
   const motion::ClipRef& c = clips_[RoleIndex(s.role)][s.clip];
@@ -214,7 +227,8 @@ const motion::MotionView& BatchedEnv::View(const Slot& s) const {
 void BatchedEnv::SetRandomizationStrength(double strength) {
   if (strength == randomization_strength_) return;
   randomization_strength_ = strength;
-  randomizer_ = Randomizer(ScaledRandomization(options_.env.randomization(), strength), nominal_.get());
+  randomizer_ =
+      Randomizer(ScaledRandomization(options_.env.randomization(), strength), nominal_.get());
 }
 
 void BatchedEnv::Reset() {
@@ -223,7 +237,8 @@ void BatchedEnv::Reset() {
 
 void BatchedEnv::SampleAndReset(int i) {
   Slot& s = *slots_[i];
-  const sim::StartFrame start = s.role == Role::kAcquisition ? acq_sampler_->Sample(s.rng) : con_sampler_->Sample(s.rng);
+  const sim::StartFrame start =
+      s.role == Role::kAcquisition ? acq_sampler_->Sample(s.rng) : con_sampler_->Sample(s.rng);
   ResetSlot(i, start);
 }
 
@@ -303,7 +318,8 @@ void BatchedEnv::RobotBodies(int env, BodyState* out) const {
   }
 }
 
-void BatchedEnv::Contacts(const Slot& s, int* undesired, double* feet_slip, const BodyState& robot) const {
+void BatchedEnv::Contacts(const Slot& s, int* undesired, double* feet_slip,
+                          const BodyState& robot) const {
   const mjModel* m = s.m.get();
   const mjData* d = s.d.get();
   const double threshold = options_.env.reward().undesired_contact_force_n();
@@ -329,7 +345,8 @@ void BatchedEnv::Contacts(const Slot& s, int* undesired, double* feet_slip, cons
   for (int f = 0; f < 2; ++f) {
     if (!foot_contact[f]) continue;
     for (int b = 0; b < sim::kNumTracked; ++b) {
-      if (body_ids_[b] == foot_ids_[f]) slip += std::hypot(robot.lin_vel[b][0], robot.lin_vel[b][1]);
+      if (body_ids_[b] == foot_ids_[f])
+        slip += std::hypot(robot.lin_vel[b][0], robot.lin_vel[b][1]);
     }
   }
   *feet_slip = slip;
@@ -348,7 +365,8 @@ bool BatchedEnv::Failed(const Slot& s, const BodyState& robot, const BodyState& 
     if (std::fabs(g_robot[2] - g_ref[2]) > t.anchor_gravity_threshold()) return true;
   }
   if (t.end_effector_check()) {
-    for (const char* name : {"left_ankle_roll_link", "right_ankle_roll_link", "left_wrist_yaw_link", "right_wrist_yaw_link"}) {
+    for (const char* name : {"left_ankle_roll_link", "right_ankle_roll_link", "left_wrist_yaw_link",
+                             "right_wrist_yaw_link"}) {
       for (int b = 0; b < sim::kNumTracked; ++b) {
         if (std::strcmp(sim::kTrackedBodies[b], name) == 0 &&
             std::fabs(robot.pos[b][2] - ref.pos[b][2]) > t.end_effector_height_threshold_m()) {
@@ -362,7 +380,8 @@ bool BatchedEnv::Failed(const Slot& s, const BodyState& robot, const BodyState& 
 
 void BatchedEnv::Step(const Eigen::Ref<const Eigen::MatrixXf>& actions) {
   RGMT_CHECK(actions.rows() == kActionDim && actions.cols() == num_envs())
-      << "actions " << actions.rows() << " x " << actions.cols() << ", expected " << kActionDim << " x " << num_envs();
+      << "actions " << actions.rows() << " x " << actions.cols() << ", expected " << kActionDim
+      << " x " << num_envs();
   result_.finished.clear();
   for (int i = 0; i < num_envs(); ++i) StepSlot(i, actions.col(i).data());
 }
@@ -506,12 +525,14 @@ void BatchedEnv::WriteObservations(int i, const BodyState& robot) {
     ComputeRefToken(quat, v, w, jp, clean);
     float* token = actor + layout_.ref_offset() + (k + L) * kTokenDim;
     std::memcpy(token, clean, kTokenDim * sizeof(float));
-    if (randomize && randomizer_.per_step_token_perturbation()) randomizer_.PerturbToken(s.rng, token);
+    if (randomize && randomizer_.per_step_token_perturbation())
+      randomizer_.PerturbToken(s.rng, token);
   }
 
   // Critic: noise-free o_t and a_{t-1}, then the privileged state.
   ComputeProp(d, nullptr, critic + layout_.critic_prop());
-  for (int j = 0; j < kActionDim; ++j) critic[layout_.critic_action() + j] = static_cast<float>(s.prev_action[j]);
+  for (int j = 0; j < kActionDim; ++j)
+    critic[layout_.critic_action() + j] = static_cast<float>(s.prev_action[j]);
   const int f = MotionFrame(s, s.frame);
   critic[layout_.critic_ref_height()] = view.root_pos(f)[2];
   const int a = AnchorIndex();
@@ -541,7 +562,8 @@ void BatchedEnv::WriteObservations(int i, const BodyState& robot) {
   }
   double v_base[3];
   RotateIntoFrame(d->qpos + 3, d->qvel, v_base);
-  for (int k = 0; k < 3; ++k) critic[layout_.critic_base_lin_vel() + k] = static_cast<float>(v_base[k]);
+  for (int k = 0; k < 3; ++k)
+    critic[layout_.critic_base_lin_vel() + k] = static_cast<float>(v_base[k]);
 }
 
 }  // namespace rgmt::env

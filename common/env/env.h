@@ -60,26 +60,27 @@ struct EnvOptions {
 struct EpisodeStats {
   int env = 0;
   Role role = Role::kAcquisition;
-  int clip = 0;          // index into the role's clip set
-  int start_bin = 0;     // bins of the role's BinLayout
+  int clip = 0;       // index into the role's clip set
+  int start_bin = 0;  // bins of the role's BinLayout
   int end_bin = 0;
   bool failed = false;
   bool timed_out = false;
   bool diverged = false;
-  int length = 0;        // policy steps
+  int length = 0;  // policy steps
   double return_sum = 0;
 };
 
 // What the last Step() produced, one entry per env.
 struct StepResult {
-  Eigen::VectorXf reward;                 // E
-  std::vector<uint8_t> failure;           // root height deviation (or optional checks)
-  std::vector<uint8_t> timeout;           // reference end: bootstrapped, not a failure
-  std::vector<uint8_t> diverged;          // simulation diverged (MuJoCo's bad qpos/qvel/qacc reset): truncation
-  std::vector<int> bin;                   // bin of the transition's state (frame t)
-  std::vector<int> clip;                  // clip (role's set) of the transition
-  Eigen::MatrixXd terms;                  // kNumRewardTerms x E, unweighted
-  std::vector<EpisodeStats> finished;     // episodes that ended in this step
+  Eigen::VectorXf reward;        // E
+  std::vector<uint8_t> failure;  // root height deviation (or optional checks)
+  std::vector<uint8_t> timeout;  // reference end: bootstrapped, not a failure
+  std::vector<uint8_t>
+      diverged;           // simulation diverged (MuJoCo's bad qpos/qvel/qacc reset): truncation
+  std::vector<int> bin;   // bin of the transition's state (frame t)
+  std::vector<int> clip;  // clip (role's set) of the transition
+  Eigen::MatrixXd terms;  // kNumRewardTerms x E, unweighted
+  std::vector<EpisodeStats> finished;  // episodes that ended in this step
 };
 
 // Wall seconds of BatchedEnv::Step by part, summed since the env was made (steady clock).

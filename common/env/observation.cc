@@ -51,7 +51,8 @@ void ComputeRefToken(const double root_quat[4], const double lin_vel_w[3],
     out[kTokenAngVel + k] = static_cast<float>(w[k]);
     out[kTokenGravity + k] = static_cast<float>(g[k]);
   }
-  for (int j = 0; j < sim::kNumJoints; ++j) out[kTokenJointPos + j] = static_cast<float>(joint_pos[j]);
+  for (int j = 0; j < sim::kNumJoints; ++j)
+    out[kTokenJointPos + j] = static_cast<float>(joint_pos[j]);
 }
 
 ObservationHistory::ObservationHistory(int history)
@@ -60,15 +61,18 @@ ObservationHistory::ObservationHistory(int history)
 }
 
 void ObservationHistory::Reset(const float* prop) {
-  for (int h = 0; h < history_; ++h) std::memcpy(prop_.data() + h * kPropDim, prop, kPropDim * sizeof(float));
+  for (int h = 0; h < history_; ++h)
+    std::memcpy(prop_.data() + h * kPropDim, prop, kPropDim * sizeof(float));
   std::fill(action_.begin(), action_.end(), 0.f);
 }
 
 void ObservationHistory::Push(const float* prop, const float* prev_action) {
   std::memmove(prop_.data(), prop_.data() + kPropDim, (history_ - 1) * kPropDim * sizeof(float));
-  std::memmove(action_.data(), action_.data() + kActionDim, (history_ - 1) * kActionDim * sizeof(float));
+  std::memmove(action_.data(), action_.data() + kActionDim,
+               (history_ - 1) * kActionDim * sizeof(float));
   std::memcpy(prop_.data() + (history_ - 1) * kPropDim, prop, kPropDim * sizeof(float));
-  std::memcpy(action_.data() + (history_ - 1) * kActionDim, prev_action, kActionDim * sizeof(float));
+  std::memcpy(action_.data() + (history_ - 1) * kActionDim, prev_action,
+              kActionDim * sizeof(float));
 }
 
 void ObservationHistory::Write(float* out) const {

@@ -22,7 +22,8 @@ double RampStrength(const config::RandomizationConfig& config, int64_t version) 
   return std::clamp(static_cast<double>(version) / config.ramp_updates(), 0.0, 1.0);
 }
 
-config::RandomizationConfig ScaledRandomization(const config::RandomizationConfig& config, double strength) {
+config::RandomizationConfig ScaledRandomization(const config::RandomizationConfig& config,
+                                                double strength) {
   if (strength >= 1.0) return config;
   const double k = std::clamp(strength, 0.0, 1.0);
   config::RandomizationConfig c = config;
@@ -61,43 +62,54 @@ Randomizer::Randomizer(const config::RandomizationConfig& config, const mjModel*
   pelvis_ = mj_name2id(nominal, mjOBJ_BODY, "pelvis");
 }
 
-void Randomizer::SampleEpisode(std::mt19937_64& rng, bool enabled, mjModel* m, EpisodeDynamics* out) const {
+void Randomizer::SampleEpisode(std::mt19937_64& rng, bool enabled, mjModel* m,
+                               EpisodeDynamics* out) const {
   const config::RandomizationConfig& c = config_;
   const bool on = enabled && c.enabled();
   EpisodeDynamics e;
   if (on && c.friction()) e.friction = Uniform(rng, c.friction_min(), c.friction_max());
-  if (on && c.added_base_mass()) e.added_base_mass_kg = Uniform(rng, c.added_base_mass_min_kg(), c.added_base_mass_max_kg());
+  if (on && c.added_base_mass())
+    e.added_base_mass_kg = Uniform(rng, c.added_base_mass_min_kg(), c.added_base_mass_max_kg());
   if (on && c.base_com_offset()) {
-    e.com_offset = {Symmetric(rng, c.base_com_offset_x_m()), Symmetric(rng, c.base_com_offset_yz_m()),
+    e.com_offset = {Symmetric(rng, c.base_com_offset_x_m()),
+                    Symmetric(rng, c.base_com_offset_yz_m()),
                     Symmetric(rng, c.base_com_offset_yz_m())};
   }
   for (int j = 0; j < sim::kNumJoints; ++j) {
-    if (on && c.motor_strength()) e.motor_strength[j] = Uniform(rng, c.motor_strength_min(), c.motor_strength_max());
+    if (on && c.motor_strength())
+      e.motor_strength[j] = Uniform(rng, c.motor_strength_min(), c.motor_strength_max());
     if (on && c.pd_gain_scale()) {
       e.kp_scale[j] = Uniform(rng, c.pd_gain_scale_min(), c.pd_gain_scale_max());
       e.kd_scale[j] = Uniform(rng, c.pd_gain_scale_min(), c.pd_gain_scale_max());
     }
     if (on && c.motor_zero_offset()) e.zero_offset[j] = Symmetric(rng, c.motor_zero_offset_rad());
-    if (on && c.armature_scale()) e.armature_scale[j] = Uniform(rng, c.armature_scale_min(), c.armature_scale_max());
+    if (on && c.armature_scale())
+      e.armature_scale[j] = Uniform(rng, c.armature_scale_min(), c.armature_scale_max());
   }
   // Write into the model copy, always from the nominal values.
   for (int g = 0; g < m->ngeom; ++g) {
     m->geom_friction[3 * g] = on && c.friction() ? e.friction : nominal_->geom_friction[3 * g];
   }
   m->body_mass[pelvis_] = nominal_->body_mass[pelvis_] + e.added_base_mass_kg;
-  for (int k = 0; k < 3; ++k) m->body_ipos[3 * pelvis_ + k] = nominal_->body_ipos[3 * pelvis_ + k] + e.com_offset[k];
+  for (int k = 0; k < 3; ++k)
+    m->body_ipos[3 * pelvis_ + k] = nominal_->body_ipos[3 * pelvis_ + k] + e.com_offset[k];
   for (int j = 0; j < sim::kNumJoints; ++j) {
     m->dof_armature[6 + j] = nominal_->dof_armature[6 + j] * e.armature_scale[j];
     // Actuator j drives joint j (sim::ValidateG1Layout); a stronger motor needs the wider
     // range, or MuJoCo clamps the torque back at the nominal effort.
-    for (int k = 0; k < 2; ++k) m->actuator_ctrlrange[2 * j + k] = nominal_->actuator_ctrlrange[2 * j + k] * e.motor_strength[j];
-    for (int k = 0; k < 2; ++k) m->actuator_forcerange[2 * j + k] = nominal_->actuator_forcerange[2 * j + k] * e.motor_strength[j];
+    for (int k = 0; k < 2; ++k)
+      m->actuator_ctrlrange[2 * j + k] =
+          nominal_->actuator_ctrlrange[2 * j + k] * e.motor_strength[j];
+    for (int k = 0; k < 2; ++k)
+      m->actuator_forcerange[2 * j + k] =
+          nominal_->actuator_forcerange[2 * j + k] * e.motor_strength[j];
   }
   *out = e;
 }
 
 double Randomizer::NextPushInterval(std::mt19937_64& rng, bool enabled) const {
-  if (!enabled || !config_.enabled() || !config_.push()) return std::numeric_limits<double>::infinity();
+  if (!enabled || !config_.enabled() || !config_.push())
+    return std::numeric_limits<double>::infinity();
   return Uniform(rng, config_.push_interval_min_s(), config_.push_interval_max_s());
 }
 
@@ -127,7 +139,8 @@ void Randomizer::PerturbToken(std::mt19937_64& rng, float* token) const {
   const config::RandomizationConfig& c = config_;
   for (int k = 0; k < 3; ++k) {
     token[kTokenLinVel + k] += static_cast<float>(Symmetric(rng, c.command_linear_velocity_mps()));
-    token[kTokenAngVel + k] += static_cast<float>(Symmetric(rng, c.command_angular_velocity_radps()));
+    token[kTokenAngVel + k] +=
+        static_cast<float>(Symmetric(rng, c.command_angular_velocity_radps()));
     token[kTokenGravity + k] += static_cast<float>(Symmetric(rng, c.command_gravity()));
   }
   for (int j = 0; j < sim::kNumJoints; ++j) {
@@ -135,8 +148,8 @@ void Randomizer::PerturbToken(std::mt19937_64& rng, float* token) const {
   }
 }
 
-void Randomizer::PerturbStartState(std::mt19937_64& rng, const double* lower, const double* upper, double* qpos,
-                                   double* qvel) const {
+void Randomizer::PerturbStartState(std::mt19937_64& rng, const double* lower, const double* upper,
+                                   double* qpos, double* qvel) const {
   const config::RandomizationConfig& c = config_;
   for (int k = 0; k < 2; ++k) qvel[k] += Symmetric(rng, c.command_linear_velocity_mps());
   qvel[2] += Symmetric(rng, c.command_linear_velocity_z_mps());

@@ -20,14 +20,14 @@ namespace rgmt::env {
 
 // The dynamics of one episode as the controller sees them.
 struct EpisodeDynamics {
-  double friction = 1.0;                 // sliding friction of every geom
-  double added_base_mass_kg = 0;         // added to the pelvis
-  std::array<double, 3> com_offset{};    // pelvis CoM shift (m)
+  double friction = 1.0;               // sliding friction of every geom
+  double added_base_mass_kg = 0;       // added to the pelvis
+  std::array<double, 3> com_offset{};  // pelvis CoM shift (m)
   // Scales the PD torque and its limit (the actuator's ctrlrange in the model copy follows).
   std::array<double, sim::kNumJoints> motor_strength;
   std::array<double, sim::kNumJoints> kp_scale;
   std::array<double, sim::kNumJoints> kd_scale;
-  std::array<double, sim::kNumJoints> zero_offset;     // encoder offset (rad)
+  std::array<double, sim::kNumJoints> zero_offset;  // encoder offset (rad)
   std::array<double, sim::kNumJoints> armature_scale;
   EpisodeDynamics() {
     motor_strength.fill(1);
@@ -44,7 +44,8 @@ double RampStrength(const config::RandomizationConfig& config, int64_t version);
 // `config` with every range scaled about its nominal value by `strength` in [0, 1]: scales
 // and friction toward 1, offsets, pushes, noise and the command perturbation toward 0 (push
 // intervals stay). Strength 1 returns `config` itself.
-config::RandomizationConfig ScaledRandomization(const config::RandomizationConfig& config, double strength);
+config::RandomizationConfig ScaledRandomization(const config::RandomizationConfig& config,
+                                                double strength);
 
 class Randomizer {
  public:
@@ -70,8 +71,8 @@ class Randomizer {
   // (body) +- command_angular_velocity_radps, a root tilt about a random horizontal axis
   // of up to command_gravity rad (|delta g_proj| <= command_gravity), joint angles +-
   // command_joint_pose_rad kept inside [lower, upper] (a joint already outside stays put).
-  void PerturbStartState(std::mt19937_64& rng, const double* lower, const double* upper, double* qpos,
-                         double* qvel) const;
+  void PerturbStartState(std::mt19937_64& rng, const double* lower, const double* upper,
+                         double* qpos, double* qvel) const;
 
   bool observation_noise() const { return config_.enabled() && config_.observation_noise(); }
   bool command_perturbation() const { return config_.enabled() && config_.command_perturbation(); }

@@ -26,7 +26,8 @@ double Sq3(const std::array<double, 3>& a, const std::array<double, 3>& b) {
 
 // Yaw-only part of unit quaternion q (wxyz).
 void YawQuat(const double q[4], double out[4]) {
-  const double yaw = std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
+  const double yaw =
+      std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
   out[0] = std::cos(yaw / 2);
   out[1] = 0;
   out[2] = 0;
@@ -38,11 +39,14 @@ void YawQuat(const double q[4], double out[4]) {
 const std::array<RewardTermSpec, kNumRewardTerms>& RewardTerms() {
   using C = config::RewardConfig;
   static const std::array<RewardTermSpec, kNumRewardTerms> kTable = {{
-      {kAnchorOrientation, "anchor_ori", &C::anchor_orientation_weight, &C::anchor_orientation_sigma},
+      {kAnchorOrientation, "anchor_ori", &C::anchor_orientation_weight,
+       &C::anchor_orientation_sigma},
       {kBodyPosition, "body_pos", &C::body_position_weight, &C::body_position_sigma},
       {kBodyOrientation, "body_ori", &C::body_orientation_weight, &C::body_orientation_sigma},
-      {kBodyLinearVelocity, "body_lin_vel", &C::body_linear_velocity_weight, &C::body_linear_velocity_sigma},
-      {kBodyAngularVelocity, "body_ang_vel", &C::body_angular_velocity_weight, &C::body_angular_velocity_sigma},
+      {kBodyLinearVelocity, "body_lin_vel", &C::body_linear_velocity_weight,
+       &C::body_linear_velocity_sigma},
+      {kBodyAngularVelocity, "body_ang_vel", &C::body_angular_velocity_weight,
+       &C::body_angular_velocity_sigma},
       {kActionRate, "action_rate", &C::action_rate_weight, nullptr},
       {kJointLimit, "joint_limit", &C::joint_limit_weight, nullptr},
       {kUndesiredContacts, "undesired_contacts", &C::undesired_contacts_weight, nullptr},
@@ -80,7 +84,8 @@ void RelativeReference(const BodyState& robot, const BodyState& ref, BodyState* 
   YawQuat(delta, yaw);
   const double origin[3] = {robot.pos[a][0], robot.pos[a][1], ref.pos[a][2]};
   for (int b = 0; b < sim::kNumTracked; ++b) {
-    double d[3] = {ref.pos[b][0] - ref.pos[a][0], ref.pos[b][1] - ref.pos[a][1], ref.pos[b][2] - ref.pos[a][2]};
+    double d[3] = {ref.pos[b][0] - ref.pos[a][0], ref.pos[b][1] - ref.pos[a][1],
+                   ref.pos[b][2] - ref.pos[a][2]};
     double r[3];
     mju_rotVecQuat(r, d, yaw);
     for (int k = 0; k < 3; ++k) rel->pos[b][k] = origin[k] + r[k];
@@ -118,7 +123,8 @@ void ComputeRewardTerms(const RewardInputs& in, const config::RewardConfig& cfg,
   for (int j = 0; j < sim::kNumJoints; ++j) {
     const double d = in.action[j] - in.prev_action[j];
     rate += d * d;
-    limit += std::max(0.0, in.soft_lower[j] - in.joint_pos[j]) + std::max(0.0, in.joint_pos[j] - in.soft_upper[j]);
+    limit += std::max(0.0, in.soft_lower[j] - in.joint_pos[j]) +
+             std::max(0.0, in.joint_pos[j] - in.soft_upper[j]);
   }
   terms[kActionRate] = rate;
   terms[kJointLimit] = limit;

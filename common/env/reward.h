@@ -50,8 +50,10 @@ int AddTermsByName(const Names& names, const Sums& sums, double* terms) {
   int skipped = 0;
   for (int i = 0; i < static_cast<int>(names.size()) && i < static_cast<int>(sums.size()); ++i) {
     const int k = RewardTermIndex(names[i]);
-    if (k < 0) ++skipped;
-    else terms[k] += sums[i];
+    if (k < 0)
+      ++skipped;
+    else
+      terms[k] += sums[i];
   }
   return skipped;
 }
@@ -81,7 +83,7 @@ struct RewardInputs {
   const double* soft_lower = nullptr;   // 29 soft limits (rad)
   const double* soft_upper = nullptr;
   int undesired_contacts = 0;
-  double feet_slip = 0;                 // already summed over feet in contact (m/s)
+  double feet_slip = 0;  // already summed over feet in contact (m/s)
 };
 
 // Computes every term into `terms` (kNumRewardTerms values, RewardTerms() order).

@@ -48,7 +48,9 @@ Status RunJobs(const nn::Policy& prototype, std::shared_ptr<const motion::Motion
       }
     }
     trackers[i].AddFrame(robot_pos, ref_pos);
-    if (options.per_frame_errors) (*results)[begin + i].frame_mpjpe_mm.push_back(static_cast<float>(trackers[i].last_frame_mpjpe_mm()));
+    if (options.per_frame_errors)
+      (*results)[begin + i].frame_mpjpe_mm.push_back(
+          static_cast<float>(trackers[i].last_frame_mpjpe_mm()));
   };
   for (int i = 0; i < n; ++i) record(i);
   if (options.kinematic_replay) {
@@ -132,15 +134,15 @@ SeedSpread SummarizeOverSeeds(const std::vector<RolloutResult>& results) {
   return out;
 }
 
-StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
-                                                   std::shared_ptr<const motion::MotionLibrary> library,
-                                                   const std::vector<motion::ClipRef>& clips,
-                                                   const EvalOptions& options) {
+StatusOr<std::vector<RolloutResult>> EvaluateClips(
+    const nn::Policy& policy, std::shared_ptr<const motion::MotionLibrary> library,
+    const std::vector<motion::ClipRef>& clips, const EvalOptions& options) {
   if (options.seeds.empty()) return InvalidArgumentError("evaluation needs at least one seed");
   for (const motion::ClipRef& c : clips) {
     if (c.num_frames < 2) {
-      return InvalidArgumentError("motion " + std::to_string(c.motion) + " clip " + std::to_string(c.clip) +
-                                  " has " + std::to_string(c.num_frames) + " frame(s); rollouts need >= 2");
+      return InvalidArgumentError("motion " + std::to_string(c.motion) + " clip " +
+                                  std::to_string(c.clip) + " has " + std::to_string(c.num_frames) +
+                                  " frame(s); rollouts need >= 2");
     }
   }
   // Jobs grouped by seed so that one BatchedEnv (one seed) runs a contiguous block.
@@ -154,10 +156,12 @@ StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
   // Blocks never span two seeds, so each env's stream depends only on (seed, position).
   std::vector<std::pair<size_t, size_t>> blocks;
   const size_t per_seed = clips.size();
-  const size_t chunks_per_seed = std::max<size_t>(1, (static_cast<size_t>(threads) + options.seeds.size() - 1) / options.seeds.size());
+  const size_t chunks_per_seed = std::max<size_t>(
+      1, (static_cast<size_t>(threads) + options.seeds.size() - 1) / options.seeds.size());
   const size_t chunk = std::max<size_t>(1, (per_seed + chunks_per_seed - 1) / chunks_per_seed);
   for (size_t s = 0; s < options.seeds.size(); ++s) {
-    for (size_t b = 0; b < per_seed; b += chunk) blocks.emplace_back(s * per_seed + b, s * per_seed + std::min(per_seed, b + chunk));
+    for (size_t b = 0; b < per_seed; b += chunk)
+      blocks.emplace_back(s * per_seed + b, s * per_seed + std::min(per_seed, b + chunk));
   }
   std::vector<Status> status(blocks.size());
   size_t next = 0;
@@ -170,17 +174,18 @@ StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
         if (next >= blocks.size()) return;
         b = next++;
       }
-      status[b] = RunJobs(policy, library, clips, options, jobs, blocks[b].first, blocks[b].second, &results);
+      status[b] = RunJobs(policy, library, clips, options, jobs, blocks[b].first, blocks[b].second,
+                          &results);
     }
   };
   std::vector<std::thread> pool;
-  for (int t = 0; t < std::min<int>(threads, static_cast<int>(blocks.size())); ++t) pool.emplace_back(work);
+  for (int t = 0; t < std::min<int>(threads, static_cast<int>(blocks.size())); ++t)
+    pool.emplace_back(work);
   for (std::thread& t : pool) t.join();
   for (const Status& s : status) RGMT_RETURN_IF_ERROR(s);
   // Clip-major order.
-  std::stable_sort(results.begin(), results.end(), [](const RolloutResult& a, const RolloutResult& b) {
-    return a.clip < b.clip;
-  });
+  std::stable_sort(results.begin(), results.end(),
+                   [](const RolloutResult& a, const RolloutResult& b) { return a.clip < b.clip; });
   return results;
 }
 

@@ -40,10 +40,9 @@ struct EvalOptions {
   static EvalOptions FromConfig(const config::RunConfig& config, int num_seeds = 0);
 };
 
-
 // One rollout of one clip.
 struct RolloutResult {
-  int clip = 0;           // index into the clip list given
+  int clip = 0;  // index into the clip list given
   uint64_t seed = 0;
   metrics::RolloutMetrics metrics;
   std::vector<float> frame_mpjpe_mm;  // per frame, when asked
@@ -59,10 +58,9 @@ SeedSpread SummarizeOverSeeds(const std::vector<RolloutResult>& results);
 
 // Rolls out `policy` on every (clip, seed); results ordered clip-major, then by seed.
 // Errors: clips shorter than 2 frames, env creation.
-StatusOr<std::vector<RolloutResult>> EvaluateClips(const nn::Policy& policy,
-                                                   std::shared_ptr<const motion::MotionLibrary> library,
-                                                   const std::vector<motion::ClipRef>& clips,
-                                                   const EvalOptions& options);
+StatusOr<std::vector<RolloutResult>> EvaluateClips(
+    const nn::Policy& policy, std::shared_ptr<const motion::MotionLibrary> library,
+    const std::vector<motion::ClipRef>& clips, const EvalOptions& options);
 
 }  // namespace rgmt::eval
 

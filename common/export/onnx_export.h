@@ -40,14 +40,15 @@ inline constexpr const char* kOnnxOutput = "actions";
 // The metadata_props of a policy exported with run config `cfg` (keys in the order written).
 // kInvalidArgument when cfg's observation layout (history_length, ref_half_window) is not
 // the one the policy was built for.
-StatusOr<std::vector<std::pair<std::string, std::string>>> OnnxMetadata(const nn::Policy& policy,
-                                                                       const config::RunConfig& cfg);
+StatusOr<std::vector<std::pair<std::string, std::string>>> OnnxMetadata(
+    const nn::Policy& policy, const config::RunConfig& cfg);
 
 // The serialized ONNX ModelProto of `policy`'s forward (see above).
 StatusOr<std::string> PolicyToOnnx(const nn::Policy& policy, const config::RunConfig& cfg);
 
 // PolicyToOnnx written to `path` atomically (no half-written file on failure).
-Status ExportPolicyOnnx(const nn::Policy& policy, const config::RunConfig& cfg, const std::string& path);
+Status ExportPolicyOnnx(const nn::Policy& policy, const config::RunConfig& cfg,
+                        const std::string& path);
 
 }  // namespace rgmt::exporter
 

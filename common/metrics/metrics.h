@@ -14,10 +14,10 @@ namespace rgmt::metrics {
 // Metrics of one rollout.
 struct RolloutMetrics {
   bool success = false;
-  int frames = 0;             // frames compared
-  double mpjpe_mm = 0;        // mean over frames and bodies
-  double dvel_mm = 0;         // mm/frame, mean over frames >= 1 and bodies
-  double dacc_mm = 0;         // mm/frame^2, mean over frames >= 2 and bodies
+  int frames = 0;       // frames compared
+  double mpjpe_mm = 0;  // mean over frames and bodies
+  double dvel_mm = 0;   // mm/frame, mean over frames >= 1 and bodies
+  double dacc_mm = 0;   // mm/frame^2, mean over frames >= 2 and bodies
 };
 
 // Accumulates one rollout frame by frame. Positions are num_bodies x 3 (row per body, m).

@@ -1,10 +1,10 @@
 #include "common/metrics_log/csv_logger.h"
 
 #include <algorithm>
-#include <cmath>
-#include <cstdlib>
 #include <cerrno>
 #include <cinttypes>
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <string_view>
@@ -135,8 +135,8 @@ Status CsvLogger::WriteRow(int64_t step, double wall_time,
     const auto it = index_.find(tag);
     if (it == index_.end()) {
       return InvalidArgumentError(at + ": tag \"" + tag +
-                                  "\" is not a column (the first row fixed them: " +
-                                  Join(tags_) + ")");
+                                  "\" is not a column (the first row fixed them: " + Join(tags_) +
+                                  ")");
     }
     cells[it->second] = &value;
   }

@@ -23,9 +23,9 @@
 namespace rgmt::metrics_log {
 
 struct MetricsLoggerOptions {
-  std::string run_dir;      // folder of the event file and metrics.csv; created if missing
-  bool tensorboard = true;  // write an events.out.tfevents.* file
-  bool csv = true;          // write (or resume) metrics.csv
+  std::string run_dir;         // folder of the event file and metrics.csv; created if missing
+  bool tensorboard = true;     // write an events.out.tfevents.* file
+  bool csv = true;             // write (or resume) metrics.csv
   bool sync_on_close = false;  // fsync the event file in Close
 
   // Errors: kInvalidArgument if a writer is enabled and run_dir is empty.
@@ -69,9 +69,9 @@ class MetricsLogger {
 
   const MetricsLoggerOptions options_;
   mutable std::mutex mu_;
-  std::unique_ptr<EventFileWriter> events_;                 // null if disabled
-  std::unique_ptr<CsvLogger> csv_;                          // null if disabled
-  std::vector<std::pair<std::string, double>> pending_;     // current step, Log order
+  std::unique_ptr<EventFileWriter> events_;                // null if disabled
+  std::unique_ptr<CsvLogger> csv_;                         // null if disabled
+  std::vector<std::pair<std::string, double>> pending_;    // current step, Log order
   std::unordered_map<std::string, size_t> pending_index_;  // tag -> position in pending_
   bool closed_ = false;
 };

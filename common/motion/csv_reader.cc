@@ -44,8 +44,8 @@ Status ParseField(std::string_view field, const std::string& filename, int line,
                                 Quote(field) + ")");
   }
   if (r.ec != std::errc() || r.ptr != end) {
-    return InvalidArgumentError(Where(filename, line) + col + " is not a number (" +
-                                Quote(field) + ")");
+    return InvalidArgumentError(Where(filename, line) + col + " is not a number (" + Quote(field) +
+                                ")");
   }
   if (std::isnan(*value)) return InvalidArgumentError(Where(filename, line) + col + " is NaN");
   if (std::isinf(*value)) {

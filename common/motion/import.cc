@@ -82,7 +82,8 @@ Status ImportOptions::Validate() const {
 }
 
 int ResampledFrameCount(int n, double fps_in, double fps_out) {
-  RGMT_CHECK(n >= 1 && fps_in > 0 && fps_out > 0) << "n " << n << " fps " << fps_in << " -> " << fps_out;
+  RGMT_CHECK(n >= 1 && fps_in > 0 && fps_out > 0)
+      << "n " << n << " fps " << fps_in << " -> " << fps_out;
   if (fps_in == fps_out) return n;
   const double duration_s = (n - 1) / fps_in;
   return static_cast<int>(std::floor(duration_s * fps_out + 1e-9)) + 1;
@@ -228,8 +229,7 @@ StatusOr<Motion> Importer::ImportCsv(const CsvMotion& csv, const std::string& na
   if (Status s = options.Validate(); !s.ok()) return s.WithPrefix(filename);
   if (csv.num_frames == 0) return InvalidArgumentError(filename + ": file is empty (no frames)");
   RGMT_RETURN_IF_ERROR(ValidateCsv(csv, options, filename));
-  const std::vector<double> qpos =
-      ResampleQpos(CsvToQpos(csv), options.source_fps, options.fps);
+  const std::vector<double> qpos = ResampleQpos(CsvToQpos(csv), options.source_fps, options.fps);
   Motion motion = FromQpos(qpos, name, options);
   motion.set_origin(filename);
   motion.set_source_fps(options.source_fps);

@@ -22,12 +22,12 @@
 namespace rgmt::motion {
 
 struct ImportOptions {
-  double source_fps = 50.0;                 // frame rate of the input (Hz), > 0
-  double fps = 50.0;                        // frame rate of the imported motion (Hz), > 0
-  double max_clip_s = 10.0;                 // clip length limit (s), > 0
-  double joint_range_tolerance_rad = 0.5;   // refuse a joint further outside its range (rad)
-  double quaternion_norm_tolerance = 0.1;   // refuse a root quat with | |q| - 1 | above this
-  std::string source = "unknown";           // source tag stored with the motion, nonempty
+  double source_fps = 50.0;                // frame rate of the input (Hz), > 0
+  double fps = 50.0;                       // frame rate of the imported motion (Hz), > 0
+  double max_clip_s = 10.0;                // clip length limit (s), > 0
+  double joint_range_tolerance_rad = 0.5;  // refuse a joint further outside its range (rad)
+  double quaternion_norm_tolerance = 0.1;  // refuse a root quat with | |q| - 1 | above this
+  std::string source = "unknown";          // source tag stored with the motion, nonempty
 
   // The MotionConfig's fps, clip and tolerance figures with `source_fps` and `source`.
   static ImportOptions FromConfig(const config::MotionConfig& config, double source_fps,

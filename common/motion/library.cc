@@ -31,7 +31,8 @@ void PutLe(T v, std::string* out) {
 template <typename T>
 T GetLe(const char* p) {
   T v = 0;
-  for (size_t k = 0; k < sizeof(T); ++k) v |= static_cast<T>(static_cast<unsigned char>(p[k])) << (8 * k);
+  for (size_t k = 0; k < sizeof(T); ++k)
+    v |= static_cast<T>(static_cast<unsigned char>(p[k])) << (8 * k);
   return v;
 }
 
@@ -137,10 +138,9 @@ Status AddMotion(Motion motion, MotionLibrary* library) {
 Status ValidateLibrary(const MotionLibrary& library, const std::string& filename) {
   const std::string where = filename + ": ";
   if (library.schema_version() != kSchemaVersion) {
-    return FailedPreconditionError(where + "schema version " +
-                                   std::to_string(library.schema_version()) +
-                                   " is not the supported " + std::to_string(kSchemaVersion) +
-                                   " (re-import the motions)");
+    return FailedPreconditionError(
+        where + "schema version " + std::to_string(library.schema_version()) +
+        " is not the supported " + std::to_string(kSchemaVersion) + " (re-import the motions)");
   }
   if (library.joint_names_size() != sim::kNumJoints) {
     return DataLossError(where + "has " + std::to_string(library.joint_names_size()) +
@@ -167,8 +167,8 @@ Status ValidateLibrary(const MotionLibrary& library, const std::string& filename
   }
   for (int i = 0; i < library.motions_size(); ++i) {
     const Motion& m = library.motions(i);
-    RGMT_RETURN_IF_ERROR(ValidateMotion(m, where + "motion " + std::to_string(i) + " '" +
-                                               m.name() + "': "));
+    RGMT_RETURN_IF_ERROR(
+        ValidateMotion(m, where + "motion " + std::to_string(i) + " '" + m.name() + "': "));
     for (int k = 0; k < i; ++k) {
       if (library.motions(k).name() == m.name()) {
         return DataLossError(where + "motion name '" + m.name() + "' appears twice");
@@ -211,9 +211,8 @@ StatusOr<MotionLibrary> ParseLibrary(std::string_view bytes, const std::string& 
   const uint32_t crc = GetLe<uint32_t>(bytes.data() + 20);
   const uint64_t have = bytes.size() - kHeaderSize;
   if (have != size) {
-    return DataLossError(where + (have < size ? "truncated" : "trailing bytes") +
-                         ": header says " + std::to_string(size) + " payload bytes, file has " +
-                         std::to_string(have));
+    return DataLossError(where + (have < size ? "truncated" : "trailing bytes") + ": header says " +
+                         std::to_string(size) + " payload bytes, file has " + std::to_string(have));
   }
   const std::string_view payload = bytes.substr(kHeaderSize);
   if (Crc32(payload) != crc) return DataLossError(where + "checksum mismatch (file corrupted)");
@@ -263,9 +262,9 @@ StatusOr<MotionLibrary> LoadConfiguredLibrary(const config::MotionConfig& config
     RGMT_ASSIGN_OR_RETURN(MotionLibrary lib, ReadLibrary(path));
     for (Motion& m : *lib.mutable_motions()) {
       if (m.fps() != config.fps()) {
-        return FailedPreconditionError(path + ": motion '" + m.name() + "' is at " +
-                                       Num(m.fps()) + " Hz, the run wants " +
-                                       Num(config.fps()) + " Hz (re-import it)");
+        return FailedPreconditionError(path + ": motion '" + m.name() + "' is at " + Num(m.fps()) +
+                                       " Hz, the run wants " + Num(config.fps()) +
+                                       " Hz (re-import it)");
       }
       if (Status s = AddMotion(std::move(m), &merged); !s.ok()) return s.WithPrefix(path);
     }

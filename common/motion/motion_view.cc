@@ -6,15 +6,14 @@
 
 namespace rgmt::motion {
 
-const float* MotionView::At(const google::protobuf::RepeatedField<float>& a, int frame,
-                            int width) {
+const float* MotionView::At(const google::protobuf::RepeatedField<float>& a, int frame, int width) {
   RGMT_CHECK(frame >= 0 && static_cast<int64_t>(frame + 1) * width <= a.size())
       << "frame " << frame << " of " << a.size() / width;
   return a.data() + static_cast<size_t>(frame) * width;
 }
 
-const float* MotionView::Body(const google::protobuf::RepeatedField<float>& a, int frame,
-                              int body, int width) {
+const float* MotionView::Body(const google::protobuf::RepeatedField<float>& a, int frame, int body,
+                              int width) {
   RGMT_CHECK(body >= 0 && body < sim::kNumTracked) << "body " << body;
   return At(a, frame, width * sim::kNumTracked) + body * width;
 }

@@ -45,7 +45,9 @@ class MotionView {
 
   // Tracked body `body` (sim::kTrackedBodies order) at `frame`, world frame.
   const float* body_pos(int frame, int body) const { return Body(m_->body_pos(), frame, body, 3); }
-  const float* body_quat(int frame, int body) const { return Body(m_->body_quat(), frame, body, 4); }
+  const float* body_quat(int frame, int body) const {
+    return Body(m_->body_quat(), frame, body, 4);
+  }
   const float* body_lin_vel(int frame, int body) const {
     return Body(m_->body_lin_vel(), frame, body, 3);
   }

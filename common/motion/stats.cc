@@ -74,8 +74,7 @@ ClipStats ComputeClipStats(const MotionView& motion, int clip, double airborne_h
   return s;
 }
 
-std::vector<ClipStats> ComputeLibraryStats(const MotionLibrary& library,
-                                           double airborne_height_m) {
+std::vector<ClipStats> ComputeLibraryStats(const MotionLibrary& library, double airborne_height_m) {
   std::vector<ClipStats> out;
   for (const Motion& m : library.motions()) {
     const MotionView view(m);

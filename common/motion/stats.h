@@ -13,19 +13,19 @@
 namespace rgmt::motion {
 
 struct ClipStats {
-  std::string motion;               // motion name
-  std::string source;               // motion source tag
-  int clip = 0;                     // clip index within the motion
-  int start_frame = 0;              // first frame in the motion
+  std::string motion;   // motion name
+  std::string source;   // motion source tag
+  int clip = 0;         // clip index within the motion
+  int start_frame = 0;  // first frame in the motion
   int num_frames = 0;
-  double duration_s = 0;            // num_frames / fps
-  double root_lin_speed_peak = 0;   // max over frames of |root linear velocity| (m/s)
-  double root_lin_speed_p99 = 0;    // its 99th percentile over frames (m/s)
-  double root_ang_speed_peak = 0;   // max over frames of |root angular velocity| (rad/s)
+  double duration_s = 0;           // num_frames / fps
+  double root_lin_speed_peak = 0;  // max over frames of |root linear velocity| (m/s)
+  double root_lin_speed_p99 = 0;   // its 99th percentile over frames (m/s)
+  double root_ang_speed_peak = 0;  // max over frames of |root angular velocity| (rad/s)
   double root_ang_speed_p99 = 0;
-  double joint_speed_peak = 0;      // max over frames of max_j |qdot_j| (rad/s)
-  double joint_speed_p99 = 0;       // 99th percentile over frames of max_j |qdot_j| (rad/s)
-  double airborne_ratio = 0;        // fraction of frames with both feet above ground + h
+  double joint_speed_peak = 0;  // max over frames of max_j |qdot_j| (rad/s)
+  double joint_speed_p99 = 0;   // 99th percentile over frames of max_j |qdot_j| (rad/s)
+  double airborne_ratio = 0;    // fraction of frames with both feet above ground + h
 };
 
 // The p-th percentile (0..100) of `values` with linear interpolation between order

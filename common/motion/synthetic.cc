@@ -32,7 +32,8 @@ double Keyed(std::initializer_list<std::array<double, 2>> keys, double t) {
   const std::array<double, 2>* prev = keys.begin();
   if (t <= (*prev)[0]) return (*prev)[1];
   for (const std::array<double, 2>& k : keys) {
-    if (t <= k[0]) return (*prev)[1] + (k[1] - (*prev)[1]) * Ease((t - (*prev)[0]) / (k[0] - (*prev)[0]));
+    if (t <= k[0])
+      return (*prev)[1] + (k[1] - (*prev)[1]) * Ease((t - (*prev)[0]) / (k[0] - (*prev)[0]));
     prev = &k;
   }
   return (*prev)[1];
@@ -48,9 +49,9 @@ double Hermite(double p0, double v0, double p1, double v1, double T, double tau)
 
 // What a synthetic motion prescribes at one instant; the leg joints follow by IK.
 struct FrameSpec {
-  double base_dx = 0;     // base x offset from the default (m)
-  double base_dz = 0;     // base height offset from kDefaultBaseHeight (m)
-  double base_pitch = 0;  // base pitch about world y (rad, + leans forward)
+  double base_dx = 0;            // base x offset from the default (m)
+  double base_dz = 0;            // base height offset from kDefaultBaseHeight (m)
+  double base_pitch = 0;         // base pitch about world y (rad, + leans forward)
   double foot_lift[2] = {0, 0};  // left, right foot height above the ground level (m)
   std::array<double, sim::kNumJoints> joints = sim::kDefaultPose;  // non-leg joints used as is
 };
@@ -265,7 +266,8 @@ FrameSpec SmallJump(double t) {
   } else {
     s.base_dz = kLand * (1 - Ease((t - kT4) / (kT5 - kT4)));
   }
-  const double arm = Keyed({{kT0, 0.2}, {kT1, 0.8}, {kT2, -0.6}, {kT3, -0.3}, {kT4, 0.4}, {kT5, 0.2}}, t);
+  const double arm =
+      Keyed({{kT0, 0.2}, {kT1, 0.8}, {kT2, -0.6}, {kT3, -0.3}, {kT4, 0.4}, {kT5, 0.2}}, t);
   for (int side = 0; side < 2; ++side) s.joints[kShoulderPitch[side]] = arm;
   return s;
 }
@@ -281,19 +283,23 @@ StatusOr<std::vector<SyntheticMotion>> GenerateShippedMotions(const mjModel* m) 
     MotionFn fn;
   };
   const Spec specs[] = {
-      {"stand", 4.0, Stand},           {"squat", 4.0, Squat},        {"walk_in_place", 6.0, WalkInPlace},
-      {"arm_swing", 4.0, ArmSwing}, {"small_jump", 3.0, SmallJump},
+      {"stand", 4.0, Stand},
+      {"squat", 4.0, Squat},
+      {"walk_in_place", 6.0, WalkInPlace},
+      {"arm_swing", 4.0, ArmSwing},
+      {"small_jump", 3.0, SmallJump},
   };
   std::vector<SyntheticMotion> out;
   for (const Spec& spec : specs) {
-    RGMT_ASSIGN_OR_RETURN(SyntheticMotion motion, Build(m, solver, spec.name, spec.duration_s, spec.fn));
+    RGMT_ASSIGN_OR_RETURN(SyntheticMotion motion,
+                          Build(m, solver, spec.name, spec.duration_s, spec.fn));
     out.push_back(std::move(motion));
   }
   return out;
 }
 
-StatusOr<std::vector<std::string>> WriteSyntheticMotions(const std::vector<SyntheticMotion>& motions,
-                                                         const std::string& dir) {
+StatusOr<std::vector<std::string>> WriteSyntheticMotions(
+    const std::vector<SyntheticMotion>& motions, const std::string& dir) {
   RGMT_RETURN_IF_ERROR(MakeDirs(dir));
   std::vector<std::string> paths;
   for (const SyntheticMotion& motion : motions) {

@@ -30,8 +30,8 @@ struct SyntheticMotion {
 StatusOr<std::vector<SyntheticMotion>> GenerateShippedMotions(const mjModel* m);
 
 // Writes each motion to dir/NAME.csv atomically (creating dir); returns the paths written.
-StatusOr<std::vector<std::string>> WriteSyntheticMotions(const std::vector<SyntheticMotion>& motions,
-                                                         const std::string& dir);
+StatusOr<std::vector<std::string>> WriteSyntheticMotions(
+    const std::vector<SyntheticMotion>& motions, const std::string& dir);
 
 }  // namespace rgmt::motion
 

@@ -15,8 +15,7 @@ Activation<S>::Activation(config::Activation kind) : kind_(kind) {
 template <typename S>
 void Activation<S>::Forward(const MatIn<S>& x, MatOut<S> y) const {
   RGMT_CHECK(x.rows() == y.rows() && x.cols() == y.cols())
-      << "Activation: x " << x.rows() << "x" << x.cols() << ", y " << y.rows() << "x"
-      << y.cols();
+      << "Activation: x " << x.rows() << "x" << x.cols() << ", y " << y.rows() << "x" << y.cols();
   switch (kind_) {
     case config::ELU:
       // max(x, exp(min(x, 0)) - 1): x for x > 0, exp(x) - 1 otherwise (exp(x) - 1 >= x);
@@ -30,9 +29,8 @@ void Activation<S>::Forward(const MatIn<S>& x, MatOut<S> y) const {
       y.array() = x.array().tanh();
       break;
     case config::GELU:
-      y = x.unaryExpr([](S v) {
-        return S(0.5) * v * (S(1) + std::erf(v * S(std::numbers::sqrt2 / 2)));
-      });
+      y = x.unaryExpr(
+          [](S v) { return S(0.5) * v * (S(1) + std::erf(v * S(std::numbers::sqrt2 / 2))); });
       break;
     default:
       y = x;
@@ -45,8 +43,8 @@ void Activation<S>::Backward(const MatIn<S>& x, const MatIn<S>& y, const MatIn<S
                              MatOut<S> dx) const {
   RGMT_CHECK(y.rows() == dy.rows() && y.cols() == dy.cols() && dx.rows() == dy.rows() &&
              dx.cols() == dy.cols())
-      << "Activation::Backward: y " << y.rows() << "x" << y.cols() << ", dy " << dy.rows()
-      << "x" << dy.cols();
+      << "Activation::Backward: y " << y.rows() << "x" << y.cols() << ", dy " << dy.rows() << "x"
+      << dy.cols();
   switch (kind_) {
     case config::ELU:
       // f' = 1 for x > 0 (where y > 0), else exp(x) = y + 1: min(y + 1, 1) either way.

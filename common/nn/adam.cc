@@ -25,9 +25,7 @@ int Threads(int threads) {
 }  // namespace
 
 Adam::Adam(Index size, const AdamOptions& options)
-    : options_(options),
-      m_(Eigen::VectorXf::Zero(size)),
-      v_(Eigen::VectorXf::Zero(size)) {}
+    : options_(options), m_(Eigen::VectorXf::Zero(size)), v_(Eigen::VectorXf::Zero(size)) {}
 
 void Adam::Step(VecOut<float> params, const VecIn<float>& grads) {
   RGMT_CHECK(params.size() == size() && grads.size() == size())
@@ -67,7 +65,8 @@ Status Adam::Restore(const Eigen::VectorXf& m, const Eigen::VectorXf& v, int64_t
                                 std::to_string(v.size()) + " entries, the optimizer " +
                                 std::to_string(size()));
   }
-  if (step < 0) return InvalidArgumentError("Adam step (" + std::to_string(step) + ") must be >= 0");
+  if (step < 0)
+    return InvalidArgumentError("Adam step (" + std::to_string(step) + ") must be >= 0");
   m_ = m;
   v_ = v;
   step_ = step;

@@ -5,8 +5,8 @@
 namespace rgmt::nn {
 
 template <typename S>
-MultiHeadAttention<S>::MultiHeadAttention(Index dim, int heads, bool causal,
-                                          ParamLayout* layout, const std::string& name)
+MultiHeadAttention<S>::MultiHeadAttention(Index dim, int heads, bool causal, ParamLayout* layout,
+                                          const std::string& name)
     : dim_(dim), heads_(heads), causal_(causal) {
   RGMT_CHECK(heads >= 1 && dim % heads == 0) << name << ": dim " << dim << ", heads " << heads;
   head_dim_ = dim / heads;
@@ -35,9 +35,8 @@ void MultiHeadAttention<S>::Init(VecOut<S> params, InitRng* rng) const {
 }
 
 template <typename S>
-void MultiHeadAttention<S>::Forward(const VecIn<S>& params, const MatIn<S>& xq,
-                                    const MatIn<S>& xkv, Index tq, Index tk, MatOut<S> out,
-                                    Cache* cache) const {
+void MultiHeadAttention<S>::Forward(const VecIn<S>& params, const MatIn<S>& xq, const MatIn<S>& xkv,
+                                    Index tq, Index tk, MatOut<S> out, Cache* cache) const {
   RGMT_CHECK(tq >= 1 && tk >= 1 && xq.cols() % tq == 0 && (!causal_ || tq <= tk))
       << "MultiHeadAttention: tq " << tq << ", tk " << tk << ", xq cols " << xq.cols();
   const Index batch = xq.cols() / tq;

@@ -23,10 +23,10 @@ class MultiHeadAttention {
  public:
   // What Forward keeps for Backward (and Backward's scratch); reusable across calls.
   struct Cache {
-    Buffer<S> q;       // dim x (tq*B) projected queries
-    Buffer<S> kv;      // 2dim x (tk*B): keys (rows [0, dim)), values (rows [dim, 2dim))
-    Buffer<S> probs;   // tk x (tq*heads*B), column (b*heads + h)*tq + i
-    Buffer<S> ctx;     // dim x (tq*B) concatenated head outputs
+    Buffer<S> q;      // dim x (tq*B) projected queries
+    Buffer<S> kv;     // 2dim x (tk*B): keys (rows [0, dim)), values (rows [dim, 2dim))
+    Buffer<S> probs;  // tk x (tq*heads*B), column (b*heads + h)*tq + i
+    Buffer<S> ctx;    // dim x (tq*B) concatenated head outputs
     Buffer<S> dctx, dq, dkv, dprobs;
     Index batch = 0;
     Index tq = 0;
@@ -46,8 +46,8 @@ class MultiHeadAttention {
 
   void Init(VecOut<S> params, InitRng* rng) const;
   // xq: dim x (tq*B), xkv: dim x (tk*B), out: dim x (tq*B); causal needs tq <= tk.
-  void Forward(const VecIn<S>& params, const MatIn<S>& xq, const MatIn<S>& xkv, Index tq,
-               Index tk, MatOut<S> out, Cache* cache) const;
+  void Forward(const VecIn<S>& params, const MatIn<S>& xq, const MatIn<S>& xkv, Index tq, Index tk,
+               MatOut<S> out, Cache* cache) const;
   // Adds the parameter gradients to grads; sets dxq and dxkv (either may be empty to skip).
   void Backward(const VecIn<S>& params, const MatIn<S>& xq, const MatIn<S>& xkv,
                 const MatIn<S>& dout, Cache* cache, MatOut<S> dxq, MatOut<S> dxkv,

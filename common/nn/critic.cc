@@ -23,7 +23,8 @@ std::vector<int> CriticDims(const config::PolicyConfig& config, Index input_dim)
 template <typename S>
 CriticT<S>::CriticT(const config::PolicyConfig& config, Index input_dim, uint64_t seed)
     : mlp_(CriticDims(config, input_dim), config.activation(), &layout_, "critic") {
-  if (config.empirical_normalization()) norm_ = InputNorm<S>(input_dim, &layout_, "critic_input_norm");
+  if (config.empirical_normalization())
+    norm_ = InputNorm<S>(input_dim, &layout_, "critic_input_norm");
   params_ = VecX<S>::Zero(layout_.size());
   InitRng rng(seed);
   mlp_.Init(params_, &rng);
@@ -87,8 +88,9 @@ double CriticT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
                                    Forward(obs.middleCols(begin, count), &ws->caches[t], value);
                                    auto dvalue = ws->dvalue[t].Get(1, count);
                                    dvalue.setZero();
-                                   const double l = loss(begin, Eigen::Map<const VecX<S>>(value.data(), count),
-                                                         Eigen::Map<VecX<S>>(dvalue.data(), count));
+                                   const double l =
+                                       loss(begin, Eigen::Map<const VecX<S>>(value.data(), count),
+                                            Eigen::Map<VecX<S>>(dvalue.data(), count));
                                    Backward(dvalue, &ws->caches[t], slot_grad);
                                    return l;
                                  });

@@ -37,8 +37,7 @@ class CriticT {
   // Per-chunk loss of ForwardBackward: given the values of columns [begin, begin + count),
   // returns the chunk's loss and ADDS d loss / d value to dvalue (zeroed). Called
   // concurrently for different chunks.
-  using LossFn =
-      std::function<double(Index begin, const VecIn<S>& value, VecOut<S> dvalue)>;
+  using LossFn = std::function<double(Index begin, const VecIn<S>& value, VecOut<S> dvalue)>;
 
   // `config` with defaults applied (critic_hidden_dims, activation); input_dim >= 1.
   CriticT(const config::PolicyConfig& config, Index input_dim, uint64_t seed);

@@ -39,8 +39,8 @@ template <typename S>
 void Fsq<S>::Backward(const MatIn<S>& dy, const Cache& cache, MatOut<S> dz) const {
   RGMT_CHECK(dy.rows() == cache.rows && dy.cols() == cache.cols && dz.rows() == cache.rows &&
              dz.cols() == cache.cols)
-      << "Fsq::Backward: dy " << dy.rows() << "x" << dy.cols() << ", cached " << cache.rows
-      << "x" << cache.cols;
+      << "Fsq::Backward: dy " << dy.rows() << "x" << dy.cols() << ", cached " << cache.rows << "x"
+      << cache.cols;
   dz.array() = dy.array() * cache.slope.View(cache.rows, cache.cols).array();
 }
 

@@ -12,8 +12,8 @@ void CheckShapes(const char* what, const MatIn<S>& mean, const VecIn<S>& log_std
                  const MatIn<S>& other) {
   RGMT_CHECK(log_std.size() == mean.rows() && other.rows() == mean.rows() &&
              other.cols() == mean.cols())
-      << what << ": mean " << mean.rows() << "x" << mean.cols() << ", log_std "
-      << log_std.size() << ", other " << other.rows() << "x" << other.cols();
+      << what << ": mean " << mean.rows() << "x" << mean.cols() << ", log_std " << log_std.size()
+      << ", other " << other.rows() << "x" << other.cols();
 }
 
 }  // namespace
@@ -32,9 +32,8 @@ void GaussianLogProb(const MatIn<S>& mean, const VecIn<S>& log_std, const MatIn<
 }
 
 template <typename S>
-void GaussianLogProbBackward(const MatIn<S>& mean, const VecIn<S>& log_std,
-                             const MatIn<S>& actions, const VecIn<S>& dlog_prob,
-                             MatOut<S> dmean, VecOut<S> dlog_std) {
+void GaussianLogProbBackward(const MatIn<S>& mean, const VecIn<S>& log_std, const MatIn<S>& actions,
+                             const VecIn<S>& dlog_prob, MatOut<S> dmean, VecOut<S> dlog_std) {
   CheckShapes<S>("GaussianLogProbBackward", mean, log_std, actions);
   RGMT_CHECK(dlog_prob.size() == mean.cols() && dmean.rows() == mean.rows() &&
              dmean.cols() == mean.cols() && dlog_std.size() == log_std.size())
@@ -68,8 +67,9 @@ void GaussianKl(const MatIn<S>& old_mean, const VecIn<S>& old_log_std, const Mat
                  S(0.5) * old_var.cwiseProduct(inv_new_var).sum() -
                  S(0.5) * static_cast<S>(old_log_std.size());
   for (Index b = 0; b < old_mean.cols(); ++b) {
-    kl(b) = base + S(0.5) * ((old_mean.col(b) - new_mean.col(b)).array().square() *
-                             inv_new_var.array()).sum();
+    kl(b) =
+        base +
+        S(0.5) * ((old_mean.col(b) - new_mean.col(b)).array().square() * inv_new_var.array()).sum();
   }
 }
 
@@ -85,14 +85,13 @@ void GaussianSample(const MatIn<S>& mean, const VecIn<S>& log_std, const MatIn<S
   }
 }
 
-#define RGMT_NN_INSTANTIATE(S)                                                                 \
-  template void GaussianLogProb<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&,          \
-                                   VecOut<S>);                                                 \
-  template void GaussianLogProbBackward<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&,  \
-                                           const VecIn<S>&, MatOut<S>, VecOut<S>);             \
-  template double GaussianEntropy<S>(const VecIn<S>&);                                         \
-  template void GaussianKl<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&,               \
-                              const VecIn<S>&, VecOut<S>);                                     \
+#define RGMT_NN_INSTANTIATE(S)                                                                    \
+  template void GaussianLogProb<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&, VecOut<S>); \
+  template void GaussianLogProbBackward<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&,     \
+                                           const VecIn<S>&, MatOut<S>, VecOut<S>);                \
+  template double GaussianEntropy<S>(const VecIn<S>&);                                            \
+  template void GaussianKl<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&, const VecIn<S>&, \
+                              VecOut<S>);                                                         \
   template void GaussianSample<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&, MatOut<S>);
 RGMT_NN_INSTANTIATE(float)
 RGMT_NN_INSTANTIATE(double)

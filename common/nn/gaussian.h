@@ -16,9 +16,8 @@ void GaussianLogProb(const MatIn<S>& mean, const VecIn<S>& log_std, const MatIn<
 // Adds the gradient of sum_b dlog_prob[b] * log_prob[b] w.r.t. mean and log_std:
 // dmean += dlog_prob * (a - mean) / sigma^2, dlog_std += sum_b dlog_prob * (z^2 - 1).
 template <typename S>
-void GaussianLogProbBackward(const MatIn<S>& mean, const VecIn<S>& log_std,
-                             const MatIn<S>& actions, const VecIn<S>& dlog_prob,
-                             MatOut<S> dmean, VecOut<S> dlog_std);
+void GaussianLogProbBackward(const MatIn<S>& mean, const VecIn<S>& log_std, const MatIn<S>& actions,
+                             const VecIn<S>& dlog_prob, MatOut<S> dmean, VecOut<S> dlog_std);
 
 // Entropy of one sample's Gaussian: sum_j log_std_j + 0.5 A (1 + log(2 pi)); its gradient
 // w.r.t. every log_std entry is 1.

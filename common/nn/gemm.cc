@@ -60,9 +60,10 @@ void Gebp(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ld
   GemmScratch<S>& scratch = ThreadGemmScratch<S>();
   PresetBlocking<S> blocking(kc, mc, nc, scratch.Lhs(kc * std::min(m, mc)),
                              scratch.Rhs(kc * std::min(n, nc)));
-  Eigen::internal::general_matrix_matrix_product<Index, S, kLhsOrder, false, S, kRhsOrder,
-                                                 false, Eigen::ColMajor, 1>::run(
-      m, n, k, a, lda, b, ldb, c, 1, ldc, S(1), blocking, nullptr);
+  Eigen::internal::general_matrix_matrix_product<Index, S, kLhsOrder, false, S, kRhsOrder, false,
+                                                 Eigen::ColMajor, 1>::run(m, n, k, a, lda, b, ldb,
+                                                                          c, 1, ldc, S(1), blocking,
+                                                                          nullptr);
 }
 #endif
 
@@ -99,16 +100,16 @@ const char* EigenIsaName() {
 
 // Packed products of float on the oneDNN backend; false = not taken (run in Eigen).
 template <typename S>
-bool TryDnnl(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b,
-             MatOut<S>& c, bool accumulate) {
+bool TryDnnl(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b, MatOut<S>& c,
+             bool accumulate) {
   if constexpr (!std::is_same_v<S, float>) {
     return false;
   } else {
     if (g_backend.load(std::memory_order_relaxed) != GemmBackend::kOneDnn) return false;
     const Index k = transpose_a ? a.rows() : a.cols();
     auto* gemm = t_precision == GemmPrecision::kBf16 ? &onednn::Bf16Gemm : &onednn::Sgemm;
-    gemm(c.rows(), c.cols(), k, a.data(), a.outerStride(), transpose_a, b.data(),
-         b.outerStride(), transpose_b, c.data(), c.outerStride(), accumulate);
+    gemm(c.rows(), c.cols(), k, a.data(), a.outerStride(), transpose_a, b.data(), b.outerStride(),
+         transpose_b, c.data(), c.outerStride(), accumulate);
     return true;
   }
 }
@@ -145,7 +146,8 @@ GemmPrecision CurrentGemmPrecision() { return t_precision; }
 Status GemmPrecisionStatus(GemmPrecision precision) {
   if (precision == GemmPrecision::kFp32) return OkStatus();
   if (CurrentGemmBackend() != GemmBackend::kOneDnn) {
-    return FailedPreconditionError("BF16 products run on the oneDNN backend only (the backend is Eigen)");
+    return FailedPreconditionError(
+        "BF16 products run on the oneDNN backend only (the backend is Eigen)");
   }
   return onednn::Bf16Status();
 }
@@ -193,15 +195,15 @@ GemmScratch<S>& ThreadGemmScratch() {
 }
 
 template <typename S>
-void MatMul(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b,
-            MatOut<S> c, bool accumulate) {
+void MatMul(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b, MatOut<S> c,
+            bool accumulate) {
   const Index m = transpose_a ? a.cols() : a.rows();
   const Index k = transpose_a ? a.rows() : a.cols();
   const Index kb = transpose_b ? b.cols() : b.rows();
   const Index n = transpose_b ? b.rows() : b.cols();
   RGMT_CHECK(k == kb && c.rows() == m && c.cols() == n)
-      << "MatMul: op(a) " << m << "x" << k << " * op(b) " << kb << "x" << n << " -> c "
-      << c.rows() << "x" << c.cols();
+      << "MatMul: op(a) " << m << "x" << k << " * op(b) " << kb << "x" << n << " -> c " << c.rows()
+      << "x" << c.cols();
   if (m == 0 || n == 0) return;
   if (k == 0) {
     if (!accumulate) c.setZero();
@@ -246,9 +248,9 @@ template class GemmScratch<float>;
 template class GemmScratch<double>;
 template GemmScratch<float>& ThreadGemmScratch<float>();
 template GemmScratch<double>& ThreadGemmScratch<double>();
-template void MatMul<float>(const MatIn<float>&, bool, const MatIn<float>&, bool,
-                            MatOut<float>, bool);
-template void MatMul<double>(const MatIn<double>&, bool, const MatIn<double>&, bool,
-                             MatOut<double>, bool);
+template void MatMul<float>(const MatIn<float>&, bool, const MatIn<float>&, bool, MatOut<float>,
+                            bool);
+template void MatMul<double>(const MatIn<double>&, bool, const MatIn<double>&, bool, MatOut<double>,
+                             bool);
 
 }  // namespace rgmt::nn

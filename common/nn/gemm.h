@@ -84,8 +84,8 @@ GemmScratch<S>& ThreadGemmScratch();
 // allocation-free when the thread's scratch has been reserved for the shape. c must not alias
 // a or b.
 template <typename S>
-void MatMul(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b,
-            MatOut<S> c, bool accumulate);
+void MatMul(const MatIn<S>& a, bool transpose_a, const MatIn<S>& b, bool transpose_b, MatOut<S> c,
+            bool accumulate);
 
 }  // namespace rgmt::nn
 

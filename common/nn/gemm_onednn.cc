@@ -37,11 +37,11 @@ class OneThread {
   int threads_ = 1;
 };
 
-#define RGMT_DNNL_CHECK(call)                                                        \
-  do {                                                                               \
-    const dnnl_status_t rgmt_dnnl_status = (call);                                   \
-    RGMT_CHECK(rgmt_dnnl_status == dnnl_success)                                     \
-        << #call << ": oneDNN status " << static_cast<int>(rgmt_dnnl_status);        \
+#define RGMT_DNNL_CHECK(call)                                                 \
+  do {                                                                        \
+    const dnnl_status_t rgmt_dnnl_status = (call);                            \
+    RGMT_CHECK(rgmt_dnnl_status == dnnl_success)                              \
+        << #call << ": oneDNN status " << static_cast<int>(rgmt_dnnl_status); \
   } while (0)
 
 dnnl_engine_t Engine() {
@@ -125,7 +125,9 @@ struct Bf16Thread {
   std::map<Key, std::unique_ptr<Bf16Matmul>> primitives;
   std::vector<uint16_t> a, b;
 
-  Bf16Thread() { RGMT_DNNL_CHECK(dnnl_stream_create(&stream, Engine(), dnnl_stream_default_flags)); }
+  Bf16Thread() {
+    RGMT_DNNL_CHECK(dnnl_stream_create(&stream, Engine(), dnnl_stream_default_flags));
+  }
   ~Bf16Thread() {
     primitives.clear();
     dnnl_stream_destroy(stream);
@@ -164,8 +166,9 @@ void ConvertPortable(const float* x, Index n, uint16_t* out) {
 
 // The same with AVX512-BF16's conversion (32 values per instruction): its rounding, NaN and
 // denormal rules are ToBf16's.
-__attribute__((target("avx512f,avx512vl,avx512bf16"))) void ConvertAvx512Bf16(const float* x, Index n,
-                                                                               uint16_t* out) {
+__attribute__((target("avx512f,avx512vl,avx512bf16"))) void ConvertAvx512Bf16(const float* x,
+                                                                              Index n,
+                                                                              uint16_t* out) {
   Index i = 0;
   for (; i + 32 <= n; i += 32) {
     const __m512bh r = _mm512_cvtne2ps_pbh(_mm512_loadu_ps(x + i + 16), _mm512_loadu_ps(x + i));
@@ -208,8 +211,8 @@ void ToBf16(const float* x, Index n, uint16_t* out) {
   }
 }
 
-void Sgemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_a,
-           const float* b, Index ldb, bool transpose_b, float* c, Index ldc, bool accumulate) {
+void Sgemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_a, const float* b,
+           Index ldb, bool transpose_b, float* c, Index ldc, bool accumulate) {
   // Row-major sgemm with the operands swapped (see Bf16Matmul).
   OneThread one;
   RGMT_DNNL_CHECK(dnnl_sgemm(transpose_b ? 'T' : 'N', transpose_a ? 'T' : 'N', n, m, k, 1.0f, b,
@@ -229,21 +232,31 @@ void Bf16Gemm(Index m, Index n, Index k, const float* a, Index lda, bool transpo
 Status Bf16Status() {
   static const dnnl_status_t status = Bf16Matmul(16, 16, 16, false, false, 16, false).status();
   if (status == dnnl_success) return OkStatus();
-  return FailedPreconditionError("BF16 products need a CPU where oneDNN runs BF16 matmul (AVX-512); here it dispatches to " +
-                                 IsaName() + " and has none (status " + std::to_string(static_cast<int>(status)) + ")");
+  return FailedPreconditionError(
+      "BF16 products need a CPU where oneDNN runs BF16 matmul (AVX-512); here it dispatches to " +
+      IsaName() + " and has none (status " + std::to_string(static_cast<int>(status)) + ")");
 }
 
 std::string IsaName() {
   switch (dnnl_get_effective_cpu_isa()) {
-    case dnnl_cpu_isa_sse41: return "sse41";
-    case dnnl_cpu_isa_avx: return "avx";
-    case dnnl_cpu_isa_avx2: return "avx2";
-    case dnnl_cpu_isa_avx2_vnni: return "avx2_vnni";
-    case dnnl_cpu_isa_avx512_core: return "avx512_core";
-    case dnnl_cpu_isa_avx512_core_vnni: return "avx512_core_vnni";
-    case dnnl_cpu_isa_avx512_core_bf16: return "avx512_core_bf16";
-    case dnnl_cpu_isa_avx512_core_amx: return "avx512_core_amx";
-    default: return "other";
+    case dnnl_cpu_isa_sse41:
+      return "sse41";
+    case dnnl_cpu_isa_avx:
+      return "avx";
+    case dnnl_cpu_isa_avx2:
+      return "avx2";
+    case dnnl_cpu_isa_avx2_vnni:
+      return "avx2_vnni";
+    case dnnl_cpu_isa_avx512_core:
+      return "avx512_core";
+    case dnnl_cpu_isa_avx512_core_vnni:
+      return "avx512_core_vnni";
+    case dnnl_cpu_isa_avx512_core_bf16:
+      return "avx512_core_bf16";
+    case dnnl_cpu_isa_avx512_core_amx:
+      return "avx512_core_amx";
+    default:
+      return "other";
   }
 }
 

@@ -12,8 +12,8 @@
 namespace rgmt::nn::onednn {
 
 // FP32 throughout (oneDNN's sgemm).
-void Sgemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_a,
-           const float* b, Index ldb, bool transpose_b, float* c, Index ldc, bool accumulate);
+void Sgemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_a, const float* b,
+           Index ldb, bool transpose_b, float* c, Index ldc, bool accumulate);
 
 // a and b rounded to bfloat16 (nearest, ties to even), products summed in FP32, c FP32
 // (oneDNN's matmul primitive, one per shape and thread, made on first use). Needs

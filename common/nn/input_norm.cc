@@ -33,8 +33,10 @@ void InputNorm<S>::Apply(const VecIn<S>& params, MatOut<S> x) const {
 }
 
 template <typename S>
-void InputNorm<S>::Set(const Eigen::VectorXd& mean, const Eigen::VectorXd& var, VecOut<S> params) const {
-  RGMT_CHECK(mean.size() == dim_ && var.size() == dim_) << "InputNorm::Set: sizes " << mean.size() << ", " << var.size();
+void InputNorm<S>::Set(const Eigen::VectorXd& mean, const Eigen::VectorXd& var,
+                       VecOut<S> params) const {
+  RGMT_CHECK(mean.size() == dim_ && var.size() == dim_)
+      << "InputNorm::Set: sizes " << mean.size() << ", " << var.size();
   auto m = ParamVector<S>(params, mean_offset_, dim_);
   auto inv = ParamVector<S>(params, inv_std_offset_, dim_);
   for (Index r = 0; r < dim_; ++r) {
@@ -56,7 +58,8 @@ Eigen::Map<const VecX<S>> InputNorm<S>::inv_std(const VecIn<S>& params) const {
 template class InputNorm<float>;
 template class InputNorm<double>;
 
-RunningMoments::RunningMoments(Index dim) : mean_(Eigen::VectorXf::Zero(dim)), m2_(Eigen::VectorXf::Zero(dim)) {}
+RunningMoments::RunningMoments(Index dim)
+    : mean_(Eigen::VectorXf::Zero(dim)), m2_(Eigen::VectorXf::Zero(dim)) {}
 
 Eigen::VectorXd RunningMoments::variance() const {
   if (count_ <= 0) return Eigen::VectorXd::Zero(dim());
@@ -85,10 +88,11 @@ Eigen::VectorXf RunningMoments::State() const {
 
 Status RunningMoments::Restore(double count, const Eigen::VectorXf& state) {
   if (state.size() != 2 * dim()) {
-    return InvalidArgumentError("input statistics have " + std::to_string(state.size()) + " values, expected " +
-                                std::to_string(2 * dim()));
+    return InvalidArgumentError("input statistics have " + std::to_string(state.size()) +
+                                " values, expected " + std::to_string(2 * dim()));
   }
-  if (!(count >= 0)) return InvalidArgumentError("input statistics count " + std::to_string(count) + " is negative");
+  if (!(count >= 0))
+    return InvalidArgumentError("input statistics count " + std::to_string(count) + " is negative");
   count_ = count;
   mean_ = state.head(dim());
   m2_ = state.tail(dim());

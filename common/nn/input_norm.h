@@ -24,7 +24,7 @@
 namespace rgmt::nn {
 
 inline constexpr double kNormStdEps = 1e-2;  // rsl_rl's eps: constant features stay finite
-inline constexpr double kNormClip = 10.0;   // out-of-distribution inputs cannot explode
+inline constexpr double kNormClip = 10.0;    // out-of-distribution inputs cannot explode
 
 template <typename S>
 class InputNorm {

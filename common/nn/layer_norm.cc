@@ -22,8 +22,8 @@ template <typename S>
 void LayerNorm<S>::Forward(const VecIn<S>& params, const MatIn<S>& x, MatOut<S> y,
                            Cache* cache) const {
   RGMT_CHECK(x.rows() == dim_ && y.rows() == dim_ && y.cols() == x.cols())
-      << "LayerNorm " << dim_ << ": x " << x.rows() << "x" << x.cols() << ", y " << y.rows()
-      << "x" << y.cols();
+      << "LayerNorm " << dim_ << ": x " << x.rows() << "x" << x.cols() << ", y " << y.rows() << "x"
+      << y.cols();
   const Index n = x.cols();
   cache->cols = n;
   auto xhat = cache->xhat.Get(dim_, n);
@@ -47,8 +47,8 @@ void LayerNorm<S>::Backward(const VecIn<S>& params, const MatIn<S>& dy, const Ca
                             MatOut<S> dx, VecOut<S> grads) const {
   const Index n = cache.cols;
   RGMT_CHECK(dy.rows() == dim_ && dy.cols() == n && dx.rows() == dim_ && dx.cols() == n)
-      << "LayerNorm::Backward " << dim_ << "x" << n << ": dy " << dy.rows() << "x"
-      << dy.cols() << ", dx " << dx.rows() << "x" << dx.cols();
+      << "LayerNorm::Backward " << dim_ << "x" << n << ": dy " << dy.rows() << "x" << dy.cols()
+      << ", dx " << dx.rows() << "x" << dx.cols();
   const auto xhat = cache.xhat.View(dim_, n);
   const auto rstd = cache.rstd.View(1, n);
   const auto gamma = ParamVector<S>(params, gamma_offset_, dim_);

@@ -14,9 +14,8 @@ double PpoSurrogateLoss(const VecIn<S>& log_prob, const VecIn<S>& old_log_prob,
   const Index n = log_prob.size();
   RGMT_CHECK(old_log_prob.size() == n && advantages.size() == n && weights.size() == n &&
              dlog_prob.size() == n && clip > 0)
-      << "PpoSurrogateLoss: sizes " << n << ", " << old_log_prob.size() << ", "
-      << advantages.size() << ", " << weights.size() << ", " << dlog_prob.size() << "; clip "
-      << clip;
+      << "PpoSurrogateLoss: sizes " << n << ", " << old_log_prob.size() << ", " << advantages.size()
+      << ", " << weights.size() << ", " << dlog_prob.size() << "; clip " << clip;
   double loss = 0;
   for (Index i = 0; i < n; ++i) {
     const double ratio = std::exp(static_cast<double>(log_prob(i)) - old_log_prob(i));
@@ -35,8 +34,7 @@ double PpoSurrogateLoss(const VecIn<S>& log_prob, const VecIn<S>& old_log_prob,
 template <typename S>
 double PpoSurrogateLoss(const MatIn<S>& mean, const VecIn<S>& log_std, const MatIn<S>& actions,
                         const VecIn<S>& old_log_prob, const VecIn<S>& advantages,
-                        const VecIn<S>& weights, double clip, MatOut<S> dmean,
-                        VecOut<S> dlog_std) {
+                        const VecIn<S>& weights, double clip, MatOut<S> dmean, VecOut<S> dlog_std) {
   VecX<S> log_prob(mean.cols());
   GaussianLogProb<S>(mean, log_std, actions, log_prob);
   VecX<S> dlog_prob = VecX<S>::Zero(mean.cols());
@@ -86,8 +84,8 @@ double EntropyLoss(const VecIn<S>& log_std, double scale, VecOut<S> dlog_std) {
 }
 
 template <typename S>
-double ConsolidationLoss(const MatIn<S>& mean, const MatIn<S>& ref_mean,
-                         const VecIn<S>& weights, MatOut<S> dmean) {
+double ConsolidationLoss(const MatIn<S>& mean, const MatIn<S>& ref_mean, const VecIn<S>& weights,
+                         MatOut<S> dmean) {
   RGMT_CHECK(ref_mean.rows() == mean.rows() && ref_mean.cols() == mean.cols() &&
              weights.size() == mean.cols() && dmean.rows() == mean.rows() &&
              dmean.cols() == mean.cols())
@@ -101,16 +99,16 @@ double ConsolidationLoss(const MatIn<S>& mean, const MatIn<S>& ref_mean,
   return loss;
 }
 
-#define RGMT_NN_INSTANTIATE(S)                                                                 \
-  template double PpoSurrogateLoss<S>(const VecIn<S>&, const VecIn<S>&, const VecIn<S>&,       \
-                                      const VecIn<S>&, double, VecOut<S>);                     \
-  template double PpoSurrogateLoss<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&,       \
-                                      const VecIn<S>&, const VecIn<S>&, const VecIn<S>&,       \
-                                      double, MatOut<S>, VecOut<S>);                           \
-  template double ValueLoss<S>(const VecIn<S>&, const VecIn<S>&, const VecIn<S>&,              \
-                               const VecIn<S>&, double, VecOut<S>);                            \
-  template double EntropyLoss<S>(const VecIn<S>&, double, VecOut<S>);                          \
-  template double ConsolidationLoss<S>(const MatIn<S>&, const MatIn<S>&, const VecIn<S>&,      \
+#define RGMT_NN_INSTANTIATE(S)                                                                     \
+  template double PpoSurrogateLoss<S>(const VecIn<S>&, const VecIn<S>&, const VecIn<S>&,           \
+                                      const VecIn<S>&, double, VecOut<S>);                         \
+  template double PpoSurrogateLoss<S>(const MatIn<S>&, const VecIn<S>&, const MatIn<S>&,           \
+                                      const VecIn<S>&, const VecIn<S>&, const VecIn<S>&, double,   \
+                                      MatOut<S>, VecOut<S>);                                       \
+  template double ValueLoss<S>(const VecIn<S>&, const VecIn<S>&, const VecIn<S>&, const VecIn<S>&, \
+                               double, VecOut<S>);                                                 \
+  template double EntropyLoss<S>(const VecIn<S>&, double, VecOut<S>);                              \
+  template double ConsolidationLoss<S>(const MatIn<S>&, const MatIn<S>&, const VecIn<S>&,          \
                                        MatOut<S>);
 RGMT_NN_INSTANTIATE(float)
 RGMT_NN_INSTANTIATE(double)

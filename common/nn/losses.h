@@ -22,8 +22,7 @@ double PpoSurrogateLoss(const VecIn<S>& log_prob, const VecIn<S>& old_log_prob,
 template <typename S>
 double PpoSurrogateLoss(const MatIn<S>& mean, const VecIn<S>& log_std, const MatIn<S>& actions,
                         const VecIn<S>& old_log_prob, const VecIn<S>& advantages,
-                        const VecIn<S>& weights, double clip, MatOut<S> dmean,
-                        VecOut<S> dlog_std);
+                        const VecIn<S>& weights, double clip, MatOut<S> dmean, VecOut<S> dlog_std);
 
 // Value loss against the returns R. clip > 0 (rsl_rl's clipped value loss):
 //   sum_i w_i max((v_i - R_i)^2, (v_old_i + clip(v_i - v_old_i, -clip, clip) - R_i)^2);
@@ -41,8 +40,8 @@ double EntropyLoss(const VecIn<S>& log_std, double scale, VecOut<S> dlog_std);
 // PACE's consolidation term E ||a_theta(s) - a_ref(s)||^2 on the means:
 //   sum_i w_i ||mean_i - ref_mean_i||^2. Adds d/dmean.
 template <typename S>
-double ConsolidationLoss(const MatIn<S>& mean, const MatIn<S>& ref_mean,
-                         const VecIn<S>& weights, MatOut<S> dmean);
+double ConsolidationLoss(const MatIn<S>& mean, const MatIn<S>& ref_mean, const VecIn<S>& weights,
+                         MatOut<S> dmean);
 
 }  // namespace rgmt::nn
 

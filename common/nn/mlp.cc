@@ -34,8 +34,7 @@ void Mlp<S>::Init(VecOut<S> params, InitRng* rng) const {
 }
 
 template <typename S>
-void Mlp<S>::Forward(const VecIn<S>& params, const MatIn<S>& x, MatOut<S> y,
-                     Cache* cache) const {
+void Mlp<S>::Forward(const VecIn<S>& params, const MatIn<S>& x, MatOut<S> y, Cache* cache) const {
   const Index n = x.cols();
   Reserve(n, cache);
   cache->cols = n;
@@ -57,8 +56,8 @@ void Mlp<S>::Forward(const VecIn<S>& params, const MatIn<S>& x, MatOut<S> y,
 }
 
 template <typename S>
-void Mlp<S>::Backward(const VecIn<S>& params, const MatIn<S>& x, const MatIn<S>& dy,
-                      Cache* cache, MatOut<S> dx, VecOut<S> grads, Index dx_row) const {
+void Mlp<S>::Backward(const VecIn<S>& params, const MatIn<S>& x, const MatIn<S>& dy, Cache* cache,
+                      MatOut<S> dx, VecOut<S> grads, Index dx_row) const {
   const Index n = cache->cols;
   RGMT_CHECK(x.cols() == n && dy.cols() == n && dy.rows() == out())
       << "Mlp::Backward: x " << x.rows() << "x" << x.cols() << ", dy " << dy.rows() << "x"

@@ -11,10 +11,11 @@ struct IoField {
   const char* key;
   int PolicyIo::*field;
 };
-constexpr IoField kIoFields[] = {
-    {"io.history_length", &PolicyIo::history_length}, {"io.ref_tokens", &PolicyIo::ref_tokens},
-    {"io.prop_dim", &PolicyIo::prop_dim},             {"io.action_dim", &PolicyIo::action_dim},
-    {"io.ref_dim", &PolicyIo::ref_dim}};
+constexpr IoField kIoFields[] = {{"io.history_length", &PolicyIo::history_length},
+                                 {"io.ref_tokens", &PolicyIo::ref_tokens},
+                                 {"io.prop_dim", &PolicyIo::prop_dim},
+                                 {"io.action_dim", &PolicyIo::action_dim},
+                                 {"io.ref_dim", &PolicyIo::ref_dim}};
 
 WeightsBlock Block(const std::string& name, const ParamLayout& layout, const VecX<float>& data) {
   WeightsBlock block;
@@ -37,8 +38,8 @@ Status CheckConfig(const config::PolicyConfig& file_config, const config::Policy
     for (char& c : diff) {
       if (c == '\n') c = ';';
     }
-    return InvalidArgumentError(source + ": made for another policy config (file -> this network): " +
-                                diff);
+    return InvalidArgumentError(source +
+                                ": made for another policy config (file -> this network): " + diff);
   }
   return OkStatus();
 }
@@ -48,20 +49,19 @@ Status CheckBlock(const WeightsFile& file, const std::string& source, const std:
   const WeightsBlock* block = file.FindBlock(name);
   if (block == nullptr) return InvalidArgumentError(source + ": no block \"" + name + "\"");
   if (block->data.size() != layout.size() || block->tensors.size() != layout.tensors().size()) {
-    return InvalidArgumentError(source + ": block " + name + " has " +
-                                std::to_string(block->data.size()) + " parameters in " +
-                                std::to_string(block->tensors.size()) + " tensors, this network " +
-                                std::to_string(layout.size()) + " in " +
-                                std::to_string(layout.tensors().size()));
+    return InvalidArgumentError(
+        source + ": block " + name + " has " + std::to_string(block->data.size()) +
+        " parameters in " + std::to_string(block->tensors.size()) + " tensors, this network " +
+        std::to_string(layout.size()) + " in " + std::to_string(layout.tensors().size()));
   }
   for (size_t i = 0; i < block->tensors.size(); ++i) {
     const TensorSpec& a = block->tensors[i];
     const TensorSpec& b = layout.tensors()[i];
     if (a.name != b.name || a.offset != b.offset || a.rows != b.rows || a.cols != b.cols) {
-      return InvalidArgumentError(
-          source + ": tensor " + std::to_string(i) + " of block " + name + " is " + a.name + " " +
-          std::to_string(a.rows) + "x" + std::to_string(a.cols) + ", this network has " + b.name +
-          " " + std::to_string(b.rows) + "x" + std::to_string(b.cols));
+      return InvalidArgumentError(source + ": tensor " + std::to_string(i) + " of block " + name +
+                                  " is " + a.name + " " + std::to_string(a.rows) + "x" +
+                                  std::to_string(a.cols) + ", this network has " + b.name + " " +
+                                  std::to_string(b.rows) + "x" + std::to_string(b.cols));
     }
   }
   return OkStatus();
@@ -75,8 +75,8 @@ StatusOr<PolicyIo> IoOf(const WeightsFile& file, const std::string& source) {
     // Generous for any robot, and small enough that PolicyIo's int sizes cannot overflow.
     constexpr int64_t kMaxIoSize = 16384;
     if (*v < 1 || *v > kMaxIoSize) {
-      return InvalidArgumentError(source + ": " + f.key + " is " + std::to_string(*v) + ", outside 1.." +
-                                  std::to_string(kMaxIoSize));
+      return InvalidArgumentError(source + ": " + f.key + " is " + std::to_string(*v) +
+                                  ", outside 1.." + std::to_string(kMaxIoSize));
     }
     io.*f.field = static_cast<int>(*v);
   }
@@ -98,9 +98,9 @@ WeightsFile MakeWeightsFile(const Policy& actor, const Critic* critic) {
 }
 
 void AddAdamState(const std::string& net, const Adam& adam, WeightsFile* file) {
-  for (const auto& [suffix, data] : {std::pair<const char*, const Eigen::VectorXf*>(
-                                         ".adam.m", &adam.first_moment()),
-                                     {".adam.v", &adam.second_moment()}}) {
+  for (const auto& [suffix, data] :
+       {std::pair<const char*, const Eigen::VectorXf*>(".adam.m", &adam.first_moment()),
+        {".adam.v", &adam.second_moment()}}) {
     WeightsBlock block;
     block.name = net + suffix;
     block.data = *data;
@@ -155,7 +155,8 @@ Status SavePolicy(const std::string& path, const Policy& actor, const Critic* cr
   return WriteWeightsFile(path, MakeWeightsFile(actor, critic));
 }
 
-StatusOr<std::unique_ptr<Policy>> PolicyFromFile(const WeightsFile& file, const std::string& source) {
+StatusOr<std::unique_ptr<Policy>> PolicyFromFile(const WeightsFile& file,
+                                                 const std::string& source) {
   RGMT_ASSIGN_OR_RETURN(const PolicyIo io, IoOf(file, source));
   // The network the config and sizes describe must be the one the file holds, checked before
   // anything of its size is allocated (a damaged file could ask for gigabytes).
@@ -164,8 +165,9 @@ StatusOr<std::unique_ptr<Policy>> PolicyFromFile(const WeightsFile& file, const 
   const WeightsBlock* actor = file.FindBlock("actor");
   if (actor == nullptr) return InvalidArgumentError(source + ": no block 'actor'");
   if (actor->data.size() != *n) {
-    return InvalidArgumentError(source + ": block 'actor' holds " + std::to_string(actor->data.size()) +
-                                " parameters; the file's config and sizes make a network of " + std::to_string(*n));
+    return InvalidArgumentError(
+        source + ": block 'actor' holds " + std::to_string(actor->data.size()) +
+        " parameters; the file's config and sizes make a network of " + std::to_string(*n));
   }
   StatusOr<std::unique_ptr<Policy>> policy = Policy::Create(file.config, io, /*seed=*/0);
   if (!policy.ok()) return policy.status().WithPrefix(source);

@@ -38,7 +38,8 @@ Status SavePolicy(const std::string& path, const Policy& actor, const Critic* cr
 // Builds the actor a file describes (its config and observation sizes) with its weights.
 StatusOr<std::unique_ptr<Policy>> LoadPolicy(const std::string& path);
 // The same from a decoded file; `source` names it in messages.
-StatusOr<std::unique_ptr<Policy>> PolicyFromFile(const WeightsFile& file, const std::string& source);
+StatusOr<std::unique_ptr<Policy>> PolicyFromFile(const WeightsFile& file,
+                                                 const std::string& source);
 
 }  // namespace rgmt::nn
 

@@ -30,7 +30,8 @@ int ResolveThreads(const ParallelOptions& options) {
 
 ParallelOptions ForBatch(const ParallelOptions& options, Index n) {
   ParallelOptions o = options;
-  o.slots = static_cast<int>(std::clamp<Index>((n + options.chunk_size - 1) / options.chunk_size, 1, options.slots));
+  o.slots = static_cast<int>(
+      std::clamp<Index>((n + options.chunk_size - 1) / options.chunk_size, 1, options.slots));
   return o;
 }
 
@@ -60,7 +61,8 @@ void ForEachSlotChunk(Index total, const ParallelOptions& options,
     const Index first = s * total / slots;
     const Index last = (s + 1) * total / slots;
     const GemmPrecisionScope precision(options.precision);
-    for (Index begin = first; begin < last; begin += chunk) fn(ThreadId(), s, begin, std::min(chunk, last - begin));
+    for (Index begin = first; begin < last; begin += chunk)
+      fn(ThreadId(), s, begin, std::min(chunk, last - begin));
   };
 #ifdef _OPENMP
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
@@ -131,6 +133,7 @@ void DrainSlots(std::vector<VecX<S>>* slots, VecOut<S> out, int threads) {
 template void DrainSlots<float>(std::vector<VecX<float>>*, VecOut<float>, int);
 template void DrainSlots<double>(std::vector<VecX<double>>*, VecOut<double>, int);
 template void ReduceSlots<float>(std::vector<VecX<float>>*, VecOut<float>, const ParallelOptions&);
-template void ReduceSlots<double>(std::vector<VecX<double>>*, VecOut<double>, const ParallelOptions&);
+template void ReduceSlots<double>(std::vector<VecX<double>>*, VecOut<double>,
+                                  const ParallelOptions&);
 
 }  // namespace rgmt::nn

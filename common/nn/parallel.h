@@ -18,9 +18,9 @@ namespace rgmt::nn {
 class SlotGroup;
 
 struct ParallelOptions {
-  Index chunk_size = 512;  // samples per forward/backward call (>= 1)
-  int slots = 8;           // gradient accumulators (>= 1); with chunk_size, fixes the bits
-  int threads = 0;         // OpenMP threads; 0 = omp_get_max_threads() (1 without OpenMP)
+  Index chunk_size = 512;      // samples per forward/backward call (>= 1)
+  int slots = 8;               // gradient accumulators (>= 1); with chunk_size, fixes the bits
+  int threads = 0;             // OpenMP threads; 0 = omp_get_max_threads() (1 without OpenMP)
   SlotGroup* group = nullptr;  // ranks sharing the slots; nullptr = this process runs them all
   GemmPrecision precision = GemmPrecision::kFp32;  // of the products inside each chunk's fn
 };
@@ -36,8 +36,10 @@ class SlotGroup {
   // out += slots[0] + slots[1] + ... + slots[n - 1], element by element in slot order, where
   // this rank holds slots [first, end) (others' entries are not read); zeroes them. Every rank
   // ends with the same out, bit for bit what DrainSlots gives in one process.
-  virtual void ReduceSlots(std::vector<VecX<float>>* slots, int first, int end, VecOut<float> out) = 0;
-  virtual void ReduceSlots(std::vector<VecX<double>>* slots, int first, int end, VecOut<double> out) = 0;
+  virtual void ReduceSlots(std::vector<VecX<float>>* slots, int first, int end,
+                           VecOut<float> out) = 0;
+  virtual void ReduceSlots(std::vector<VecX<double>>* slots, int first, int end,
+                           VecOut<double> out) = 0;
   // values[i] = the sum over ranks of values[i]: exact when each entry is non-zero on one rank
   // at most (per-slot losses and statistics).
   virtual void SumDisjoint(double* values, size_t count) = 0;
@@ -62,8 +64,9 @@ int SlotOf(Index index, Index total, int slots);
 // process's slots of [0, total): slot s holds samples [s * total / slots, (s + 1) * total /
 // slots). A slot's chunks run in order on one thread; slots run concurrently, so fn must
 // only touch per-thread and per-slot state. `thread` is in [0, ResolveThreads(options)).
-void ForEachSlotChunk(Index total, const ParallelOptions& options,
-                      const std::function<void(int thread, int slot, Index begin, Index count)>& fn);
+void ForEachSlotChunk(
+    Index total, const ParallelOptions& options,
+    const std::function<void(int thread, int slot, Index begin, Index count)>& fn);
 
 // out += the slots' sum in slot order (DrainSlots here, SlotGroup::ReduceSlots over ranks);
 // zeroes this process's slots.

@@ -23,7 +23,8 @@ Index MaxWidth(const ParamLayout& layout) {
 }  // namespace
 
 template <typename S>
-PolicyT<S>::PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed, bool allocate)
+PolicyT<S>::PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed,
+                    bool allocate)
     : config_(config), io_(io) {
   const Status status = ValidatePolicyConfig(config, io);
   RGMT_CHECK(status.ok()) << status.ToString();
@@ -50,15 +51,16 @@ PolicyT<S>::PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint
   fg_ = Mlp<S>(Dims(config.command_encoder_dims()), act, &layout_, "command_encoder");
   ln_g_ = LayerNorm<S>(dim_, &layout_, "command_norm");
   pos_g_ = PositionalEmbedding<S>(dim_, io.ref_tokens, &layout_, "command_pos");
-  cross_ = MultiHeadAttention<S>(dim_, config.cross_attention_heads(), /*causal=*/false,
-                                 &layout_, "cross");
+  cross_ = MultiHeadAttention<S>(dim_, config.cross_attention_heads(), /*causal=*/false, &layout_,
+                                 "cross");
   fsq_ = Fsq<S>(config.fsq_levels());
   std::vector<int> actor = {io.prop_dim + io.action_dim + static_cast<int>(dim_)};
   for (int d : config.actor_hidden_dims()) actor.push_back(d);
   actor.push_back(io.action_dim);
   actor_ = Mlp<S>(actor, act, &layout_, "actor");
   log_std_offset_ = layout_.Add("log_std", io.action_dim, 1);
-  if (config.empirical_normalization()) norm_ = InputNorm<S>(io.prop_dim + io.action_dim, &layout_, "actor_input_norm");
+  if (config.empirical_normalization())
+    norm_ = InputNorm<S>(io.prop_dim + io.action_dim, &layout_, "actor_input_norm");
   if (allocate) Init(seed);
 }
 
@@ -94,8 +96,10 @@ void PolicyT<S>::Init(uint64_t seed) {
   cross_.Init(params_, &rng);
   actor_.Init(params_, &rng);
   const Linear<S>& last = actor_.layers().back();
-  params_.segment(last.weight_offset(), last.in() * last.out()) *= static_cast<S>(config_.actor_output_init_scale());
-  params_.segment(last.bias_offset(), last.out()) *= static_cast<S>(config_.actor_output_init_scale());
+  params_.segment(last.weight_offset(), last.in() * last.out()) *=
+      static_cast<S>(config_.actor_output_init_scale());
+  params_.segment(last.bias_offset(), last.out()) *=
+      static_cast<S>(config_.actor_output_init_scale());
   if (norm_.dim() > 0) norm_.Init(params_);
   params_.segment(log_std_offset_, io_.action_dim)
       .setConstant(static_cast<S>(std::log(config_.init_noise_std())));
@@ -218,8 +222,7 @@ void PolicyT<S>::Backward(const MatIn<S>& dmean, const VecIn<S>& dlog_std, Cache
       << num_params() << ")";
   ParamVector<S>(grads, log_std_offset_, a) += dlog_std;
   auto du = c->du.Get(dim_, n);
-  actor_.Backward(params_, c->actor_in.View(p + a + dim_, n), dmean, &c->actor, du, grads,
-                  p + a);
+  actor_.Backward(params_, c->actor_in.View(p + a + dim_, n), dmean, &c->actor, du, grads, p + a);
   if (use_fsq_) fsq_.Backward(du, c->fsq, du);
   auto dh = c->dh.Get(dim_, n);
   auto dzg = c->dzg.Get(dim_, r * n);
@@ -291,7 +294,8 @@ double PolicyT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
                                    auto dmean = ws->dmean[t].Get(a, count);
                                    dmean.setZero();
                                    ws->dlog_std[t].setZero(a);
-                                   const double l = loss(begin, mean, log_std(), dmean, ws->dlog_std[t]);
+                                   const double l =
+                                       loss(begin, mean, log_std(), dmean, ws->dlog_std[t]);
                                    Backward(dmean, ws->dlog_std[t], &ws->caches[t], slot_grad);
                                    return l;
                                  });
@@ -311,9 +315,9 @@ double PolicyT<S>::TrainMacsPerSample() const {
   // Backward is twice the forward (input and weight gradients) minus the input gradients
   // nobody needs: the encoders' first layers and the actor's [o_t, a_{t-1}] rows.
   const Index h = io_.history_length, r = io_.ref_tokens;
-  double skipped = fo_.layers().front().ForwardMacs(h) + fg_.layers().front().ForwardMacs(r) +
-                   static_cast<double>(io_.prop_dim + io_.action_dim) *
-                       actor_.layers().front().out();
+  double skipped =
+      fo_.layers().front().ForwardMacs(h) + fg_.layers().front().ForwardMacs(r) +
+      static_cast<double>(io_.prop_dim + io_.action_dim) * actor_.layers().front().out();
   if (!unified_) skipped += fa_.layers().front().ForwardMacs(h);
   return 3 * ForwardMacsPerSample() - skipped;
 }

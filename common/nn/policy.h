@@ -90,8 +90,8 @@ class PolicyT {
   PolicyT(const config::PolicyConfig& config, const PolicyIo& io, uint64_t seed)
       : PolicyT(config, io, seed, /*allocate=*/true) {}
   // Applies the defaults, validates, builds.
-  static StatusOr<std::unique_ptr<PolicyT>> Create(config::PolicyConfig config,
-                                                   const PolicyIo& io, uint64_t seed);
+  static StatusOr<std::unique_ptr<PolicyT>> Create(config::PolicyConfig config, const PolicyIo& io,
+                                                   uint64_t seed);
   // The parameter count Create would give, from the layout alone (nothing of that size is
   // allocated): a reader checks a file's sizes against it before building the network.
   static StatusOr<Index> NumParamsOf(config::PolicyConfig config, const PolicyIo& io);
@@ -153,8 +153,8 @@ class PolicyT {
 
   config::PolicyConfig config_;
   PolicyIo io_;
-  Index dim_ = 0;      // token size
-  Index tokens_ = 0;   // history tokens: 2H, or H with the unified encoder
+  Index dim_ = 0;     // token size
+  Index tokens_ = 0;  // history tokens: 2H, or H with the unified encoder
   bool unified_ = false;
   bool use_fsq_ = true;
   // `allocate` false: the layout only (NumParamsOf).

@@ -16,9 +16,7 @@ void FillIfEmpty(RepeatedDims* dims, std::initializer_list<int> values) {
 
 std::string Field(const char* name) { return std::string("policy.") + name; }
 
-std::string Element(const char* name, int i) {
-  return Field(name) + "[" + std::to_string(i) + "]";
-}
+std::string Element(const char* name, int i) { return Field(name) + "[" + std::to_string(i) + "]"; }
 
 Status CheckDims(const char* name, const RepeatedDims& dims, int min_size) {
   if (dims.size() < min_size) {
@@ -36,8 +34,8 @@ Status CheckDims(const char* name, const RepeatedDims& dims, int min_size) {
 
 Status CheckFirst(const char* name, const RepeatedDims& dims, int want, const char* what) {
   if (dims[0] != want) {
-    return InvalidArgumentError(Element(name, 0) + " (" + std::to_string(dims[0]) +
-                                ") must be " + std::to_string(want) + " (the " + what + ")");
+    return InvalidArgumentError(Element(name, 0) + " (" + std::to_string(dims[0]) + ") must be " +
+                                std::to_string(want) + " (the " + what + ")");
   }
   return OkStatus();
 }
@@ -72,14 +70,15 @@ void ApplyPolicyDefaults(config::PolicyConfig* c) {
 }
 
 Status ValidatePolicyIo(const PolicyIo& io) {
-  const std::pair<const char*, int> sizes[] = {
-      {"history_length", io.history_length}, {"ref_tokens", io.ref_tokens},
-      {"prop_dim", io.prop_dim},             {"action_dim", io.action_dim},
-      {"ref_dim", io.ref_dim}};
+  const std::pair<const char*, int> sizes[] = {{"history_length", io.history_length},
+                                               {"ref_tokens", io.ref_tokens},
+                                               {"prop_dim", io.prop_dim},
+                                               {"action_dim", io.action_dim},
+                                               {"ref_dim", io.ref_dim}};
   for (const auto& [name, value] : sizes) {
     if (value < 1) {
-      return InvalidArgumentError(std::string("policy io ") + name + " (" +
-                                  std::to_string(value) + ") must be >= 1");
+      return InvalidArgumentError(std::string("policy io ") + name + " (" + std::to_string(value) +
+                                  ") must be >= 1");
     }
   }
   return OkStatus();
@@ -118,9 +117,8 @@ Status ValidatePolicyConfig(const config::PolicyConfig& c, const PolicyIo& io) {
   RGMT_RETURN_IF_ERROR(CheckRange("history_heads", c.history_heads(), 1, token));
   RGMT_RETURN_IF_ERROR(CheckRange("history_ff_dim", c.history_ff_dim(), 1, 1 << 16));
   RGMT_RETURN_IF_ERROR(CheckRange("cross_attention_heads", c.cross_attention_heads(), 1, token));
-  const std::pair<const char*, int> heads[] = {{"history_heads", c.history_heads()},
-                                               {"cross_attention_heads",
-                                                c.cross_attention_heads()}};
+  const std::pair<const char*, int> heads[] = {
+      {"history_heads", c.history_heads()}, {"cross_attention_heads", c.cross_attention_heads()}};
   for (const auto& [name, h] : heads) {
     if (token % h != 0) {
       return InvalidArgumentError(Field(name) + " (" + std::to_string(h) +
@@ -134,8 +132,8 @@ Status ValidatePolicyConfig(const config::PolicyConfig& c, const PolicyIo& io) {
     if (c.fsq_tokens() * c.fsq_token_dim() != token) {
       return InvalidArgumentError("policy.fsq_tokens * policy.fsq_token_dim (" +
                                   std::to_string(c.fsq_tokens()) + " * " +
-                                  std::to_string(c.fsq_token_dim()) + ") must equal the token size " +
-                                  std::to_string(token));
+                                  std::to_string(c.fsq_token_dim()) +
+                                  ") must equal the token size " + std::to_string(token));
     }
   }
   if (!(c.init_noise_std() > 0)) {

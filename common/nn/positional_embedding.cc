@@ -19,12 +19,11 @@ void PositionalEmbedding<S>::Init(VecOut<S> params, InitRng* rng) const {
 }
 
 template <typename S>
-void PositionalEmbedding<S>::Forward(const VecIn<S>& params, const MatIn<S>& x,
-                                     MatOut<S> y) const {
+void PositionalEmbedding<S>::Forward(const VecIn<S>& params, const MatIn<S>& x, MatOut<S> y) const {
   RGMT_CHECK(x.rows() == dim_ && x.cols() % tokens_ == 0 && y.rows() == dim_ &&
              y.cols() == x.cols())
-      << "PositionalEmbedding " << dim_ << "x" << tokens_ << ": x " << x.rows() << "x"
-      << x.cols() << ", y " << y.rows() << "x" << y.cols();
+      << "PositionalEmbedding " << dim_ << "x" << tokens_ << ": x " << x.rows() << "x" << x.cols()
+      << ", y " << y.rows() << "x" << y.cols();
   const auto p = ParamMatrix<S>(params, offset_, dim_, tokens_);
   for (Index c = 0; c < x.cols(); c += tokens_) {
     y.middleCols(c, tokens_) = x.middleCols(c, tokens_) + p;

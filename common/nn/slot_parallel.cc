@@ -3,9 +3,10 @@
 namespace rgmt::nn {
 
 template <typename S>
-double SlotParallelGradient(Index cols, Index num_params, const ParallelOptions& options,
-                            std::vector<VecX<S>>* slot_grads, VecOut<S> grads,
-                            const std::function<double(int thread, Index begin, Index count, VecOut<S> slot_grad)>& chunk) {
+double SlotParallelGradient(
+    Index cols, Index num_params, const ParallelOptions& options, std::vector<VecX<S>>* slot_grads,
+    VecOut<S> grads,
+    const std::function<double(int thread, Index begin, Index count, VecOut<S> slot_grad)>& chunk) {
   slot_grads->resize(options.slots);
   const SlotRange own = OwnSlots(options);
   for (int s = own.first; s < own.end; ++s) {
@@ -22,11 +23,11 @@ double SlotParallelGradient(Index cols, Index num_params, const ParallelOptions&
   return total;
 }
 
-template double SlotParallelGradient<float>(Index, Index, const ParallelOptions&, std::vector<VecX<float>>*,
-                                            VecOut<float>,
-                                            const std::function<double(int, Index, Index, VecOut<float>)>&);
-template double SlotParallelGradient<double>(Index, Index, const ParallelOptions&, std::vector<VecX<double>>*,
-                                             VecOut<double>,
-                                             const std::function<double(int, Index, Index, VecOut<double>)>&);
+template double SlotParallelGradient<float>(
+    Index, Index, const ParallelOptions&, std::vector<VecX<float>>*, VecOut<float>,
+    const std::function<double(int, Index, Index, VecOut<float>)>&);
+template double SlotParallelGradient<double>(
+    Index, Index, const ParallelOptions&, std::vector<VecX<double>>*, VecOut<double>,
+    const std::function<double(int, Index, Index, VecOut<double>)>&);
 
 }  // namespace rgmt::nn

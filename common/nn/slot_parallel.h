@@ -19,9 +19,10 @@ namespace rgmt::nn {
 // slot order, and the losses of all slots (all ranks) are summed and returned.
 // `slot_grads` is the caller's workspace, kept across calls.
 template <typename S>
-double SlotParallelGradient(Index cols, Index num_params, const ParallelOptions& options,
-                            std::vector<VecX<S>>* slot_grads, VecOut<S> grads,
-                            const std::function<double(int thread, Index begin, Index count, VecOut<S> slot_grad)>& chunk);
+double SlotParallelGradient(
+    Index cols, Index num_params, const ParallelOptions& options, std::vector<VecX<S>>* slot_grads,
+    VecOut<S> grads,
+    const std::function<double(int thread, Index begin, Index count, VecOut<S> slot_grad)>& chunk);
 
 }  // namespace rgmt::nn
 

@@ -10,8 +10,8 @@ TransformerBlock<S>::TransformerBlock(Index dim, int heads, Index ff_dim,
   ln1_ = LayerNorm<S>(dim, layout, name + ".ln1");
   attn_ = MultiHeadAttention<S>(dim, heads, /*causal=*/true, layout, name + ".attn");
   ln2_ = LayerNorm<S>(dim, layout, name + ".ln2");
-  ff_ = Mlp<S>({static_cast<int>(dim), static_cast<int>(ff_dim), static_cast<int>(dim)},
-               activation, layout, name + ".ff");
+  ff_ = Mlp<S>({static_cast<int>(dim), static_cast<int>(ff_dim), static_cast<int>(dim)}, activation,
+               layout, name + ".ff");
 }
 
 template <typename S>
@@ -54,9 +54,8 @@ void TransformerBlock<S>::Forward(const VecIn<S>& params, const MatIn<S>& x, Ind
 }
 
 template <typename S>
-void TransformerBlock<S>::Backward(const VecIn<S>& params, const MatIn<S>& x,
-                                   const MatIn<S>& dy, Cache* cache, MatOut<S> dx,
-                                   VecOut<S> grads) const {
+void TransformerBlock<S>::Backward(const VecIn<S>& params, const MatIn<S>& x, const MatIn<S>& dy,
+                                   Cache* cache, MatOut<S> dx, VecOut<S> grads) const {
   const Index batch = cache->batch, tokens = cache->tokens;
   const Index n = batch * tokens;
   const Index nq = last_only_ ? batch : n;
@@ -155,8 +154,7 @@ void HistoryEncoder<S>::Backward(const VecIn<S>& params, const MatIn<S>& dh, Cac
   auto buffer = [cache](Index l) -> Buffer<S>& { return (l % 2) ? cache->grad_a : cache->grad_b; };
   for (Index l = layers - 1; l >= 0; --l) {
     const auto in = l == 0 ? cache->e.View(dim_, n) : cache->out[l - 1].View(dim_, n);
-    const auto dy = l == layers - 1 ? cache->dlast.View(dim_, batch)
-                                    : buffer(l + 1).View(dim_, n);
+    const auto dy = l == layers - 1 ? cache->dlast.View(dim_, batch) : buffer(l + 1).View(dim_, n);
     if (l == 0) {
       blocks_[l].Backward(params, in, dy, &cache->blocks[l], dtokens, grads);
     } else {

@@ -65,8 +65,8 @@ template <typename S>
 class HistoryEncoder {
  public:
   struct Cache {
-    Buffer<S> e;                    // tokens + positional embedding
-    std::vector<Buffer<S>> out;     // output of block l (the last: dim x B)
+    Buffer<S> e;                 // tokens + positional embedding
+    std::vector<Buffer<S>> out;  // output of block l (the last: dim x B)
     std::vector<typename TransformerBlock<S>::Cache> blocks;
     typename LayerNorm<S>::Cache ln_f;
     Buffer<S> grad_a, grad_b, dlast;

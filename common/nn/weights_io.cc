@@ -160,8 +160,7 @@ Status ParseBlock(Reader* r, std::string_view bytes, size_t data_begin, size_t d
     RGMT_RETURN_IF_ERROR(r->Get(&rows, "a tensor shape"));
     RGMT_RETURN_IF_ERROR(r->Get(&cols, "a tensor shape"));
     if (t_offset > size || static_cast<uint64_t>(rows) * cols > size - t_offset) {
-      return DataLossError(source + ": tensor " + spec.name + " lies outside block " +
-                           block->name);
+      return DataLossError(source + ": tensor " + spec.name + " lies outside block " + block->name);
     }
     spec.offset = static_cast<Index>(t_offset);
     spec.rows = rows;
@@ -246,9 +245,9 @@ std::string EncodeWeights(const WeightsFile& file) {
     offsets[b] = pos;
     pos = AlignUp(pos + file.blocks[b].data.size() * sizeof(float));
   }
-  const size_t data_end =
-      file.blocks.empty() ? kPrefixSize + header_size
-                          : offsets.back() + file.blocks.back().data.size() * sizeof(float);
+  const size_t data_end = file.blocks.empty()
+                              ? kPrefixSize + header_size
+                              : offsets.back() + file.blocks.back().data.size() * sizeof(float);
   Writer w;
   w.bytes().append(kMagic, sizeof(kMagic));
   w.Put<uint32_t>(kWeightsFormatVersion);
@@ -303,8 +302,8 @@ StatusOr<uint64_t> CheckEnvelope(std::string_view bytes, const std::string& sour
   std::memcpy(&stored_crc, bytes.data() + file_size - kTrailerSize, kTrailerSize);
   const uint32_t crc = Crc32(bytes.substr(0, file_size - kTrailerSize));
   if (crc != stored_crc) {
-    return DataLossError(source + ": checksum mismatch (stored " + Hex(stored_crc) +
-                         ", computed " + Hex(crc) + "): the file is corrupted");
+    return DataLossError(source + ": checksum mismatch (stored " + Hex(stored_crc) + ", computed " +
+                         Hex(crc) + "): the file is corrupted");
   }
   if (header_size > file_size - kTrailerSize - kPrefixSize) {
     return DataLossError(source + ": header size " + std::to_string(header_size) +
@@ -327,13 +326,15 @@ StatusOr<WeightsFile> DecodeWeights(std::string_view bytes, const std::string& s
   struct FirstError : google::protobuf::io::ErrorCollector {
     std::string text;
     void AddError(int line, int column, const std::string& message) override {
-      if (text.empty()) text = std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " + message;
+      if (text.empty())
+        text = std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " + message;
     }
   } first_error;
   google::protobuf::TextFormat::Parser parser;
   parser.RecordErrorsTo(&first_error);
   if (!parser.ParseFromString(config_text, &file.config)) {
-    return InvalidArgumentError(source + ": the embedded policy config does not parse (" + first_error.text + ")");
+    return InvalidArgumentError(source + ": the embedded policy config does not parse (" +
+                                first_error.text + ")");
   }
   RGMT_RETURN_IF_ERROR(ParseScalars(&r, source, &file));
   uint32_t blocks = 0;

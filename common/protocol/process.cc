@@ -18,13 +18,14 @@ void OnSignal(int) { g_stop.store(true); }
 
 std::vector<std::string> EnvironmentOverrides() {
   std::vector<std::string> sets;
-  const std::pair<const char*, const char*> vars[] = {{"RGMT_RUN_ID", "run_id"},
-                                                      {"RGMT_TRANSPORT", "runtime.transport"},
-                                                      {"RGMT_DISCOVERY_SERVER", "runtime.discovery_server"},
-                                                      {"RGMT_DDS_DOMAIN", "runtime.dds_domain_id"},
-                                                      {"RGMT_RUN_NONCE", "runtime.run_nonce"},
-                                                      {"RGMT_SECURITY_DIR", "runtime.security_dir"},
-                                                      {"RGMT_INITIAL_PEERS", "runtime.initial_peers"}};
+  const std::pair<const char*, const char*> vars[] = {
+      {"RGMT_RUN_ID", "run_id"},
+      {"RGMT_TRANSPORT", "runtime.transport"},
+      {"RGMT_DISCOVERY_SERVER", "runtime.discovery_server"},
+      {"RGMT_DDS_DOMAIN", "runtime.dds_domain_id"},
+      {"RGMT_RUN_NONCE", "runtime.run_nonce"},
+      {"RGMT_SECURITY_DIR", "runtime.security_dir"},
+      {"RGMT_INITIAL_PEERS", "runtime.initial_peers"}};
   for (const auto& [var, path] : vars) {
     const char* v = std::getenv(var);
     if (v != nullptr && *v != '\0') sets.push_back(std::string(path) + "=" + v);
@@ -49,12 +50,15 @@ int ExitCodeFor(const Status& s) {
   }
 }
 
-int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flags, const ProcessBody& body) {
+int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flags,
+                const ProcessBody& body) {
   std::signal(SIGXFSZ, SIG_IGN);  // a file size limit: the write fails (kResourceExhausted)
   std::string config_path;
   std::vector<std::string> sets;
-  flags.AddString("config", &config_path, "run config (text format); default: the embedded defaults");
-  flags.AddRepeated("set", &sets, "override one config field, e.g. --set runtime.envs_per_actor=32");
+  flags.AddString("config", &config_path,
+                  "run config (text format); default: the embedded defaults");
+  flags.AddRepeated("set", &sets,
+                    "override one config field, e.g. --set runtime.envs_per_actor=32");
   const Status parsed = flags.Parse(std::vector<std::string>(argv + 1, argv + argc));
   if (!parsed.ok()) {
     std::cerr << name << ": " << parsed.message() << "\n";

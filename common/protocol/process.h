@@ -40,7 +40,8 @@ using ProcessBody = std::function<Status(const config::RunConfig& config, bus::B
 // Adds --config and --set to `flags`, parses `argc/argv`, loads the config, makes its bus and
 // runs `body` with a stop flag that SIGINT / SIGTERM set. Returns the exit code; errors go to
 // stderr as "<name>: message".
-int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flags, const ProcessBody& body);
+int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flags,
+                const ProcessBody& body);
 
 }  // namespace rgmt::protocol
 

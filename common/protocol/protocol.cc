@@ -14,11 +14,12 @@ namespace {
 std::string N(int64_t v) { return std::to_string(v); }
 
 // `field` must hold `count` values of `width` bytes.
-Status CheckBytes(const std::string& field_name, const std::string& bytes, int64_t count, int width) {
+Status CheckBytes(const std::string& field_name, const std::string& bytes, int64_t count,
+                  int width) {
   const int64_t want = count * width;
   if (static_cast<int64_t>(bytes.size()) != want) {
-    return InvalidArgumentError(field_name + " has " + N(static_cast<int64_t>(bytes.size())) + " bytes, its dims say " +
-                                N(want));
+    return InvalidArgumentError(field_name + " has " + N(static_cast<int64_t>(bytes.size())) +
+                                " bytes, its dims say " + N(want));
   }
   return OkStatus();
 }
@@ -27,7 +28,8 @@ Status CheckFlags(const std::string& field_name, const std::string& bytes, int m
   for (size_t i = 0; i < bytes.size(); ++i) {
     if (static_cast<uint8_t>(bytes[i]) > max_value) {
       return InvalidArgumentError(field_name + "[" + N(static_cast<int64_t>(i)) + "] (" +
-                                  N(static_cast<uint8_t>(bytes[i])) + ") must be <= " + N(max_value));
+                                  N(static_cast<uint8_t>(bytes[i])) +
+                                  ") must be <= " + N(max_value));
     }
   }
   return OkStatus();
@@ -37,11 +39,13 @@ Status CheckEpisodes(const google::protobuf::RepeatedPtrField<wire::EpisodeSumma
   for (int i = 0; i < episodes.size(); ++i) {
     const wire::EpisodeSummary& e = episodes[i];
     const std::string at = "episodes[" + N(i) + "]";
-    if (e.role() != 0 && e.role() != 1) return InvalidArgumentError(at + ".role (" + N(e.role()) + ") must be 0 or 1");
+    if (e.role() != 0 && e.role() != 1)
+      return InvalidArgumentError(at + ".role (" + N(e.role()) + ") must be 0 or 1");
     if (e.clip() < 0 || e.start_bin() < 0 || e.end_bin() < 0 || e.length() < 0) {
       return InvalidArgumentError(at + ": clip, start_bin, end_bin and length must be >= 0");
     }
-    if (!std::isfinite(e.return_sum())) return InvalidArgumentError(at + ".return_sum is not finite");
+    if (!std::isfinite(e.return_sum()))
+      return InvalidArgumentError(at + ".return_sum is not finite");
   }
   return OkStatus();
 }
@@ -72,8 +76,8 @@ std::vector<std::pair<std::string, std::string>> AllTopics() {
     using Msg = typename std::decay_t<decltype(topic)>::Message;
     return std::pair<std::string, std::string>(topic.name(), Msg().GetTypeName());
   };
-  return {row(kWeights), row(kControl), row(kSampling), row(kTrajectories), row(kEpisodes), row(kHeartbeats),
-          row(kMocap)};
+  return {row(kWeights),  row(kControl),    row(kSampling), row(kTrajectories),
+          row(kEpisodes), row(kHeartbeats), row(kMocap)};
 }
 
 void HeaderStamper::Stamp(const std::string& topic, wire::Header* header) {
@@ -103,11 +107,12 @@ const char* RefusalName(Refusal r) {
   return "?";
 }
 
-Status CheckHeader(const wire::Header& header, bool has_header, const std::string& run_id, Refusal* why) {
+Status CheckHeader(const wire::Header& header, bool has_header, const std::string& run_id,
+                   Refusal* why) {
   if (!has_header || header.schema_version() != kSchemaVersion) {
     *why = Refusal::kOtherSchema;
-    return InvalidArgumentError(has_header ? "schema version " + N(header.schema_version()) + ", this build speaks " +
-                                                 N(kSchemaVersion)
+    return InvalidArgumentError(has_header ? "schema version " + N(header.schema_version()) +
+                                                 ", this build speaks " + N(kSchemaVersion)
                                            : "no header");
   }
   if (header.run_id() != run_id) {
@@ -120,9 +125,9 @@ Status CheckHeader(const wire::Header& header, bool has_header, const std::strin
 Status CheckChunk(const wire::TrajectoryChunk& c) {
   const int64_t E = c.num_envs(), T = c.horizon();
   if (E < 1 || T < 1 || c.obs_dim() < 1 || c.critic_dim() < 1 || c.action_dim() < 1) {
-    return InvalidArgumentError("num_envs (" + N(E) + "), horizon (" + N(T) + "), obs_dim (" + N(c.obs_dim()) +
-                                "), critic_dim (" + N(c.critic_dim()) + ") and action_dim (" + N(c.action_dim()) +
-                                ") must be >= 1");
+    return InvalidArgumentError("num_envs (" + N(E) + "), horizon (" + N(T) + "), obs_dim (" +
+                                N(c.obs_dim()) + "), critic_dim (" + N(c.critic_dim()) +
+                                ") and action_dim (" + N(c.action_dim()) + ") must be >= 1");
   }
   if (c.actor_id() < 0 || c.env_offset() < 0 || c.policy_version() < 0) {
     return InvalidArgumentError("actor_id, env_offset and policy_version must be >= 0");
@@ -150,18 +155,21 @@ Status CheckChunk(const wire::TrajectoryChunk& c) {
     for (size_t i = 0; i < f->size(); i += 4) {
       int32_t v;
       std::memcpy(&v, f->data() + i, 4);
-      if (v < 0) return InvalidArgumentError(std::string(f == &c.clip() ? "clip" : "bin") + " holds a negative index");
+      if (v < 0)
+        return InvalidArgumentError(std::string(f == &c.clip() ? "clip" : "bin") +
+                                    " holds a negative index");
     }
   }
   // Rewards feed every gradient: one NaN would poison the whole batch.
   for (size_t i = 0; i < c.reward().size(); i += 4) {
     float v;
     std::memcpy(&v, c.reward().data() + i, 4);
-    if (!std::isfinite(v)) return InvalidArgumentError("reward[" + N(static_cast<int64_t>(i / 4)) + "] is not finite");
+    if (!std::isfinite(v))
+      return InvalidArgumentError("reward[" + N(static_cast<int64_t>(i / 4)) + "] is not finite");
   }
   if (c.term_names_size() != c.term_sum_size()) {
-    return InvalidArgumentError("term_sum has " + N(c.term_sum_size()) + " values for " + N(c.term_names_size()) +
-                                " term_names");
+    return InvalidArgumentError("term_sum has " + N(c.term_sum_size()) + " values for " +
+                                N(c.term_names_size()) + " term_names");
   }
   for (int i = 0; i < c.term_names_size(); ++i) {
     if (c.term_names(i).empty()) return InvalidArgumentError("term_names[" + N(i) + "] is empty");
@@ -172,33 +180,38 @@ Status CheckChunk(const wire::TrajectoryChunk& c) {
 Status CheckWeights(const wire::PolicyWeights& w, int expected_params) {
   if (w.version() < 0) return InvalidArgumentError("version (" + N(w.version()) + ") must be >= 0");
   if (w.num_params() != expected_params) {
-    return InvalidArgumentError("num_params (" + N(w.num_params()) + ") is not this network's " + N(expected_params) +
-                                " (another policy config?)");
+    return InvalidArgumentError("num_params (" + N(w.num_params()) + ") is not this network's " +
+                                N(expected_params) + " (another policy config?)");
   }
   RGMT_RETURN_IF_ERROR(CheckBytes("params", w.params(), w.num_params(), 4));
   for (size_t i = 0; i < w.params().size(); i += 4) {
     float v;
     std::memcpy(&v, w.params().data() + i, 4);
-    if (!std::isfinite(v)) return InvalidArgumentError("params[" + N(static_cast<int64_t>(i / 4)) + "] is not finite");
+    if (!std::isfinite(v))
+      return InvalidArgumentError("params[" + N(static_cast<int64_t>(i / 4)) + "] is not finite");
   }
   return OkStatus();
 }
 
 Status CheckSamplingTable(const wire::SamplingTable& t, int library_clips, uint32_t library_crc) {
   if (t.library_clips() != library_clips || (library_crc != 0 && t.library_crc() != library_crc)) {
-    return InvalidArgumentError("the table's motion library (" + N(t.library_clips()) + " clips, crc " +
-                                N(t.library_crc()) + ") is not this process's (" + N(library_clips) + " clips, crc " +
-                                N(library_crc) + "): every process of a run must load the same motions");
+    return InvalidArgumentError("the table's motion library (" + N(t.library_clips()) +
+                                " clips, crc " + N(t.library_crc()) + ") is not this process's (" +
+                                N(library_clips) + " clips, crc " + N(library_crc) +
+                                "): every process of a run must load the same motions");
   }
   for (int32_t c : t.acquisition_clips()) {
-    if (c < 0 || c >= library_clips) return InvalidArgumentError("acquisition clip " + N(c) + " is out of range");
+    if (c < 0 || c >= library_clips)
+      return InvalidArgumentError("acquisition clip " + N(c) + " is out of range");
   }
   for (int32_t c : t.consolidation_clips()) {
-    if (c < 0 || c >= library_clips) return InvalidArgumentError("consolidation clip " + N(c) + " is out of range");
+    if (c < 0 || c >= library_clips)
+      return InvalidArgumentError("consolidation clip " + N(c) + " is out of range");
   }
   double sum = 0;
   for (double p : t.probabilities()) {
-    if (!std::isfinite(p) || p < 0) return InvalidArgumentError("a probability is negative or not finite");
+    if (!std::isfinite(p) || p < 0)
+      return InvalidArgumentError("a probability is negative or not finite");
     sum += p;
   }
   if (t.probabilities_size() > 0 && std::abs(sum - 1.0) > 1e-6) {
@@ -212,12 +225,14 @@ Status CheckSamplingTable(const wire::SamplingTable& t, int library_clips, uint3
 }
 
 Status CheckEpisodeReport(const wire::EpisodeReport& r) {
-  if (r.actor_id() < 0 || r.policy_version() < 0) return InvalidArgumentError("actor_id and policy_version must be >= 0");
+  if (r.actor_id() < 0 || r.policy_version() < 0)
+    return InvalidArgumentError("actor_id and policy_version must be >= 0");
   return CheckEpisodes(r.episodes());
 }
 
 Status CheckHeartbeat(const wire::Heartbeat& h) {
-  if (h.actor_id() < 0) return InvalidArgumentError("actor_id (" + N(h.actor_id()) + ") must be >= 0");
+  if (h.actor_id() < 0)
+    return InvalidArgumentError("actor_id (" + N(h.actor_id()) + ") must be >= 0");
   if (h.num_envs() < 0 || h.num_acquisition() < 0 || h.num_consolidation() < 0 ||
       h.num_acquisition() + h.num_consolidation() != h.num_envs()) {
     return InvalidArgumentError("env counts do not add up");
@@ -232,8 +247,9 @@ Status CheckRunControl(const wire::RunControl& c) {
 
 Status CheckMocapFrame(const wire::MocapFrame& f) {
   if (f.root_pos_size() != 3 || f.root_quat_size() != 4 || f.joint_pos_size() != sim::kNumJoints) {
-    return InvalidArgumentError("a mocap frame needs 3 + 4 + " + N(sim::kNumJoints) + " values, has " +
-                                N(f.root_pos_size()) + " + " + N(f.root_quat_size()) + " + " + N(f.joint_pos_size()));
+    return InvalidArgumentError("a mocap frame needs 3 + 4 + " + N(sim::kNumJoints) +
+                                " values, has " + N(f.root_pos_size()) + " + " +
+                                N(f.root_quat_size()) + " + " + N(f.joint_pos_size()));
   }
   if (!std::isfinite(f.timestamp_s())) return InvalidArgumentError("timestamp_s is not finite");
   double norm2 = 0;
@@ -249,8 +265,10 @@ Status CheckMocapFrame(const wire::MocapFrame& f) {
 
 uint32_t LibraryCrc(const std::vector<motion::ClipRef>& all) {
   std::vector<int32_t> flat;
-  for (const motion::ClipRef& c : all) flat.insert(flat.end(), {c.motion, c.clip, c.start_frame, c.num_frames});
-  return motion::Crc32(std::string_view(reinterpret_cast<const char*>(flat.data()), flat.size() * sizeof(int32_t)));
+  for (const motion::ClipRef& c : all)
+    flat.insert(flat.end(), {c.motion, c.clip, c.start_frame, c.num_frames});
+  return motion::Crc32(
+      std::string_view(reinterpret_cast<const char*>(flat.data()), flat.size() * sizeof(int32_t)));
 }
 
 void LivenessTracker::Seen(int actor_id, double now) {

@@ -59,14 +59,16 @@ std::vector<std::pair<std::string, std::string>> AllTopics();
 // A raw typed subscriber of `topic` with its QoS (no checks: tests and tools; a process
 // reads through an Inbox).
 template <typename Msg>
-StatusOr<std::unique_ptr<bus::TypedSubscriber<Msg>>> MakeSubscriber(bus::Bus& bus, const Topic<Msg>& topic,
-                                                                     int queue_capacity) {
+StatusOr<std::unique_ptr<bus::TypedSubscriber<Msg>>> MakeSubscriber(bus::Bus& bus,
+                                                                    const Topic<Msg>& topic,
+                                                                    int queue_capacity) {
   return bus::TypedSubscriber<Msg>::Create(bus, topic.name(), topic.qos(), queue_capacity);
 }
 
 // A publisher of `topic` with its QoS.
 template <typename Msg>
-StatusOr<std::unique_ptr<bus::TypedPublisher<Msg>>> MakePublisher(bus::Bus& bus, const Topic<Msg>& topic) {
+StatusOr<std::unique_ptr<bus::TypedPublisher<Msg>>> MakePublisher(bus::Bus& bus,
+                                                                  const Topic<Msg>& topic) {
   return bus::TypedPublisher<Msg>::Create(bus, topic.name(), topic.qos());
 }
 
@@ -80,7 +82,8 @@ double UnixTime();
 // Thread-safe.
 class HeaderStamper {
  public:
-  HeaderStamper(std::string run_id, std::string sender) : run_id_(std::move(run_id)), sender_(std::move(sender)) {}
+  HeaderStamper(std::string run_id, std::string sender)
+      : run_id_(std::move(run_id)), sender_(std::move(sender)) {}
   void Stamp(const std::string& topic, wire::Header* header);
   template <typename Msg>
   void Stamp(const Topic<Msg>& topic, wire::Header* header) {
@@ -111,7 +114,8 @@ struct RefusalCounts {
 
 // The header checks: kInvalidArgument "schema version 7, this build speaks 1" (*why =
 // kOtherSchema) or "run id 'x', this run is 'y'" (*why = kOtherRun).
-Status CheckHeader(const wire::Header& header, bool has_header, const std::string& run_id, Refusal* why);
+Status CheckHeader(const wire::Header& header, bool has_header, const std::string& run_id,
+                   Refusal* why);
 
 // Contents checks (kInvalidArgument naming the field): every array has the size its dims
 // say, roles and flags are 0/1, indices in range.
@@ -119,7 +123,8 @@ Status CheckChunk(const wire::TrajectoryChunk& chunk);
 // num_params == expected_params (the receiver's network), params holds them.
 Status CheckWeights(const wire::PolicyWeights& weights, int expected_params);
 // Clip indices < library_clips; probabilities finite, >= 0; library matches when given.
-Status CheckSamplingTable(const wire::SamplingTable& table, int library_clips, uint32_t library_crc);
+Status CheckSamplingTable(const wire::SamplingTable& table, int library_clips,
+                          uint32_t library_crc);
 Status CheckEpisodeReport(const wire::EpisodeReport& report);
 Status CheckHeartbeat(const wire::Heartbeat& heartbeat);
 Status CheckRunControl(const wire::RunControl& control);
@@ -154,9 +159,11 @@ class Inbox {
  public:
   using ContentsCheck = std::function<Status(const Msg&)>;
 
-  static StatusOr<std::unique_ptr<Inbox>> Create(bus::Bus& bus, const Topic<Msg>& topic, int queue_capacity,
+  static StatusOr<std::unique_ptr<Inbox>> Create(bus::Bus& bus, const Topic<Msg>& topic,
+                                                 int queue_capacity,
                                                  ContentsCheck check = nullptr) {
-    RGMT_ASSIGN_OR_RETURN(auto sub, bus::TypedSubscriber<Msg>::Create(bus, topic.name(), topic.qos(), queue_capacity));
+    RGMT_ASSIGN_OR_RETURN(auto sub, bus::TypedSubscriber<Msg>::Create(bus, topic.name(),
+                                                                      topic.qos(), queue_capacity));
     return std::unique_ptr<Inbox>(new Inbox(std::move(sub), bus.run_id(), std::move(check)));
   }
 
@@ -209,8 +216,9 @@ class Inbox {
       n = ++*c;
     }
     if (n <= 10 || n % 1000 == 0) {
-      RGMT_LOG(WARNING) << "bus topic '" << sub_->raw().topic() << "': refused a " << Msg().GetTypeName() << " ("
-                        << RefusalName(why) << "): " << s.message() << " [" << n << " so far]";
+      RGMT_LOG(WARNING) << "bus topic '" << sub_->raw().topic() << "': refused a "
+                        << Msg().GetTypeName() << " (" << RefusalName(why) << "): " << s.message()
+                        << " [" << n << " so far]";
     }
   }
 

@@ -14,10 +14,10 @@
 
 namespace rgmt::sim {
 
-inline constexpr int kNumJoints = 29;        // actuated hinge joints
-inline constexpr int kNq = 7 + kNumJoints;   // free joint (pos 3, quat wxyz 4) + joints
+inline constexpr int kNumJoints = 29;       // actuated hinge joints
+inline constexpr int kNq = 7 + kNumJoints;  // free joint (pos 3, quat wxyz 4) + joints
 inline constexpr int kNv = 6 + kNumJoints;
-inline constexpr int kNumTracked = 14;       // tracked bodies of the reward and metrics
+inline constexpr int kNumTracked = 14;  // tracked bodies of the reward and metrics
 
 // Joint names in the model's (and the motion CSVs') order.
 extern const std::array<const char*, kNumJoints> kJointNames;

@@ -133,7 +133,8 @@ void BinSampler::Recompute() {
   for (int i = 0; i < n; ++i) {
     const int clip_end = layout_.first_bin(layout_.bin_clip(i) + 1);
     double acc = 0, weight = 0, w = 1;
-    for (int k = 0; k <= options_.kernel_bins && i + k < clip_end; ++k, w *= options_.kernel_decay) {
+    for (int k = 0; k <= options_.kernel_bins && i + k < clip_end;
+         ++k, w *= options_.kernel_decay) {
       acc += w * clipped[i + k];
       weight += w;
     }
@@ -151,7 +152,8 @@ void BinSampler::Recompute() {
 StartFrame BinSampler::Sample(std::mt19937_64& rng) const {
   std::uniform_real_distribution<double> u(0.0, cumulative_.back());
   const double x = u(rng);
-  int bin = static_cast<int>(std::upper_bound(cumulative_.begin(), cumulative_.end(), x) - cumulative_.begin());
+  int bin = static_cast<int>(std::upper_bound(cumulative_.begin(), cumulative_.end(), x) -
+                             cumulative_.begin());
   bin = std::min(bin, layout_.num_bins() - 1);
   const int clip = layout_.bin_clip(bin);
   const int last_start = layout_.clip_frames(clip) - 2;
@@ -173,8 +175,9 @@ UniformSampler::UniformSampler(BinLayout layout) : layout_(std::move(layout)) {
 StartFrame UniformSampler::Sample(std::mt19937_64& rng) const {
   std::uniform_int_distribution<int64_t> u(0, cumulative_frames_.back() - 1);
   const int64_t x = u(rng);
-  const int clip = static_cast<int>(std::upper_bound(cumulative_frames_.begin(), cumulative_frames_.end(), x) -
-                                    cumulative_frames_.begin());
+  const int clip =
+      static_cast<int>(std::upper_bound(cumulative_frames_.begin(), cumulative_frames_.end(), x) -
+                       cumulative_frames_.begin());
   const int64_t before = clip == 0 ? 0 : cumulative_frames_[clip - 1];
   const int frame = static_cast<int>(x - before);
   return {clip, frame, layout_.BinOf(clip, frame)};

@@ -40,7 +40,7 @@ class BinLayout {
   int num_clips() const { return static_cast<int>(clip_frames_.size()); }
   int clip_frames(int clip) const { return clip_frames_[clip]; }
   int bin_clip(int bin) const { return bin_clip_[bin]; }
-  int bin_start(int bin) const { return bin_start_[bin]; }   // frame within the clip
+  int bin_start(int bin) const { return bin_start_[bin]; }  // frame within the clip
   int bin_frames(int bin) const { return bin_frames_[bin]; }
   int first_bin(int clip) const { return clip_first_bin_[clip]; }
   // Global bin of `frame` (clamped into the clip) of `clip`.

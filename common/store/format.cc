@@ -49,9 +49,15 @@ std::string OneLine(std::string_view cell) {
   std::string out;
   for (char c : cell) {
     switch (c) {
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
+      case '\n':
+        out += "\\n";
+        break;
+      case '\r':
+        out += "\\r";
+        break;
+      case '\t':
+        out += "\\t";
+        break;
       default:
         if (static_cast<unsigned char>(c) < 0x20 || c == 0x7F) {
           char hex[8];
@@ -235,9 +241,12 @@ std::string FormatTable(const Table& table, OutputFormat format) {
         << table.columns.size();
   }
   switch (format) {
-    case OutputFormat::kTable: return RenderText(table);
-    case OutputFormat::kCsv: return RenderCsv(table);
-    case OutputFormat::kJson: return RenderJson(table);
+    case OutputFormat::kTable:
+      return RenderText(table);
+    case OutputFormat::kCsv:
+      return RenderCsv(table);
+    case OutputFormat::kJson:
+      return RenderJson(table);
   }
   return "";
 }

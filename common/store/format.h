@@ -20,9 +20,9 @@ enum class ColumnKind { kText, kNumber };
 
 // Rows of string cells under named columns.
 struct Table {
-  std::vector<std::string> columns;             // names, in order
-  std::vector<ColumnKind> kinds;                // one per column, or empty for all kText
-  std::vector<std::vector<std::string>> rows;   // each has columns.size() cells
+  std::vector<std::string> columns;            // names, in order
+  std::vector<ColumnKind> kinds;               // one per column, or empty for all kText
+  std::vector<std::vector<std::string>> rows;  // each has columns.size() cells
 };
 
 enum class OutputFormat { kTable, kCsv, kJson };

@@ -6,9 +6,12 @@ namespace rgmt::store {
 
 const char* ClipSetName(ClipSet set) {
   switch (set) {
-    case ClipSet::kUnassigned: return "unassigned";
-    case ClipSet::kMastered: return "mastered";
-    case ClipSet::kChallenging: return "challenging";
+    case ClipSet::kUnassigned:
+      return "unassigned";
+    case ClipSet::kMastered:
+      return "mastered";
+    case ClipSet::kChallenging:
+      return "challenging";
   }
   return "unknown";
 }
@@ -23,9 +26,12 @@ StatusOr<ClipSet> ParseClipSet(std::string_view name) {
 
 const char* ActorStateName(ActorState state) {
   switch (state) {
-    case ActorState::kAlive: return "alive";
-    case ActorState::kLost: return "lost";
-    case ActorState::kStopped: return "stopped";
+    case ActorState::kAlive:
+      return "alive";
+    case ActorState::kLost:
+      return "lost";
+    case ActorState::kStopped:
+      return "stopped";
   }
   return "unknown";
 }

@@ -92,8 +92,7 @@ StatusOr<std::unique_ptr<RunDb>> RunDb::Open(const std::string& path, Mode mode)
     RGMT_RETURN_IF_ERROR(internal::CheckSchema(raw, path));
   } else {
     RGMT_RETURN_IF_ERROR(SetWal(raw, path));
-    RGMT_RETURN_IF_ERROR(
-        Exec(raw, path, "PRAGMA synchronous", "PRAGMA synchronous = NORMAL"));
+    RGMT_RETURN_IF_ERROR(Exec(raw, path, "PRAGMA synchronous", "PRAGMA synchronous = NORMAL"));
     RGMT_RETURN_IF_ERROR(Exec(raw, path, "PRAGMA foreign_keys", "PRAGMA foreign_keys = ON"));
     RGMT_RETURN_IF_ERROR(internal::Migrate(raw, path));
   }
@@ -104,8 +103,7 @@ StatusOr<int> RunDb::SchemaVersion() { return internal::ReadSchemaVersion(db_.ge
 
 Status RunDb::CheckWritable(std::string_view label) const {
   if (mode_ == Mode::kReadWrite) return OkStatus();
-  return FailedPreconditionError(path_ + ": " + std::string(label) +
-                                 ": database opened read-only");
+  return FailedPreconditionError(path_ + ": " + std::string(label) + ": database opened read-only");
 }
 
 Status RunDb::InTransaction(const std::function<Status()>& body) {
@@ -141,8 +139,7 @@ StatusOr<internal::Stmt> RunDb::Prepare(std::string_view label, const char* sql)
   auto it = statements_.find(sql);
   if (it == statements_.end()) {
     sqlite3_stmt* raw = nullptr;
-    const int rc =
-        sqlite3_prepare_v3(db_.get(), sql, -1, SQLITE_PREPARE_PERSISTENT, &raw, nullptr);
+    const int rc = sqlite3_prepare_v3(db_.get(), sql, -1, SQLITE_PREPARE_PERSISTENT, &raw, nullptr);
     StmtPtr stmt(raw);
     if (rc != SQLITE_OK) return SqliteStatus(rc, path_, label, db_.get());
     it = statements_.emplace(sql, std::move(stmt)).first;
@@ -154,8 +151,8 @@ StatusOr<Table> RunDb::Query(std::string_view sql, const std::vector<std::string
   const std::string label = QueryLabel(sql);
   sqlite3_stmt* raw = nullptr;
   const char* tail = nullptr;
-  const int rc = sqlite3_prepare_v2(db_.get(), sql.data(), static_cast<int>(sql.size()), &raw,
-                                    &tail);
+  const int rc =
+      sqlite3_prepare_v2(db_.get(), sql.data(), static_cast<int>(sql.size()), &raw, &tail);
   StmtPtr owned(raw);
   if (rc != SQLITE_OK) {
     const Status error = SqliteStatus(rc, path_, label, db_.get());

@@ -52,8 +52,7 @@ constexpr char kUpsertMotion[] =
     "INSERT INTO motions (id, name, source, fps, frames) VALUES (?1, ?2, ?3, ?4, ?5) "
     "ON CONFLICT (id) DO UPDATE SET name = excluded.name, source = excluded.source, "
     "fps = excluded.fps, frames = excluded.frames";
-constexpr char kListMotions[] =
-    "SELECT id, name, source, fps, frames FROM motions ORDER BY id";
+constexpr char kListMotions[] = "SELECT id, name, source, fps, frames FROM motions ORDER BY id";
 
 Status ReadMotion(Stmt& s, MotionRow& r) {
   r.id = s.Int(0);
@@ -158,19 +157,18 @@ Status ReadIteration(Stmt& s, IterationRow& r) {
   r.iteration = s.Int(c++);
   r.wall_time = s.Double(c++);
   r.samples = s.Int(c++);
-  for (double* field : {&r.samples_per_s, &r.policy_loss, &r.value_loss, &r.entropy, &r.kl,
-                        &r.lr, &r.clip_fraction, &r.explained_variance}) {
+  for (double* field : {&r.samples_per_s, &r.policy_loss, &r.value_loss, &r.entropy, &r.kl, &r.lr,
+                        &r.clip_fraction, &r.explained_variance}) {
     *field = s.Double(c++);
   }
-  for (std::optional<double>* field :
-       {&r.mean_episode_length, &r.mean_return, &r.success_rate, &r.rho, &r.rho_bar,
-        &r.lambda_con, &r.l_con}) {
+  for (std::optional<double>* field : {&r.mean_episode_length, &r.mean_return, &r.success_rate,
+                                       &r.rho, &r.rho_bar, &r.lambda_con, &r.l_con}) {
     *field = s.OptDouble(c++);
   }
   r.acquisition_samples = s.OptInt(c++);
   r.consolidation_samples = s.OptInt(c++);
-  for (std::optional<double>* field : {&r.generalist_success, &r.specialist_success,
-                                       &r.generalist_mpjpe, &r.specialist_mpjpe}) {
+  for (std::optional<double>* field :
+       {&r.generalist_success, &r.specialist_success, &r.generalist_mpjpe, &r.specialist_mpjpe}) {
     *field = s.OptDouble(c++);
   }
   return OkStatus();
@@ -182,13 +180,13 @@ void BindIteration(Stmt& s, const IterationRow& r) {
                        r.clip_fraction, r.explained_variance}) {
     s.BindDouble(value);
   }
-  for (const auto& value : {r.mean_episode_length, r.mean_return, r.success_rate, r.rho,
-                            r.rho_bar, r.lambda_con, r.l_con}) {
+  for (const auto& value : {r.mean_episode_length, r.mean_return, r.success_rate, r.rho, r.rho_bar,
+                            r.lambda_con, r.l_con}) {
     s.BindDouble(value);
   }
   s.BindInt(r.acquisition_samples).BindInt(r.consolidation_samples);
-  for (const auto& value : {r.generalist_success, r.specialist_success, r.generalist_mpjpe,
-                            r.specialist_mpjpe}) {
+  for (const auto& value :
+       {r.generalist_success, r.specialist_success, r.generalist_mpjpe, r.specialist_mpjpe}) {
     s.BindDouble(value);
   }
 }

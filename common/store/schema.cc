@@ -93,8 +93,7 @@ CREATE TABLE iterations (
 );
 )sql",
 };
-static_assert(std::size(kMigrations) == kSchemaVersion,
-              "one migration script per schema version");
+static_assert(std::size(kMigrations) == kSchemaVersion, "one migration script per schema version");
 
 StatusOr<int64_t> ReadInt(sqlite3* db, const std::string& file, const char* sql) {
   sqlite3_stmt* raw = nullptr;
@@ -103,8 +102,8 @@ StatusOr<int64_t> ReadInt(sqlite3* db, const std::string& file, const char* sql)
   rc = sqlite3_step(raw);
   int64_t value = 0;
   if (rc == SQLITE_ROW) value = sqlite3_column_int64(raw, 0);
-  Status status = (rc == SQLITE_ROW || rc == SQLITE_DONE) ? OkStatus()
-                                                          : SqliteStatus(rc, file, sql, db);
+  Status status =
+      (rc == SQLITE_ROW || rc == SQLITE_DONE) ? OkStatus() : SqliteStatus(rc, file, sql, db);
   sqlite3_finalize(raw);
   if (!status.ok()) return status;
   return value;
@@ -125,10 +124,9 @@ Status CheckOwnerAndVersion(sqlite3* db, const std::string& file, int64_t versio
                                    Hex(app_id) + ", expected " + Hex(kApplicationId) + ")");
   }
   if (version > kSchemaVersion) {
-    return FailedPreconditionError(
-        file + ": schema version " + std::to_string(version) +
-        " is newer than this build supports (" + std::to_string(kSchemaVersion) +
-        "); use a newer rgmt");
+    return FailedPreconditionError(file + ": schema version " + std::to_string(version) +
+                                   " is newer than this build supports (" +
+                                   std::to_string(kSchemaVersion) + "); use a newer rgmt");
   }
   if (version == 0) {
     RGMT_ASSIGN_OR_RETURN(const int64_t objects,
@@ -146,8 +144,8 @@ Status MigrateLocked(sqlite3* db, const std::string& file) {
   RGMT_ASSIGN_OR_RETURN(const int64_t version, ReadInt(db, file, "PRAGMA user_version"));
   RGMT_RETURN_IF_ERROR(CheckOwnerAndVersion(db, file, version));
   for (int64_t from = version; from < kSchemaVersion; ++from) {
-    const std::string what = "migrate schema " + std::to_string(from) + " -> " +
-                             std::to_string(from + 1);
+    const std::string what =
+        "migrate schema " + std::to_string(from) + " -> " + std::to_string(from + 1);
     RGMT_RETURN_IF_ERROR(Exec(db, file, what, kMigrations[from]));
   }
   if (version == kSchemaVersion) return OkStatus();
@@ -178,13 +176,14 @@ Status CheckSchema(sqlite3* db, const std::string& file) {
   RGMT_ASSIGN_OR_RETURN(const int64_t version, ReadInt(db, file, "PRAGMA user_version"));
   RGMT_RETURN_IF_ERROR(CheckOwnerAndVersion(db, file, version));
   if (version == 0) {
-    return FailedPreconditionError(file + ": not initialised (schema version 0); the "
+    return FailedPreconditionError(file +
+                                   ": not initialised (schema version 0); the "
                                    "coordinator creates the schema when it opens the run");
   }
   if (version < kSchemaVersion) {
-    return FailedPreconditionError(
-        file + ": schema version " + std::to_string(version) + " is older than " +
-        std::to_string(kSchemaVersion) + "; open it read-write once (the coordinator) to migrate");
+    return FailedPreconditionError(file + ": schema version " + std::to_string(version) +
+                                   " is older than " + std::to_string(kSchemaVersion) +
+                                   "; open it read-write once (the coordinator) to migrate");
   }
   return OkStatus();
 }

@@ -46,7 +46,7 @@ class Stmt {
   Stmt& BindInt(int64_t value);
   Stmt& BindDouble(double value);
   Stmt& BindText(std::string_view value);
-  Stmt& BindInt(const std::optional<int64_t>& value);  // NULL when empty
+  Stmt& BindInt(const std::optional<int64_t>& value);    // NULL when empty
   Stmt& BindDouble(const std::optional<double>& value);  // NULL when empty
 
   // Steps once: true when a row is ready to read, false when the statement is done.

@@ -30,7 +30,8 @@ namespace {
 // A write error: kResourceExhausted when the disk (or the file size limit) is full.
 Status WriteError(const std::string& what, int err) {
   const std::string m = what + std::strerror(err);
-  return err == ENOSPC || err == EDQUOT || err == EFBIG ? ResourceExhaustedError(m) : InternalError(m);
+  return err == ENOSPC || err == EDQUOT || err == EFBIG ? ResourceExhaustedError(m)
+                                                        : InternalError(m);
 }
 }  // namespace
 
@@ -83,7 +84,9 @@ StatusOr<int> RemoveStaleTempFiles(const std::string& dir) {
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
     const size_t tmp = name.rfind(".tmp");
-    if (name.size() < 2 || name[0] != '.' || tmp == std::string::npos || tmp + 4 == name.size() || tmp < 2) continue;
+    if (name.size() < 2 || name[0] != '.' || tmp == std::string::npos || tmp + 4 == name.size() ||
+        tmp < 2)
+      continue;
     if (name.find_first_not_of("0123456789", tmp + 4) != std::string::npos) continue;
     if (fs::remove(it->path(), ec)) ++removed;
     if (ec) break;

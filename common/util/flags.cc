@@ -75,9 +75,12 @@ Status FlagParser::Assign(Flag& flag, const std::string& text) {
       break;
     }
     case Kind::kBool:
-      if (text == "true" || text == "1") *static_cast<bool*>(flag.target) = true;
-      else if (text == "false" || text == "0") *static_cast<bool*>(flag.target) = false;
-      else return InvalidArgumentError(where + " must be true or false");
+      if (text == "true" || text == "1")
+        *static_cast<bool*>(flag.target) = true;
+      else if (text == "false" || text == "0")
+        *static_cast<bool*>(flag.target) = false;
+      else
+        return InvalidArgumentError(where + " must be true or false");
       break;
   }
   flag.seen = true;
@@ -147,22 +150,36 @@ Status FlagParser::Parse(const std::vector<std::string>& args) {
 std::string FlagParser::Help() const {
   std::ostringstream out;
   out << "usage: " << usage_ << "\n\n" << description_ << "\n";
-  if (positionals_ != nullptr) out << "\n  " << positional_name_ << "  " << positional_help_ << "\n";
+  if (positionals_ != nullptr)
+    out << "\n  " << positional_name_ << "  " << positional_help_ << "\n";
   if (!flags_.empty()) out << "\nflags:\n";
   for (const Flag& f : flags_) {
     std::string left = "  --" + f.name;
     switch (f.kind) {
-      case Kind::kString: left += " STR"; break;
-      case Kind::kInt: left += " N"; break;
-      case Kind::kDouble: left += " X"; break;
-      case Kind::kRepeated: left += " STR (repeatable)"; break;
-      case Kind::kBool: break;
+      case Kind::kString:
+        left += " STR";
+        break;
+      case Kind::kInt:
+        left += " N";
+        break;
+      case Kind::kDouble:
+        left += " X";
+        break;
+      case Kind::kRepeated:
+        left += " STR (repeatable)";
+        break;
+      case Kind::kBool:
+        break;
     }
-    if (left.size() < 30) left.resize(30, ' ');
-    else left += "  ";
+    if (left.size() < 30)
+      left.resize(30, ' ');
+    else
+      left += "  ";
     out << left << f.help;
-    if (f.required) out << " (required)";
-    else if (!f.default_text.empty() && f.kind != Kind::kRepeated) out << " [default " << f.default_text << "]";
+    if (f.required)
+      out << " (required)";
+    else if (!f.default_text.empty() && f.kind != Kind::kRepeated)
+      out << " [default " << f.default_text << "]";
     out << "\n";
   }
   out << "  --help                      show this help\n";

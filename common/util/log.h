@@ -38,9 +38,9 @@ class LogLine {
 #define RGMT_LOG_LEVEL_WARNING ::rgmt::LogLevel::kWarning
 #define RGMT_LOG_LEVEL_ERROR ::rgmt::LogLevel::kError
 
-#define RGMT_LOG(severity)                                          \
-  if (RGMT_LOG_LEVEL_##severity < ::rgmt::GetLogLevel()) {          \
-  } else                                                            \
+#define RGMT_LOG(severity)                                 \
+  if (RGMT_LOG_LEVEL_##severity < ::rgmt::GetLogLevel()) { \
+  } else                                                   \
     ::rgmt::internal::LogLine(RGMT_LOG_LEVEL_##severity, __FILE__, __LINE__).stream()
 
 #endif  // RGMT_COMMON_UTIL_LOG_H_

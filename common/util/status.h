@@ -49,23 +49,31 @@ class [[nodiscard]] Status {
 };
 
 inline Status OkStatus() { return Status(); }
-inline Status InvalidArgumentError(std::string m) { return {StatusCode::kInvalidArgument, std::move(m)}; }
+inline Status InvalidArgumentError(std::string m) {
+  return {StatusCode::kInvalidArgument, std::move(m)};
+}
 inline Status NotFoundError(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
-inline Status FailedPreconditionError(std::string m) { return {StatusCode::kFailedPrecondition, std::move(m)}; }
+inline Status FailedPreconditionError(std::string m) {
+  return {StatusCode::kFailedPrecondition, std::move(m)};
+}
 inline Status DataLossError(std::string m) { return {StatusCode::kDataLoss, std::move(m)}; }
 inline Status UnavailableError(std::string m) { return {StatusCode::kUnavailable, std::move(m)}; }
-inline Status DeadlineExceededError(std::string m) { return {StatusCode::kDeadlineExceeded, std::move(m)}; }
+inline Status DeadlineExceededError(std::string m) {
+  return {StatusCode::kDeadlineExceeded, std::move(m)};
+}
 inline Status InternalError(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
 inline Status CancelledError(std::string m) { return {StatusCode::kCancelled, std::move(m)}; }
-inline Status ResourceExhaustedError(std::string m) { return {StatusCode::kResourceExhausted, std::move(m)}; }
+inline Status ResourceExhaustedError(std::string m) {
+  return {StatusCode::kResourceExhausted, std::move(m)};
+}
 
 // A value or the Status saying why there is none. Accessing the value of an error aborts.
 template <typename T>
 class [[nodiscard]] StatusOr {
  public:
-  StatusOr(const T& value) : value_(value) {}                // NOLINT: implicit by design
-  StatusOr(T&& value) : value_(std::move(value)) {}          // NOLINT
-  StatusOr(Status status) : status_(std::move(status)) {     // NOLINT
+  StatusOr(const T& value) : value_(value) {}             // NOLINT: implicit by design
+  StatusOr(T&& value) : value_(std::move(value)) {}       // NOLINT
+  StatusOr(Status status) : status_(std::move(status)) {  // NOLINT
     if (status_.ok()) {
       std::fprintf(stderr, "StatusOr constructed from an ok Status without a value\n");
       std::abort();
@@ -74,9 +82,18 @@ class [[nodiscard]] StatusOr {
 
   bool ok() const { return value_.has_value(); }
   const Status& status() const { return status_; }
-  const T& value() const& { CheckValue(); return *value_; }
-  T& value() & { CheckValue(); return *value_; }
-  T&& value() && { CheckValue(); return std::move(*value_); }
+  const T& value() const& {
+    CheckValue();
+    return *value_;
+  }
+  T& value() & {
+    CheckValue();
+    return *value_;
+  }
+  T&& value() && {
+    CheckValue();
+    return std::move(*value_);
+  }
   const T& operator*() const& { return value(); }
   T& operator*() & { return value(); }
   const T* operator->() const { return &value(); }
@@ -122,10 +139,10 @@ struct Voidify {
 #define RGMT_STATUS_CONCAT(a, b) RGMT_STATUS_CONCAT_INNER(a, b)
 
 // Returns from the enclosing function if `expr` (a Status) is not ok.
-#define RGMT_RETURN_IF_ERROR(expr)                  \
-  do {                                              \
-    ::rgmt::Status rgmt_status_ = (expr);           \
-    if (!rgmt_status_.ok()) return rgmt_status_;    \
+#define RGMT_RETURN_IF_ERROR(expr)               \
+  do {                                           \
+    ::rgmt::Status rgmt_status_ = (expr);        \
+    if (!rgmt_status_.ok()) return rgmt_status_; \
   } while (false)
 
 // `lhs = value of expr (a StatusOr)`, or returns its Status.
@@ -138,9 +155,9 @@ struct Voidify {
 
 // Programmer errors (shape mismatch, broken invariant) abort, naming function and values:
 //   RGMT_CHECK(x.rows() == n) << "rows " << x.rows() << " != " << n;
-#define RGMT_CHECK(cond)                                  \
-  (cond) ? (void)0                                        \
-         : ::rgmt::internal::Voidify() &                  \
+#define RGMT_CHECK(cond)                 \
+  (cond) ? (void)0                       \
+         : ::rgmt::internal::Voidify() & \
                ::rgmt::internal::CheckMessage(__FILE__, __LINE__, __func__, #cond).stream()
 
 #endif  // RGMT_COMMON_UTIL_STATUS_H_

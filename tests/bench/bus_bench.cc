@@ -21,7 +21,6 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
 #include <fastdds/dds/core/condition/WaitSet.hpp>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
@@ -32,6 +31,7 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <memory>
@@ -84,7 +84,8 @@ std::map<std::string, std::string>& Overrides() {
 bool IsTyped(const std::string& mode) { return mode == "typed" || mode == "secure"; }
 std::string TopicOf(const std::string& mode) { return mode == "secure" ? "trajectories" : "typed"; }
 
-rgmt::bus::DdsBusOptions BusOptions(int domain, const std::string& run, const std::string& role = "") {
+rgmt::bus::DdsBusOptions BusOptions(int domain, const std::string& run,
+                                    const std::string& role = "") {
   rgmt::bus::DdsBusOptions o;
   if (!role.empty() && Overrides().count("security_dir")) {
     o.security_dir = Overrides().at("security_dir");
@@ -325,7 +326,9 @@ int RunDriver(const std::map<std::string, std::string>& flags, const std::string
       return 1;
     }
     Overrides()["security_dir"] = security_dir;
-    std::printf("bus_bench --secure: \"raw\" columns are the open bus, \"bus\" the same bus with DDS-Security\n");
+    std::printf(
+        "bus_bench --secure: \"raw\" columns are the open bus, \"bus\" the same bus with "
+        "DDS-Security\n");
   }
   const std::string base_mode = secure ? "typed" : "raw", bus_mode = secure ? "secure" : "typed";
   const rgmt::bus::DdsBusOptions o = BusOptions(domain, "x");
@@ -345,7 +348,8 @@ int RunDriver(const std::map<std::string, std::string>& flags, const std::string
     for (int r = 0; r < rounds; ++r) {
       const std::string only = get("only", "");
       std::optional<Result> raw =
-          only == "typed" ? Result{} : RunPublisher(base_mode, self, domain, size, count, &children);
+          only == "typed" ? Result{}
+                          : RunPublisher(base_mode, self, domain, size, count, &children);
       std::optional<Result> bus =
           only == "raw" ? Result{} : RunPublisher(bus_mode, self, domain, size, count, &children);
       if (!raw || !bus) {

@@ -18,7 +18,9 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
 }  // namespace
 
@@ -33,7 +35,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> sets;
   std::string config_path;
   flags.AddString("config", &config_path, "run config (default: the paper's)");
-  flags.AddRepeated("set", &sets, "override one config field (e.g. env.control.physics_dt_s=0.005)");
+  flags.AddRepeated("set", &sets,
+                    "override one config field (e.g. env.control.physics_dt_s=0.005)");
   if (Status s = flags.Parse({argv + 1, argv + argc}); !s.ok() || flags.help_requested()) {
     std::cerr << (s.ok() ? flags.Help() : s.message() + "\n");
     return s.ok() ? 0 : 2;
@@ -94,28 +97,30 @@ int main(int argc, char** argv) {
   int64_t bare_episodes = 0;
   double bare_s = 0;
   auto run_bare = [&] {
-  const auto t0 = Clock::now();
-  for (int64_t t = 0; t < per_round; ++t) {
-    for (Bare& b : bare) {
-      mjData* d = b.d.get();
-      const motion::MotionView& v = views[clips[b.clip].motion];
-      const int f = clips[b.clip].start_frame + b.frame;
-      const float* q_ref = v.joint_pos(f);
-      for (int k = 0; k < decimation; ++k) {
-        for (int j = 0; j < sim::kNumJoints; ++j) {
-          const double tau = gains.kp[j] * (q_ref[j] - d->qpos[7 + j]) - gains.kd[j] * d->qvel[6 + j];
-          d->ctrl[j] = std::clamp(tau, -gains.effort[j], gains.effort[j]);
+    const auto t0 = Clock::now();
+    for (int64_t t = 0; t < per_round; ++t) {
+      for (Bare& b : bare) {
+        mjData* d = b.d.get();
+        const motion::MotionView& v = views[clips[b.clip].motion];
+        const int f = clips[b.clip].start_frame + b.frame;
+        const float* q_ref = v.joint_pos(f);
+        for (int k = 0; k < decimation; ++k) {
+          for (int j = 0; j < sim::kNumJoints; ++j) {
+            const double tau =
+                gains.kp[j] * (q_ref[j] - d->qpos[7 + j]) - gains.kd[j] * d->qvel[6 + j];
+            d->ctrl[j] = std::clamp(tau, -gains.effort[j], gains.effort[j]);
+          }
+          mj_step(b.m.get(), d);
         }
-        mj_step(b.m.get(), d);
-      }
-      ++b.frame;
-      if (b.frame >= clips[b.clip].num_frames - 1 || std::fabs(d->qpos[2] - v.root_pos(f + 1)[2]) > 0.2) {
-        ++bare_episodes;
-        reset(b);
+        ++b.frame;
+        if (b.frame >= clips[b.clip].num_frames - 1 ||
+            std::fabs(d->qpos[2] - v.root_pos(f + 1)[2]) > 0.2) {
+          ++bare_episodes;
+          reset(b);
+        }
       }
     }
-  }
-  bare_s += Seconds(t0, Clock::now());
+    bare_s += Seconds(t0, Clock::now());
   };
   for (int64_t r = 0; r < rounds; ++r) {
     run_pipeline();
@@ -124,11 +129,13 @@ int main(int argc, char** argv) {
   steps = rounds * per_round;
   const double pipeline_rate = envs * steps / pipeline_s;
   const double bare_rate = envs * steps / bare_s;
-  std::printf("envs %lld, steps %lld, randomization %s, episodes ended %lld (bare loop %lld)\n", (long long)envs,
-              (long long)steps, randomize ? "on" : "off", (long long)episodes, (long long)bare_episodes);
-  std::printf("batched env pipeline : %9.0f policy steps/s (%.1f us/step, %d substeps)\n", pipeline_rate,
-              1e6 / pipeline_rate, decimation);
-  std::printf("bare mj_step + PD    : %9.0f policy steps/s (%.1f us/step)\n", bare_rate, 1e6 / bare_rate);
+  std::printf("envs %lld, steps %lld, randomization %s, episodes ended %lld (bare loop %lld)\n",
+              (long long)envs, (long long)steps, randomize ? "on" : "off", (long long)episodes,
+              (long long)bare_episodes);
+  std::printf("batched env pipeline : %9.0f policy steps/s (%.1f us/step, %d substeps)\n",
+              pipeline_rate, 1e6 / pipeline_rate, decimation);
+  std::printf("bare mj_step + PD    : %9.0f policy steps/s (%.1f us/step)\n", bare_rate,
+              1e6 / bare_rate);
   std::printf("ratio pipeline / bare: %.3f (target >= 0.85)\n", pipeline_rate / bare_rate);
   return 0;
 }

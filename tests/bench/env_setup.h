@@ -20,7 +20,8 @@ struct EnvSetup {
 };
 
 // The run config (`config_path`, "" = the paper's) with `sets` applied, and its motions.
-inline EnvSetup LoadEnvSetup(const std::vector<std::string>& sets, const std::string& config_path = "") {
+inline EnvSetup LoadEnvSetup(const std::vector<std::string>& sets,
+                             const std::string& config_path = "") {
   EnvSetup s;
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(config_path, sets);
   if (!cfg.ok()) {

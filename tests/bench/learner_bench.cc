@@ -31,13 +31,16 @@ namespace {
 using namespace rgmt;
 using Clock = std::chrono::steady_clock;
 
-double Seconds(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double Seconds(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // GFLOP/s of nn::MatMul, 1024 x 1024 times 1024 x n, one thread, at the learner's precision:
 // the roofline per thread.
 double MatMulGflops(Eigen::Index n, nn::GemmPrecision precision) {
   const nn::GemmPrecisionScope scope(precision);
-  const Eigen::MatrixXf a = Eigen::MatrixXf::Random(1024, 1024), x = Eigen::MatrixXf::Random(1024, n);
+  const Eigen::MatrixXf a = Eigen::MatrixXf::Random(1024, 1024),
+                        x = Eigen::MatrixXf::Random(1024, n);
   Eigen::MatrixXf c(1024, n);
   nn::MatMul<float>(a, false, x, false, c, false);
   double best = 1e30;
@@ -54,7 +57,8 @@ void FillRollout(learner::PpoLearner* l, const learner::LearnerOptions& o, std::
   const int T = s.horizon(), E = s.num_envs(), A = o.io.action_dim;
   std::normal_distribution<float> n(0, 1);
   s.Clear();
-  Eigen::MatrixXf obs(o.io.obs_dim(), E), crit(o.critic_dim, E), act(A, E), mean(A, E), stdm = Eigen::MatrixXf::Ones(A, E);
+  Eigen::MatrixXf obs(o.io.obs_dim(), E), crit(o.critic_dim, E), act(A, E), mean(A, E),
+      stdm = Eigen::MatrixXf::Ones(A, E);
   Eigen::VectorXf logp(E), rew(E), zero = Eigen::VectorXf::Zero(E);
   std::vector<uint8_t> flags0(E, 0);
   std::vector<int32_t> ids(E, 0);
@@ -66,7 +70,8 @@ void FillRollout(learner::PpoLearner* l, const learner::LearnerOptions& o, std::
     mean.setZero();
     logp.setConstant(-0.5f * A * 2.8379f);
     for (int e = 0; e < E; ++e) rew[e] = n(*rng);
-    s.Add(t, {obs, crit, act, mean, stdm, logp, zero, rew, flags0, flags0, flags0, flags0, ids, ids, ver});
+    s.Add(t, {obs, crit, act, mean, stdm, logp, zero, rew, flags0, flags0, flags0, flags0, ids, ids,
+              ver});
   }
 }
 
@@ -86,8 +91,9 @@ int main(int argc, char** argv) {
   bool reduce = false;
   std::string config_path;
   std::vector<std::string> sets;
-  FlagParser flags("learner_bench [--envs N] [--config FILE] [--set ...] [--threads T] [--balance K] [--reduce]",
-                   "PpoLearner::Update samples/s (under mpirun: over the ranks).");
+  FlagParser flags(
+      "learner_bench [--envs N] [--config FILE] [--set ...] [--threads T] [--balance K] [--reduce]",
+      "PpoLearner::Update samples/s (under mpirun: over the ranks).");
   flags.AddInt("envs", &envs, "envs in the rollout (x horizon = samples per update)");
   flags.AddInt("updates", &updates, "updates to time (after one warm-up)");
   flags.AddInt("threads", &threads, "learner threads (default: the config's runtime.threads)");
@@ -141,10 +147,12 @@ int main(int argc, char** argv) {
     }
     if (ranks->rank() == 0) {
       const int steps = cfg->ppo().num_epochs() * K;
-      std::printf("reduce: %lld floats (actor + critic) over %d ranks: %.1f ms per mini-batch step, %.2f s per update "
-                  "(%d steps), %.2f GB/s through each rank\n",
-                  static_cast<long long>(n), ranks->size(), best * 1e3, best * steps, steps,
-                  2.0 * static_cast<double>(n) * sizeof(float) / best * 1e-9);
+      std::printf(
+          "reduce: %lld floats (actor + critic) over %d ranks: %.1f ms per mini-batch step, %.2f s "
+          "per update "
+          "(%d steps), %.2f GB/s through each rank\n",
+          static_cast<long long>(n), ranks->size(), best * 1e3, best * steps, steps,
+          2.0 * static_cast<double>(n) * sizeof(float) / best * 1e-9);
     }
     return out[0] == static_cast<float>(ranks->size()) ? 0 : 1;
   }
@@ -168,8 +176,8 @@ int main(int argc, char** argv) {
     const Eigen::MatrixXf obs = Eigen::MatrixXf::Random(o.io.obs_dim(), minibatch);
     nn::Policy::Workspace ws;
     Eigen::VectorXf grads = Eigen::VectorXf::Zero(l->policy().num_params());
-    auto loss = [](Eigen::Index, const nn::MatIn<float>& mean, const nn::VecIn<float>&, nn::MatOut<float> dmean,
-                   nn::VecOut<float>) -> double {
+    auto loss = [](Eigen::Index, const nn::MatIn<float>& mean, const nn::VecIn<float>&,
+                   nn::MatOut<float> dmean, nn::VecOut<float>) -> double {
       dmean = mean * 1e-3f;
       return 0.0;
     };
@@ -187,11 +195,14 @@ int main(int argc, char** argv) {
     for (double v : t) sum += v;
     const double mean = sum / static_cast<double>(balance);
     const auto [mn, mx] = std::minmax_element(t.begin(), t.end());
-    std::printf("balance: %lld samples as %lld slots (%lld-%lld samples each), one thread: per-slot ms min %.1f mean %.1f "
-                "max %.1f, max/mean %.3f, sum %.2f s\n",
-                static_cast<long long>(minibatch), static_cast<long long>(balance),
-                static_cast<long long>(minibatch / balance), static_cast<long long>((minibatch + balance - 1) / balance),
-                *mn * 1e3, mean * 1e3, *mx * 1e3, *mx / mean, sum);
+    std::printf(
+        "balance: %lld samples as %lld slots (%lld-%lld samples each), one thread: per-slot ms min "
+        "%.1f mean %.1f "
+        "max %.1f, max/mean %.3f, sum %.2f s\n",
+        static_cast<long long>(minibatch), static_cast<long long>(balance),
+        static_cast<long long>(minibatch / balance),
+        static_cast<long long>((minibatch + balance - 1) / balance), *mn * 1e3, mean * 1e3,
+        *mx * 1e3, *mx / mean, sum);
     return 0;
   }
 
@@ -223,26 +234,37 @@ int main(int argc, char** argv) {
   if (ranks) ranks->SendStop();
   const double samples = static_cast<double>(E) * T * updates;
   const double passes = samples * cfg->ppo().num_epochs();
-  const double gflop = passes * (l->policy().TrainMacsPerSample() + l->critic().TrainMacsPerSample()) * 2e-9;
+  const double gflop =
+      passes * (l->policy().TrainMacsPerSample() + l->critic().TrainMacsPerSample()) * 2e-9;
   const int nranks = ranks ? ranks->size() : 1;
-  const double roof = MatMulGflops(cfg->runtime().learner_chunk_size(), nn::LearnerPrecisionOf(cfg->runtime())) * nthreads * nranks;
+  const double roof =
+      MatMulGflops(cfg->runtime().learner_chunk_size(), nn::LearnerPrecisionOf(cfg->runtime())) *
+      nthreads * nranks;
   const nn::ParallelOptions mb = nn::ForBatch({.chunk_size = cfg->runtime().learner_chunk_size(),
                                                .slots = cfg->runtime().learner_max_slots()},
                                               minibatch);
-  std::printf("actor %lld params, critic %lld params; %d envs x %d steps, %d epochs x %d mini-batches of %lld "
-              "(%d slots); %d rank(s) x %d thread(s); products on %s%s\n",
-              (long long)l->policy().num_params(), (long long)l->critic().num_params(), E, T, cfg->ppo().num_epochs(), K,
-              static_cast<long long>(minibatch), mb.slots, nranks, nthreads, nn::GemmDescription().c_str(),
-              cfg->runtime().learner_precision() == config::BF16 ? " (BF16)" : "");
-  std::printf("update: %.0f rollout samples/s (%.0f sample-epochs/s, %.1f GFLOP/s network math), %.2f s per update\n",
-              samples / secs, passes / secs, gflop / secs, secs / updates);
+  std::printf(
+      "actor %lld params, critic %lld params; %d envs x %d steps, %d epochs x %d mini-batches of "
+      "%lld "
+      "(%d slots); %d rank(s) x %d thread(s); products on %s%s\n",
+      (long long)l->policy().num_params(), (long long)l->critic().num_params(), E, T,
+      cfg->ppo().num_epochs(), K, static_cast<long long>(minibatch), mb.slots, nranks, nthreads,
+      nn::GemmDescription().c_str(),
+      cfg->runtime().learner_precision() == config::BF16 ? " (BF16)" : "");
+  std::printf(
+      "update: %.0f rollout samples/s (%.0f sample-epochs/s, %.1f GFLOP/s network math), %.2f s "
+      "per update\n",
+      samples / secs, passes / secs, gflop / secs, secs / updates);
   auto pct = [&](double v) { return 100.0 * v / secs; };
-  std::printf("time: forward+backward %.0f%% (%.1f GFLOP/s while in it), gather %.1f%%, optimizer %.1f%%, "
-              "prepare (values, GAE, STAR, pi_ref%s) %.1f%%, input statistics %.1f%%\n",
-              pct(fwbw), gflop / std::max(1e-9, fwbw), pct(gather), pct(opt), o.group ? ", broadcast" : "", pct(prep),
-              pct(norm));
-  std::printf("roofline: nn::MatMul 1024x1024x%d %.1f GFLOP/s per thread x %d = %.1f GFLOP/s; network math at %.0f%% of it\n",
-              cfg->runtime().learner_chunk_size(), roof / (nthreads * nranks), nthreads * nranks, roof,
-              100.0 * gflop / secs / roof);
+  std::printf(
+      "time: forward+backward %.0f%% (%.1f GFLOP/s while in it), gather %.1f%%, optimizer %.1f%%, "
+      "prepare (values, GAE, STAR, pi_ref%s) %.1f%%, input statistics %.1f%%\n",
+      pct(fwbw), gflop / std::max(1e-9, fwbw), pct(gather), pct(opt), o.group ? ", broadcast" : "",
+      pct(prep), pct(norm));
+  std::printf(
+      "roofline: nn::MatMul 1024x1024x%d %.1f GFLOP/s per thread x %d = %.1f GFLOP/s; network math "
+      "at %.0f%% of it\n",
+      cfg->runtime().learner_chunk_size(), roof / (nthreads * nranks), nthreads * nranks, roof,
+      100.0 * gflop / secs / roof);
   return 0;
 }

@@ -106,16 +106,19 @@ int Main(int argc, char** argv) {
       MedianSeconds(reps, [&] { (void)(*importer)->ValidateCsv(csv, options, csv_path); });
   const double t_resample =
       MedianSeconds(reps, [&] { (void)ResampleQpos(CsvToQpos(csv), fps, options.fps); });
-  const double t_kin = MedianSeconds(reps, [&] { motion = (*importer)->FromQpos(qpos, "x", options); });
-  const double t_all = MedianSeconds(reps, [&] { (void)(*importer)->ImportCsvFile(csv_path, options); });
+  const double t_kin =
+      MedianSeconds(reps, [&] { motion = (*importer)->FromQpos(qpos, "x", options); });
+  const double t_all =
+      MedianSeconds(reps, [&] { (void)(*importer)->ImportCsvFile(csv_path, options); });
   MotionLibrary lib = NewLibrary(options.max_clip_s);
   *lib.add_motions() = motion;
   const std::string lib_path = tmp.File("bench.motionlib");
   const double t_write = MedianSeconds(reps, [&] { (void)WriteLibrary(lib_path, lib); });
   const double t_libread = MedianSeconds(reps, [&] { (void)ReadLibrary(lib_path); });
 
-  std::printf("motion_import_bench: %s\n  %d frames at %g Hz -> %d frames at %g Hz, median of %lld runs\n",
-              csv_path.c_str(), n, fps, m, options.fps, static_cast<long long>(reps));
+  std::printf(
+      "motion_import_bench: %s\n  %d frames at %g Hz -> %d frames at %g Hz, median of %lld runs\n",
+      csv_path.c_str(), n, fps, m, options.fps, static_cast<long long>(reps));
   auto row = [&](const char* stage, double s) {
     std::printf("  %-44s %9.2f ms  %12.0f input frames/s\n", stage, 1e3 * s, n / s);
   };

@@ -154,8 +154,8 @@ void BenchTrain(const Policy& policy, const MatrixXf& obs, const Options& o) {
   options.chunk_size = o.chunk;
   for (int threads : {1, o.threads}) {
     options.threads = threads;
-    const double t = BestSeconds(
-        [&] { policy.ForwardBackward(obs, loss, grads, options, &ws); }, o.seconds);
+    const double t =
+        BestSeconds([&] { policy.ForwardBackward(obs, loss, grads, options, &ws); }, o.seconds);
     Row("actor forward+backward", o.minibatch, threads, o.minibatch / t,
         2 * policy.TrainMacsPerSample(), EigenGemmGflops(o.minibatch, threads, o.seconds));
     if (o.threads == 1) break;
@@ -175,8 +175,8 @@ void BenchCritic(const Critic& critic, const Options& o) {
   options.chunk_size = o.chunk;
   for (int threads : {1, o.threads}) {
     options.threads = threads;
-    const double t = BestSeconds(
-        [&] { critic.ForwardBackward(obs, loss, grads, options, &ws); }, o.seconds);
+    const double t =
+        BestSeconds([&] { critic.ForwardBackward(obs, loss, grads, options, &ws); }, o.seconds);
     Row("critic forward+backward", o.minibatch, threads, o.minibatch / t,
         2 * critic.TrainMacsPerSample(), EigenGemmGflops(o.minibatch, threads, o.seconds));
     if (o.threads == 1) break;
@@ -204,8 +204,8 @@ int Run(int argc, char** argv) {
   std::printf("critic: %ld parameters (input %ld), %.2f MFLOP/sample forward+backward\n",
               static_cast<long>(critic.num_params()), static_cast<long>(o.critic_input),
               2e-6 * critic.TrainMacsPerSample());
-  std::printf("\n%-34s %7s %3s %12s %9s %12s %7s\n", "", "batch", "thr", "samples/s",
-              "GFLOP/s", "GEMM GFLOP/s", "of GEMM");
+  std::printf("\n%-34s %7s %3s %12s %9s %12s %7s\n", "", "batch", "thr", "samples/s", "GFLOP/s",
+              "GEMM GFLOP/s", "of GEMM");
   const MatrixXf obs = MatrixXf::Random(policy.obs_dim(), std::max<Index>(o.minibatch, 4096));
   BenchForward(policy, obs, o);
   BenchTrain(policy, obs.leftCols(o.minibatch), o);

@@ -36,11 +36,14 @@ using Eigen::Index;
 using Eigen::MatrixXf;
 using Eigen::VectorXf;
 
-double Seconds(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double Seconds(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
 
 // E x T transitions of the real env with actions ~ N(mean, std) of `policy`: an actor's
 // horizon (RolloutWorker::Collect).
-actor::Trajectory Collect(const config::RunConfig& cfg, std::shared_ptr<const motion::MotionLibrary> library,
+actor::Trajectory Collect(const config::RunConfig& cfg,
+                          std::shared_ptr<const motion::MotionLibrary> library,
                           const nn::Policy& policy, int envs, int steps) {
   actor::WorkerOptions wo;
   wo.env.env = cfg.env();
@@ -64,8 +67,9 @@ Grads Gradients(const nn::Policy& policy, const nn::Critic& critic, const actor:
   const Index n = b.actor_obs.cols();
   const float inv_n = 1.0f / static_cast<float>(n);
   // -log N(a | mean, std) / n: dmean = (mean - a) / std^2 / n, dlog_std = (1 - z^2) / n.
-  const nn::Policy::LossFn nll = [&](Index begin, const nn::MatIn<float>& mean, const nn::VecIn<float>& log_std,
-                                     nn::MatOut<float> dmean, nn::VecOut<float> dlog_std) {
+  const nn::Policy::LossFn nll = [&](Index begin, const nn::MatIn<float>& mean,
+                                     const nn::VecIn<float>& log_std, nn::MatOut<float> dmean,
+                                     nn::VecOut<float> dlog_std) {
     double loss = 0;
     for (Index j = 0; j < mean.cols(); ++j) {
       for (Index i = 0; i < mean.rows(); ++i) {
@@ -94,18 +98,20 @@ Grads Gradients(const nn::Policy& policy, const nn::Critic& critic, const actor:
 void Compare(const char* what, const VectorXf& fp32, const VectorXf& bf16) {
   const double rel = (bf16 - fp32).norm() / std::max(1e-30f, fp32.norm());
   const double cosine = fp32.dot(bf16) / std::max(1e-30f, fp32.norm() * bf16.norm());
-  std::printf("%s gradient: relative L2 error %.2e, cosine %.6f (%lld parameters)\n", what, rel, cosine,
-              static_cast<long long>(fp32.size()));
+  std::printf("%s gradient: relative L2 error %.2e, cosine %.6f (%lld parameters)\n", what, rel,
+              cosine, static_cast<long long>(fp32.size()));
 }
 
 int Run(int argc, char** argv) {
   int64_t envs = 64, steps = 24, chunk = 384;
   std::string config_path, checkpoint;
   std::vector<std::string> sets;
-  FlagParser flags("precision_bench [--config FILE] [--checkpoint FILE] [--envs N] [--steps T] [--chunk C]",
-                   "BF16 against FP32 gradients on a real batch, and their forward+backward rates.");
+  FlagParser flags(
+      "precision_bench [--config FILE] [--checkpoint FILE] [--envs N] [--steps T] [--chunk C]",
+      "BF16 against FP32 gradients on a real batch, and their forward+backward rates.");
   flags.AddString("config", &config_path, "run config (default: the paper's)");
-  flags.AddString("checkpoint", &checkpoint, "policy weights (default: a fresh policy of the config)");
+  flags.AddString("checkpoint", &checkpoint,
+                  "policy weights (default: a fresh policy of the config)");
   flags.AddInt("envs", &envs, "envs of the batch");
   flags.AddInt("steps", &steps, "steps per env (batch = envs x steps)");
   flags.AddInt("chunk", &chunk, "ParallelOptions::chunk_size (the learner's learner_chunk_size)");
@@ -123,7 +129,8 @@ int Run(int argc, char** argv) {
   }
   std::unique_ptr<nn::Policy> policy;
   if (checkpoint.empty()) {
-    const env::ObsLayout layout{cfg.env().observation().history_length(), cfg.env().observation().ref_half_window()};
+    const env::ObsLayout layout{cfg.env().observation().history_length(),
+                                cfg.env().observation().ref_half_window()};
     nn::PolicyIo io;
     io.history_length = layout.history;
     io.ref_tokens = layout.tokens();
@@ -141,13 +148,16 @@ int Run(int argc, char** argv) {
     }
     policy = std::move(loaded).value();
   }
-  const actor::Trajectory b = Collect(cfg, setup.library, *policy, static_cast<int>(envs), static_cast<int>(steps));
+  const actor::Trajectory b =
+      Collect(cfg, setup.library, *policy, static_cast<int>(envs), static_cast<int>(steps));
   const nn::Critic critic(policy->config(), b.critic_obs.rows(), cfg.seed() + 1);
-  std::printf("precision_bench: actor %lld, critic %lld parameters; batch %lld (%lld envs x %lld steps) of the G1 "
-              "env, policy %s; products on %s\n",
-              (long long)policy->num_params(), (long long)critic.num_params(), (long long)b.actor_obs.cols(),
-              (long long)envs, (long long)steps, checkpoint.empty() ? "fresh" : checkpoint.c_str(),
-              nn::GemmDescription().c_str());
+  std::printf(
+      "precision_bench: actor %lld, critic %lld parameters; batch %lld (%lld envs x %lld steps) of "
+      "the G1 "
+      "env, policy %s; products on %s\n",
+      (long long)policy->num_params(), (long long)critic.num_params(),
+      (long long)b.actor_obs.cols(), (long long)envs, (long long)steps,
+      checkpoint.empty() ? "fresh" : checkpoint.c_str(), nn::GemmDescription().c_str());
   nn::ParallelOptions options;
   options.chunk_size = chunk;
   options.slots = static_cast<int>((b.actor_obs.cols() + chunk - 1) / chunk);
@@ -176,8 +186,10 @@ int Run(int argc, char** argv) {
       }
       rate[p] = static_cast<double>(b.actor_obs.cols()) / best;
     }
-    std::printf("forward+backward (actor + critic), %d thread(s): FP32 %.0f samples/s, BF16 %.0f samples/s: x%.2f\n",
-                threads, rate[0], rate[1], rate[1] / rate[0]);
+    std::printf(
+        "forward+backward (actor + critic), %d thread(s): FP32 %.0f samples/s, BF16 %.0f "
+        "samples/s: x%.2f\n",
+        threads, rate[0], rate[1], rate[1] / rate[0]);
     if (all == 1) break;
   }
   return 0;

@@ -77,12 +77,25 @@ double RunSamplesPerSecond(const std::string& dir) {
   return Median(sps);
 }
 
-double Train(const std::vector<std::string>& extra, const std::string& dir, int iterations, int actors) {
+double Train(const std::vector<std::string>& extra, const std::string& dir, int iterations,
+             int actors) {
   bus::testing::ChildProcess p;
-  std::vector<std::string> argv = {testing::BinPath("rgmt"), "train", "--config", kSmall, "--run-dir", dir,
-                                   "--iterations", std::to_string(iterations), "--actors", std::to_string(actors),
-                                   "--quiet", "--set", "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
-                                   "--set", "run_id=" + bus::testing::UniqueRunId("bench")};
+  std::vector<std::string> argv = {
+      testing::BinPath("rgmt"),
+      "train",
+      "--config",
+      kSmall,
+      "--run-dir",
+      dir,
+      "--iterations",
+      std::to_string(iterations),
+      "--actors",
+      std::to_string(actors),
+      "--quiet",
+      "--set",
+      "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
+      "--set",
+      "run_id=" + bus::testing::UniqueRunId("bench")};
   argv.insert(argv.end(), extra.begin(), extra.end());
   if (!p.Start(argv) || p.Wait(1800) != 0) {
     Say("  run failed: " + dir);
@@ -92,14 +105,16 @@ double Train(const std::vector<std::string>& extra, const std::string& dir, int 
 }
 
 void EndToEnd(const std::vector<int>& actor_counts, int iterations) {
-  Say("== 1. end to end, small config (16 envs per actor, horizon 24): samples/s, median of updates 3.." +
+  Say("== 1. end to end, small config (16 envs per actor, horizon 24): samples/s, median of "
+      "updates 3.." +
       std::to_string(iterations));
   for (int n : actor_counts) {
     testing::TempDir a, b;
     const double dds = Train({}, a.path(), iterations, n);
     const double local = Train({"--in-process"}, b.path(), iterations, n);
-    Say("  actors " + std::to_string(n) + ": processes + DDS " + F("%.0f", dds) + " samples/s, in-process " +
-        F("%.0f", local) + " samples/s, ratio " + F("%.2f", local > 0 ? dds / local : 0));
+    Say("  actors " + std::to_string(n) + ": processes + DDS " + F("%.0f", dds) +
+        " samples/s, in-process " + F("%.0f", local) + " samples/s, ratio " +
+        F("%.2f", local > 0 ? dds / local : 0));
   }
 }
 
@@ -107,16 +122,25 @@ void Ingest(const std::vector<int>& actor_counts, double seconds) {
   Say("== 2. learner ingest, update off: paper-size chunks (24 x 64 envs) from N publishers");
   for (int n : actor_counts) {
     const std::string run = bus::testing::UniqueRunId("ingest");
-    const std::vector<std::string> sets = {"run_id=" + run,
-                                           "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
-                                           "runtime.sync=false", "runtime.max_policy_lag=1000000",
-                                           "runtime.envs_per_actor=64", "ppo.horizon=24",
-                                           "runtime.num_actors=" + std::to_string(n)};
+    const std::vector<std::string> sets = {
+        "run_id=" + run,
+        "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
+        "runtime.sync=false",
+        "runtime.max_policy_lag=1000000",
+        "runtime.envs_per_actor=64",
+        "ppo.horizon=24",
+        "runtime.num_actors=" + std::to_string(n)};
     config::RunConfig cfg = config::LoadRunConfig(kSmall, sets).value();
     testing::TempDir dir;
     bus::testing::ChildProcess learner;
-    std::vector<std::string> argv = {testing::BinPath("rgmt-learner"), "--config", kSmall, "--run-dir", dir.path(),
-                                     "--ingest-seconds", F("%.1f", seconds), "--quiet"};
+    std::vector<std::string> argv = {testing::BinPath("rgmt-learner"),
+                                     "--config",
+                                     kSmall,
+                                     "--run-dir",
+                                     dir.path(),
+                                     "--ingest-seconds",
+                                     F("%.1f", seconds),
+                                     "--quiet"};
     for (const std::string& s : sets) argv.insert(argv.end(), {"--set", s});
     if (!learner.Start(argv)) return;
     auto bus = bus::MakeBus(cfg.runtime(), run).value();
@@ -175,8 +199,8 @@ void Ingest(const std::vector<int>& actor_counts, double seconds) {
     }
     long long chunks = 0, bytes = 0, samples = 0;
     double secs = 1;
-    std::sscanf(line->c_str(), "ingest chunks %lld bytes %lld samples %lld seconds %lf", &chunks, &bytes, &samples,
-                &secs);
+    std::sscanf(line->c_str(), "ingest chunks %lld bytes %lld samples %lld seconds %lf", &chunks,
+                &bytes, &samples, &secs);
     Say("  publishers " + std::to_string(n) + ": " + F("%.1f", chunks / secs) + " chunks/s, " +
         F("%.0f", bytes / secs / 1e6) + " MB/s, " + F("%.0f", samples / secs) + " samples/s");
   }
@@ -185,7 +209,8 @@ void Ingest(const std::vector<int>& actor_counts, double seconds) {
 double PaperActor() {
   Say("== 3. one paper-config actor (64 envs, paper network): RolloutWorker::Collect");
   config::RunConfig cfg = config::LoadRunConfig(kPaper, {}).value();
-  auto lib = std::make_shared<const motion::MotionLibrary>(motion::LoadConfiguredLibrary(cfg.motions()).value());
+  auto lib = std::make_shared<const motion::MotionLibrary>(
+      motion::LoadConfiguredLibrary(cfg.motions()).value());
   std::vector<motion::ClipRef> clips;
   for (const motion::ClipRef& c : motion::AllClips(*lib)) {
     if (c.num_frames >= 2) clips.push_back(c);
@@ -209,10 +234,11 @@ double PaperActor() {
   }
   const env::StepTimes& e = worker->env().step_times();
   const double busy = e.total() + worker->inference_s() + worker->record_s();
-  Say("  " + F("%.0f", Median(rates)) + " samples/s per actor (median of 3 horizons, one thread, products on " +
-      nn::GemmDescription() + "); of its time: physics " + F("%.0f", 100 * e.physics_s / busy) + " %, inference " +
-      F("%.0f", 100 * worker->inference_s() / busy) + " %, the rest of the env " +
-      F("%.0f", 100 * (e.total() - e.physics_s) / busy) + " %");
+  Say("  " + F("%.0f", Median(rates)) +
+      " samples/s per actor (median of 3 horizons, one thread, products on " +
+      nn::GemmDescription() + "); of its time: physics " + F("%.0f", 100 * e.physics_s / busy) +
+      " %, inference " + F("%.0f", 100 * worker->inference_s() / busy) +
+      " %, the rest of the env " + F("%.0f", 100 * (e.total() - e.physics_s) / busy) + " %");
   return Median(rates);
 }
 
@@ -221,7 +247,8 @@ double PaperActor() {
 // 2 MPI ranks x 1 thread, and how many paper actors each absorbs (its samples/s over one
 // actor's from 3).
 void Absorbed(double actor_sps, const std::string& envs) {
-  Say("== 4. the learner's paper-config update (learner_bench --envs " + envs + ") and the actors it absorbs");
+  Say("== 4. the learner's paper-config update (learner_bench --envs " + envs +
+      ") and the actors it absorbs");
   const std::string bench = std::string(RGMT_BENCH_DIR) + "/learner_bench";
   std::string mpirun;
   for (const std::string& a : learner::LocalMpirunCommand(2)) mpirun += "'" + a + "' ";
@@ -244,8 +271,9 @@ void Absorbed(double actor_sps, const std::string& envs) {
     const double sps = std::stod(out.substr(at + 8));
     const size_t roof = out.find("network math at ");
     if (base == 0) base = sps;
-    Say(std::string("  ") + c.what + ": " + F("%.0f", sps) + " rollout samples/s (x" + F("%.2f", sps / base) +
-        " of 1 x 1), " + (roof != std::string::npos ? out.substr(roof, out.find('\n', roof) - roof) : "") +
+    Say(std::string("  ") + c.what + ": " + F("%.0f", sps) + " rollout samples/s (x" +
+        F("%.2f", sps / base) + " of 1 x 1), " +
+        (roof != std::string::npos ? out.substr(roof, out.find('\n', roof) - roof) : "") +
         "; absorbs " + F("%.2f", actor_sps > 0 ? sps / actor_sps : 0) + " paper actors");
   }
 }
@@ -254,13 +282,17 @@ void Absorbed(double actor_sps, const std::string& envs) {
 
 int main(int argc, char** argv) {
   auto flags = ParseFlags(argc, argv);
-  auto get = [&](const std::string& k, const std::string& d) { return flags.count(k) ? flags[k] : d; };
+  auto get = [&](const std::string& k, const std::string& d) {
+    return flags.count(k) ? flags[k] : d;
+  };
   const std::string skip = get("skip", "");
   // The products of this process (section 3): runtime.gemm_backend's values.
   nn::SetGemmBackend(get("gemm_backend", "GEMM_ONEDNN") == "GEMM_EIGEN" ? nn::GemmBackend::kEigen
-                                                                          : nn::GemmBackend::kOneDnn);
-  if (skip.find("e2e") == std::string::npos) EndToEnd(Ints(get("actors", "1,2")), std::stoi(get("iterations", "12")));
-  if (skip.find("ingest") == std::string::npos) Ingest(Ints(get("ingest_actors", "1,2,4")), std::stod(get("ingest_s", "8")));
+                                                                        : nn::GemmBackend::kOneDnn);
+  if (skip.find("e2e") == std::string::npos)
+    EndToEnd(Ints(get("actors", "1,2")), std::stoi(get("iterations", "12")));
+  if (skip.find("ingest") == std::string::npos)
+    Ingest(Ints(get("ingest_actors", "1,2,4")), std::stod(get("ingest_s", "8")));
   double actor_sps = 0;
   if (skip.find("actor") == std::string::npos) actor_sps = PaperActor();
   if (skip.find("learner") == std::string::npos) Absorbed(actor_sps, get("learner_envs", "128"));

@@ -18,10 +18,13 @@ using bus::Duration;
 using bus::QosKind;
 
 config::RunConfig SmallConfig(const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> sets = {"runtime.actor_timeout_s=1.5", "runtime.sampling_publish_period_s=0.1",
+  std::vector<std::string> sets = {"runtime.actor_timeout_s=1.5",
+                                   "runtime.sampling_publish_period_s=0.1",
                                    "sampling.ema_alpha=0.5"};
   sets.insert(sets.end(), extra.begin(), extra.end());
-  return config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto", sets).value();
+  return config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto",
+                               sets)
+      .value();
 }
 
 // Fake actors and a fake learner on the coordinator's bus.
@@ -32,11 +35,9 @@ struct Harness {
     o.domain = bus::InMemoryBus::NewDomain();
     bus = bus::InMemoryBus::Create(o).value();
     reports = protocol::MakePublisher(*bus, protocol::kEpisodes).value();
-    heartbeats =
-        protocol::MakePublisher(*bus, protocol::kHeartbeats).value();
+    heartbeats = protocol::MakePublisher(*bus, protocol::kHeartbeats).value();
     control = protocol::MakePublisher(*bus, protocol::kControl).value();
-    tables = protocol::MakeSubscriber(*bus, protocol::kSampling, 64)
-                 .value();
+    tables = protocol::MakeSubscriber(*bus, protocol::kSampling, 64).value();
   }
   void Heartbeat(int actor) {
     wire::Heartbeat h;
@@ -61,7 +62,8 @@ struct Harness {
     ASSERT_TRUE(reports->Publish(r, Duration(1)).ok());
   }
   // Publishes a RunControl `command` stamped by `from`.
-  void Control(protocol::HeaderStamper& from, wire::RunControl::Command command, int64_t learner_version = 0) {
+  void Control(protocol::HeaderStamper& from, wire::RunControl::Command command,
+               int64_t learner_version = 0) {
     wire::RunControl c;
     from.Stamp(protocol::kControl, c.mutable_header());
     c.set_command(command);
@@ -124,7 +126,8 @@ TEST(CoordinatorTest, SyncFoldsAVersionOnceEveryLiveActorReportedThenMarksTheSil
   // Bins follow the table's clip order; rebuild the layout from the library the same way.
   {
     const auto db = store::RunDb::Open(dir.File("run.db"), store::Mode::kReadOnly).value();
-    for (int32_t clip : first.acquisition_clips()) frames.push_back(static_cast<int>(db->ListClips().value()[clip].frames));
+    for (int32_t clip : first.acquisition_clips())
+      frames.push_back(static_cast<int>(db->ListClips().value()[clip].frames));
   }
   sim::BinSampler expected(sim::BinLayout(frames, 50.0, cfg.sampling().bin_duration_s()),
                            sim::SamplingOptions::FromConfig(cfg.sampling()));
@@ -132,7 +135,8 @@ TEST(CoordinatorTest, SyncFoldsAVersionOnceEveryLiveActorReportedThenMarksTheSil
   expected.RecordEpisode(0, 0, true);
   expected.RecordEpisode(2, 2, false);
   ASSERT_EQ(t0->probabilities_size(), B);
-  for (int b = 0; b < B; ++b) EXPECT_DOUBLE_EQ(t0->probabilities(b), expected.probabilities()[b]) << "bin " << b;
+  for (int b = 0; b < B; ++b)
+    EXPECT_DOUBLE_EQ(t0->probabilities(b), expected.probabilities()[b]) << "bin " << b;
   EXPECT_GT(t0->probabilities(0), t0->probabilities(1));
   EXPECT_EQ(t0->episodes(), 3);
 

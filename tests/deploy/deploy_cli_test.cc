@@ -15,7 +15,8 @@ namespace rgmt::deploy {
 namespace {
 
 const std::string kConfig = std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto";
-const std::string kSquat = std::string(RGMT_SOURCE_DIR) + "/common/assets/motions/squat.csv";  // 200 frames, 50 Hz
+const std::string kSquat =
+    std::string(RGMT_SOURCE_DIR) + "/common/assets/motions/squat.csv";  // 200 frames, 50 Hz
 
 struct Result {
   int code = -1;
@@ -26,8 +27,8 @@ class DeployCliTest : public ::testing::Test {
  protected:
   void SetUp() override {
     run_ = bus::testing::UniqueRunId("deploy");
-    common_ = " --config " + kConfig + " --set run_id=" + run_ + " --set runtime.dds_domain_id=" +
-              std::to_string(bus::testing::TestDomainId());
+    common_ = " --config " + kConfig + " --set run_id=" + run_ +
+              " --set runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId());
     checkpoint_ = dir_.File("policy.rgmtw");
     SavePolicy({}, checkpoint_);
   }
@@ -43,7 +44,8 @@ class DeployCliTest : public ::testing::Test {
 
   Result Rgmt(const std::string& args) {
     const std::string out = dir_.File("stdout.txt"), err = dir_.File("stderr.txt");
-    const std::string cmd = "timeout -s KILL 180 " + testing::BinPath("rgmt") + " " + args + " >" + out + " 2>" + err;
+    const std::string cmd =
+        "timeout -s KILL 180 " + testing::BinPath("rgmt") + " " + args + " >" + out + " 2>" + err;
     const int rc = std::system(cmd.c_str());
     Result r;
     r.code = WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
@@ -53,9 +55,19 @@ class DeployCliTest : public ::testing::Test {
   }
 
   bool StartStream(const std::vector<std::string>& extra) {
-    std::vector<std::string> argv = {testing::BinPath("rgmt"), "stream", "--motion", kSquat, "--fps", "50",
-                                     "--config", kConfig, "--set", "run_id=" + run_, "--set",
-                                     "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId())};
+    std::vector<std::string> argv = {
+        testing::BinPath("rgmt"),
+        "stream",
+        "--motion",
+        kSquat,
+        "--fps",
+        "50",
+        "--config",
+        kConfig,
+        "--set",
+        "run_id=" + run_,
+        "--set",
+        "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId())};
     argv.insert(argv.end(), extra.begin(), extra.end());
     return stream_.Start(argv);
   }
@@ -73,7 +85,8 @@ class DeployCliTest : public ::testing::Test {
 };
 
 TEST_F(DeployCliTest, FixedMotionRunsToItsEnd) {
-  const Result r = Rgmt("deploy --checkpoint " + checkpoint_ + " --motion " + kSquat + " --fps 50 --no-realtime --format json" + common_);
+  const Result r = Rgmt("deploy --checkpoint " + checkpoint_ + " --motion " + kSquat +
+                        " --fps 50 --no-realtime --format json" + common_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(Field(r.out, "steps"), 200) << r.out;
   EXPECT_GT(Field(r.out, "latency_p50_ms"), 0);
@@ -83,7 +96,8 @@ TEST_F(DeployCliTest, FixedMotionRunsToItsEnd) {
 TEST_F(DeployCliTest, LiveStreamOnLoopbackIsFollowedToTheEnd) {
   ASSERT_TRUE(StartStream({"--jitter-ms", "5"}));
   // 4 s of stream; the runner follows 0.2 s behind, then 0.4 s more of hold / fade.
-  const Result r = Rgmt("deploy --checkpoint " + checkpoint_ + " --stream --duration 4.6 --format json" + common_);
+  const Result r = Rgmt("deploy --checkpoint " + checkpoint_ +
+                        " --stream --duration 4.6 --format json" + common_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(Field(r.out, "steps"), 230) << r.out;
   EXPECT_EQ(Field(r.out, "stream_received"), 200) << r.out;
@@ -94,7 +108,8 @@ TEST_F(DeployCliTest, LiveStreamOnLoopbackIsFollowedToTheEnd) {
 
 TEST_F(DeployCliTest, AKilledStreamMakesTheRunnerFallBackToStanding) {
   ASSERT_TRUE(StartStream({"--stop-after", "60"}));  // dies after 1.2 s of motion, no goodbye
-  const Result r = Rgmt("deploy --checkpoint " + checkpoint_ + " --stream --duration 3.5 --format json" + common_);
+  const Result r = Rgmt("deploy --checkpoint " + checkpoint_ +
+                        " --stream --duration 3.5 --format json" + common_);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(Field(r.out, "steps"), 175) << r.out;
   EXPECT_GE(Field(r.out, "stream_received"), 50) << r.out;
@@ -106,13 +121,16 @@ TEST_F(DeployCliTest, AKilledStreamMakesTheRunnerFallBackToStanding) {
 TEST_F(DeployCliTest, BadInputIsRefusedWithExit2) {
   const std::string other = dir_.File("h5.rgmtw");
   SavePolicy({"env.observation.history_length=5"}, other);
-  Result r = Rgmt("deploy --checkpoint " + other + " --motion " + kSquat + " --fps 50 --no-realtime" + common_);
+  Result r = Rgmt("deploy --checkpoint " + other + " --motion " + kSquat +
+                  " --fps 50 --no-realtime" + common_);
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("the policy takes history 5 x 64"), std::string::npos) << r.err;
   r = Rgmt("deploy --checkpoint " + checkpoint_ + common_);
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("give exactly one of --motion FILE and --stream"), std::string::npos) << r.err;
-  r = Rgmt("deploy --checkpoint " + checkpoint_ + " --motion " + kSquat + common_);  // 50 Hz file read as 30 Hz
+  EXPECT_NE(r.err.find("give exactly one of --motion FILE and --stream"), std::string::npos)
+      << r.err;
+  r = Rgmt("deploy --checkpoint " + checkpoint_ + " --motion " + kSquat +
+           common_);  // 50 Hz file read as 30 Hz
   EXPECT_EQ(r.code, 0) << "a CSV at another rate is resampled on import: " << r.err;
   r = Rgmt("stream --motion " + kSquat + " --drop 1.5" + common_);
   EXPECT_EQ(r.code, 2);

@@ -43,7 +43,8 @@ namespace {
 constexpr int64_t kUpdates = 1000;
 
 // The shipped motion `name` alone, written to `path`.
-std::shared_ptr<const motion::MotionLibrary> OneMotion(const std::string& name, const std::string& path) {
+std::shared_ptr<const motion::MotionLibrary> OneMotion(const std::string& name,
+                                                       const std::string& path) {
   motion::MotionLibrary shipped = motion::LoadConfiguredLibrary(config::MotionConfig()).value();
   motion::MotionLibrary one = shipped;  // the header (schema, joint and body names)
   one.clear_motions();
@@ -77,8 +78,8 @@ TEST(G1LearnsTest, StandsFromFrameZeroTwiceAsLongAsAZeroResidual) {
   auto lib = OneMotion("stand", dir.File("stand.motionlib"));
   StatusOr<config::RunConfig> cfg = config::LoadRunConfig(
       std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto",
-      {"runtime.num_actors=1", "motions.library=" + dir.File("stand.motionlib"), "eval.every_updates=0",
-       "runtime.checkpoint_every=1000", "runtime.gemm_backend=GEMM_EIGEN"});
+      {"runtime.num_actors=1", "motions.library=" + dir.File("stand.motionlib"),
+       "eval.every_updates=0", "runtime.checkpoint_every=1000", "runtime.gemm_backend=GEMM_EIGEN"});
   ASSERT_TRUE(cfg.ok()) << cfg.status().message();
   TrainOptions o;
   o.config = *cfg;
@@ -86,7 +87,8 @@ TEST(G1LearnsTest, StandsFromFrameZeroTwiceAsLongAsAZeroResidual) {
   o.iterations = kUpdates;
   const auto t0 = std::chrono::steady_clock::now();
   ASSERT_TRUE(TrainInProcess(o).ok());
-  const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double train_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   StatusOr<std::unique_ptr<nn::Policy>> policy = nn::LoadPolicy(LatestCheckpointPath(o.run_dir));
   ASSERT_TRUE(policy.ok()) << policy.status().message();
@@ -99,10 +101,12 @@ TEST(G1LearnsTest, StandsFromFrameZeroTwiceAsLongAsAZeroResidual) {
   ASSERT_TRUE(r.ok()) << r.status().message();
   const int trained = (*r)[0].metrics.frames;
   const int zero = ZeroActionFrames(eo, lib, clips);
-  std::printf("stand from frame 0: trained policy %d frames (success %d, MPJPE %.1f mm), zero residual %d frames, "
-              "of %d; %lld updates in %.0f s\n",
-              trained, (*r)[0].metrics.success ? 1 : 0, (*r)[0].metrics.mpjpe_mm, zero, clips[0].num_frames,
-              static_cast<long long>(kUpdates), train_s);
+  std::printf(
+      "stand from frame 0: trained policy %d frames (success %d, MPJPE %.1f mm), zero residual %d "
+      "frames, "
+      "of %d; %lld updates in %.0f s\n",
+      trained, (*r)[0].metrics.success ? 1 : 0, (*r)[0].metrics.mpjpe_mm, zero, clips[0].num_frames,
+      static_cast<long long>(kUpdates), train_s);
   EXPECT_GT(zero, 40);  // the zero residual falls after about 1.4 s (68 frames)
   EXPECT_GE(trained, std::min(2 * zero, clips[0].num_frames - 1));
 }

@@ -102,10 +102,12 @@ TEST_F(MotionCliTest, BadInputExitsTwoNamingFileLineAndColumnAndWritesNothing) {
       {"text", 4, 12, "abc", ":4: column 12 is not a number ('abc')"},
       {"short", 2, 36, "", ":2: column 36 is empty"},
       {"zero_quat", 5, 7, "0", ":5: columns 4-7 (root quaternion x y z w) are all zero"},
-      {"long_quat", 1, 7, "2", ":1: columns 4-7 (root quaternion x y z w) have norm 2.000, must be "
-                               "within 0.1 of 1"},
-      {"knee", 2, 11, "-1.5", ":2: column 11 (left_knee_joint) is -1.500 rad, outside the range "
-                              "[-0.087, 2.880] by more than 0.5 rad"},
+      {"long_quat", 1, 7, "2",
+       ":1: columns 4-7 (root quaternion x y z w) have norm 2.000, must be "
+       "within 0.1 of 1"},
+      {"knee", 2, 11, "-1.5",
+       ":2: column 11 (left_knee_joint) is -1.500 rad, outside the range "
+       "[-0.087, 2.880] by more than 0.5 rad"},
   };
   for (const BadCase& c : cases) {
     const std::string path = CsvWith(std::string(c.name) + ".csv", c.line, c.column, c.value);
@@ -179,7 +181,8 @@ TEST_F(MotionCliTest, FailedAppendLeavesTheLibraryAsItWas) {
   // the same name twice is refused too
   const Result dup = Rgmt("motion import " + good + " --append -o " + Lib());
   EXPECT_EQ(dup.code, 2);
-  EXPECT_EQ(dup.err, "rgmt motion import: " + good + ": library already holds a motion named 'good'\n");
+  EXPECT_EQ(dup.err,
+            "rgmt motion import: " + good + ": library already holds a motion named 'good'\n");
   EXPECT_EQ(*ReadFile(Lib()), before);
 }
 
@@ -192,7 +195,8 @@ TEST_F(MotionCliTest, ImportThenInspectListsTheClips) {
   // a second, longer motion appended: 30 s at 30 Hz -> clips of 10, 10, 10 s
   std::vector<std::string> lines = GoodLines(1);
   lines.resize(901, lines[0]);
-  r = Rgmt("motion import " + Csv("long_stand.csv", lines) + " --fps 30 --source test --append -o " + Lib());
+  r = Rgmt("motion import " + Csv("long_stand.csv", lines) +
+           " --fps 30 --source test --append -o " + Lib());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("long_stand, 901 frames at 30 Hz -> 1501 at 50 Hz (30.02 s), 4 clips"),
             std::string::npos)
@@ -201,7 +205,8 @@ TEST_F(MotionCliTest, ImportThenInspectListsTheClips) {
   r = Rgmt("motion inspect " + Lib());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find(Lib() + ": 6 motions, 9 clips"), std::string::npos) << r.out;
-  for (const char* name : {"arm_swing", "small_jump", "squat", "stand", "walk_in_place", "long_stand"}) {
+  for (const char* name :
+       {"arm_swing", "small_jump", "squat", "stand", "walk_in_place", "long_stand"}) {
     EXPECT_NE(r.out.find(name), std::string::npos) << name;
   }
   EXPECT_NE(r.out.find("airborne"), std::string::npos);

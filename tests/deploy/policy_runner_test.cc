@@ -10,7 +10,9 @@ namespace rgmt::deploy {
 namespace {
 
 config::RunConfig Small(const std::vector<std::string>& sets = {}) {
-  return config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto", sets).value();
+  return config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto",
+                               sets)
+      .value();
 }
 
 std::unique_ptr<nn::Policy> FreshPolicy(const config::RunConfig& cfg) {
@@ -109,7 +111,8 @@ TEST(PolicyRunnerTest, APolicyOfAnotherObservationConfigIsRefused) {
   const Status s = CheckPolicyFits(*policy, Small(), "ckpt.rgmtw");
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(s.message().find("ckpt.rgmtw: the policy takes history 5 x 64"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("ckpt.rgmtw: the policy takes history 5 x 64"), std::string::npos)
+      << s.message();
   EXPECT_NE(s.message().find("config give history 10 x 64"), std::string::npos) << s.message();
 }
 

@@ -71,7 +71,8 @@ TEST(ReferenceBufferTest, LiveStartsOneLookaheadBehindTheNewestAndResamplesByTim
 
 TEST(ReferenceBufferTest, DuplicatesLateOutOfOrderGapsMalformedAndRestartsAreCountedNotFatal) {
   ReferenceBuffer b(Options(), /*live=*/true);
-  for (int i = 0; i <= 20; ++i) ASSERT_EQ(b.Add(Ramp(i * 0.02), i, "s1", i * 0.02), ReferenceBuffer::Added::kAccepted);
+  for (int i = 0; i <= 20; ++i)
+    ASSERT_EQ(b.Add(Ramp(i * 0.02), i, "s1", i * 0.02), ReferenceBuffer::Added::kAccepted);
   b.Step(0.4);  // playback at 0.2
   EXPECT_EQ(b.Add(Ramp(0.4), 20, "s1", 0.41), ReferenceBuffer::Added::kDuplicate);
   // 21 and 22 are lost on the way; 24 overtakes 23.
@@ -128,7 +129,8 @@ TEST(ReferenceBufferTest, AStalledStreamHoldsThenFadesToStandingAndRecovers) {
   // Fully faded: standing at the last root position, default height, level, same heading.
   while (b.fade() < 1.0) b.Step(now += 0.02);
   const RefSample s = b.At(3);
-  for (int j = 0; j < sim::kNumJoints; ++j) EXPECT_NEAR(s.frame.joints[j], sim::kDefaultPose[j], 1e-9);
+  for (int j = 0; j < sim::kNumJoints; ++j)
+    EXPECT_NEAR(s.frame.joints[j], sim::kDefaultPose[j], 1e-9);
   EXPECT_NEAR(s.frame.root_pos[0], 0.5 * 0.4, 1e-9);
   EXPECT_NEAR(s.frame.root_pos[2], sim::kDefaultBaseHeight, 1e-9);
   const double yaw = 2 * std::atan2(s.frame.root_quat[3], s.frame.root_quat[0]);

@@ -19,7 +19,6 @@
 namespace rgmt::deploy {
 namespace {
 
-
 std::string Quote(const std::string& s) {
   std::string out = "'";
   for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
@@ -34,8 +33,10 @@ struct Decoded {
 
 Decoded Decode(const std::string& path, int w, int h) {
   Decoded d;
-  auto [rc, probe] = testing::RunCommand("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
-                                "stream=nb_read_frames,width,height:format=duration -of default=nw=1 " + Quote(path));
+  auto [rc, probe] = testing::RunCommand(
+      "ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+      "stream=nb_read_frames,width,height:format=duration -of default=nw=1 " +
+      Quote(path));
   EXPECT_EQ(rc, 0) << probe;
   EXPECT_NE(probe.find("width=" + std::to_string(w)), std::string::npos) << probe;
   EXPECT_NE(probe.find("height=" + std::to_string(h)), std::string::npos) << probe;
@@ -43,7 +44,8 @@ Decoded Decode(const std::string& path, int w, int h) {
   if (f != std::string::npos) d.frames = std::stoi(probe.substr(f + 15));
   if (t != std::string::npos) d.duration_s = std::stod(probe.substr(t + 9));
   const std::string raw = path + ".rgb";
-  auto [rc2, out2] = testing::RunCommand("ffmpeg -nostdin -v error -y -i " + Quote(path) + " -f rawvideo -pix_fmt rgb24 " + Quote(raw));
+  auto [rc2, out2] = testing::RunCommand("ffmpeg -nostdin -v error -y -i " + Quote(path) +
+                                         " -f rawvideo -pix_fmt rgb24 " + Quote(raw));
   EXPECT_EQ(rc2, 0) << out2;
   FILE* in = std::fopen(raw.c_str(), "rb");
   const size_t size = static_cast<size_t>(w) * h * 3;
@@ -65,7 +67,8 @@ double StdDev(const std::vector<unsigned char>& f) {
 
 double MeanAbsDiff(const std::vector<unsigned char>& a, const std::vector<unsigned char>& b) {
   double s = 0;
-  for (size_t i = 0; i < a.size(); ++i) s += std::abs(static_cast<int>(a[i]) - static_cast<int>(b[i]));
+  for (size_t i = 0; i < a.size(); ++i)
+    s += std::abs(static_cast<int>(a[i]) - static_cast<int>(b[i]));
   return s / static_cast<double>(a.size());
 }
 
@@ -74,7 +77,8 @@ struct Fixture {
   std::shared_ptr<const motion::MotionLibrary> library;
   std::vector<motion::ClipRef> clips;
   Fixture() {
-    StatusOr<config::RunConfig> c = config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto");
+    StatusOr<config::RunConfig> c =
+        config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto");
     RGMT_CHECK(c.ok()) << c.status().ToString();
     cfg = *c;
     StatusOr<motion::MotionLibrary> lib = motion::LoadConfiguredLibrary(cfg.motions());
@@ -109,7 +113,8 @@ TEST(Render, ReplayOfTheReferenceIsOneFramePerStepAndMoves) {
   EXPECT_EQ(d.frames, r->frames);
   EXPECT_NEAR(d.duration_s, r->frames / r->fps, 0.03);
   ASSERT_EQ(static_cast<int>(d.rgb.size()), r->frames);
-  for (size_t k = 0; k < d.rgb.size(); k += 10) EXPECT_GT(StdDev(d.rgb[k]), 10) << "frame " << k << " is blank";
+  for (size_t k = 0; k < d.rgb.size(); k += 10)
+    EXPECT_GT(StdDev(d.rgb[k]), 10) << "frame " << k << " is blank";
   EXPECT_GT(MeanAbsDiff(d.rgb.front(), d.rgb.back()), 0.5) << "the squat does not move";
   EXPECT_FALSE(std::filesystem::exists(out + ".tmp.mp4"));
 }
@@ -149,19 +154,23 @@ TEST(Render, BadOptionsAreRefusedAndLeaveNoFile) {
   EXPECT_EQ(RenderClip(fx.cfg, nullptr, fx.library, fx.clips[0], o, bad_ext).status().code(),
             StatusCode::kInvalidArgument);
   o.width = 161;
-  EXPECT_EQ(RenderClip(fx.cfg, nullptr, fx.library, fx.clips[0], o, dir.File("v.mp4")).status().code(),
-            StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      RenderClip(fx.cfg, nullptr, fx.library, fx.clips[0], o, dir.File("v.mp4")).status().code(),
+      StatusCode::kInvalidArgument);
   o.width = 640;
   o.replay = false;
-  EXPECT_EQ(RenderClip(fx.cfg, nullptr, fx.library, fx.clips[0], o, dir.File("v.mp4")).status().code(),
-            StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      RenderClip(fx.cfg, nullptr, fx.library, fx.clips[0], o, dir.File("v.mp4")).status().code(),
+      StatusCode::kInvalidArgument);
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));
   // The command: --replay with a checkpoint, and a clip out of range.
-  auto [rc, out] = testing::RunCommand(testing::BinPath("rgmt") + " render --replay --checkpoint x.rgmtw --motion m -o " +
-                              dir.File("a.mp4"));
+  auto [rc, out] = testing::RunCommand(testing::BinPath("rgmt") +
+                                       " render --replay --checkpoint x.rgmtw --motion m -o " +
+                                       dir.File("a.mp4"));
   EXPECT_EQ(rc, 2) << out;
-  auto [rc2, out2] = testing::RunCommand(testing::BinPath("rgmt") + " render --replay --motion " + std::string(RGMT_SOURCE_DIR) +
-                                "/common/assets/motions/stand.csv --fps 50 --clip 7 -o " + dir.File("b.mp4"));
+  auto [rc2, out2] = testing::RunCommand(
+      testing::BinPath("rgmt") + " render --replay --motion " + std::string(RGMT_SOURCE_DIR) +
+      "/common/assets/motions/stand.csv --fps 50 --clip 7 -o " + dir.File("b.mp4"));
   EXPECT_EQ(rc2, 2) << out2;
   EXPECT_NE(out2.find("--clip (7) must be in [0, 1)"), std::string::npos) << out2;
   EXPECT_TRUE(std::filesystem::is_empty(dir.path()));

@@ -32,9 +32,10 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
   const std::string run = dir.File("s1");
   // Updates with an evaluation after each, so the training-dynamics chart has points.
   TrainOptions o;
-  o.config = config::LoadRunConfig(kConfig, {"runtime.num_actors=1", "runtime.envs_per_actor=4", "ppo.horizon=24",
-                                             "runtime.threads=1", "runtime.checkpoint_every=1", "eval.every_updates=1",
-                                             "eval.clips_per_set=1"})
+  o.config = config::LoadRunConfig(
+                 kConfig, {"runtime.num_actors=1", "runtime.envs_per_actor=4", "ppo.horizon=24",
+                           "runtime.threads=1", "runtime.checkpoint_every=1",
+                           "eval.every_updates=1", "eval.clips_per_set=1"})
                  .value();
   o.run_dir = run;
   o.iterations = 4;  // 96 steps: untrained policies fall (episodes end) within 2 s
@@ -43,7 +44,8 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
   {
     auto db = store::RunDb::Open(run + "/run.db", store::Mode::kReadWrite).value();
     auto clips = db->ListClips().value();
-    for (size_t i = 0; i < clips.size(); ++i) clips[i].set = i < 3 ? store::ClipSet::kMastered : store::ClipSet::kChallenging;
+    for (size_t i = 0; i < clips.size(); ++i)
+      clips[i].set = i < 3 ? store::ClipSet::kMastered : store::ClipSet::kChallenging;
     ASSERT_TRUE(db->UpsertClips(clips).ok());
   }
   // A short Stage II (Full: PACE + STAR) from it, on those sets, for the STAR pool chart.
@@ -61,15 +63,17 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
     ASSERT_TRUE(trained.ok()) << trained.message();
   }
   const std::string html = dir.File("report.html");
-  ASSERT_EQ(Shell(testing::BinPath("rgmt") + " report " + run + " " + run2 + " --checkpoint base=" + run +
-                  "/checkpoints/ckpt_000001.rgmtw --checkpoint final=" + run + "/checkpoints/latest.rgmtw --seeds 1 -o " +
-                  html + " > " + dir.File("out.txt") + " 2>&1"),
+  ASSERT_EQ(Shell(testing::BinPath("rgmt") + " report " + run + " " + run2 + " --checkpoint base=" +
+                  run + "/checkpoints/ckpt_000001.rgmtw --checkpoint final=" + run +
+                  "/checkpoints/latest.rgmtw --seeds 1 -o " + html + " > " + dir.File("out.txt") +
+                  " 2>&1"),
             0)
       << Text(dir.File("out.txt"));
   const std::string page = ReadFile(html).value();
   EXPECT_NE(page.find("Generalist (3 clips)"), std::string::npos);
   EXPECT_NE(page.find("Specialist (2 clips)"), std::string::npos);
-  EXPECT_NE(page.find("STAR pool size |P|"), std::string::npos) << "the Full run's STAR pool is not charted";
+  EXPECT_NE(page.find("STAR pool size |P|"), std::string::npos)
+      << "the Full run's STAR pool is not charted";
   // The page needs no network: nothing is fetched from a URL (the SVG namespace is a name).
   for (const char* fetch : {"src=\"http", "href=\"http", "url(http", "src='http", "href='http"}) {
     EXPECT_EQ(page.find(fetch), std::string::npos) << fetch;
@@ -88,12 +92,15 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
   EXPECT_FALSE(std::filesystem::exists(html + ".best.webm"));
   // --virtual-time-budget lets the page's asynchronous work (video decoding) run before the
   // DOM is dumped.
-  ASSERT_EQ(Shell("timeout 120 chromium --headless --disable-gpu --no-sandbox --disable-background-networking "
-                  "--disable-component-update --no-first-run --autoplay-policy=no-user-gesture-required "
-                  "--virtual-time-budget=15000 --user-data-dir=" + dir.File("chrome") +
-                  " --dump-dom file://" + html + " > " + dom + " 2>/dev/null"),
-            0)
-      << "headless chromium failed (is Debian's chromium installed? deploy/install-deps.sh installs it)";
+  ASSERT_EQ(
+      Shell("timeout 120 chromium --headless --disable-gpu --no-sandbox "
+            "--disable-background-networking "
+            "--disable-component-update --no-first-run --autoplay-policy=no-user-gesture-required "
+            "--virtual-time-budget=15000 --user-data-dir=" +
+            dir.File("chrome") + " --dump-dom file://" + html + " > " + dom + " 2>/dev/null"),
+      0)
+      << "headless chromium failed (is Debian's chromium installed? deploy/install-deps.sh "
+         "installs it)";
   const std::string rendered = ReadFile(dom).value();
   // 6 learning curves + the STAR pool + 2 training-dynamics charts + trade-off + heatmap, 2
   // table rows.
@@ -106,8 +113,8 @@ TEST(ReportTest, ChromiumRendersEveryChartWithData) {
 
 TEST(ReportTest, AMissingRunIsBadInput) {
   testing::TempDir dir;
-  EXPECT_EQ(Shell(testing::BinPath("rgmt") + " report " + dir.File("nope") + " --config " + kConfig + " -o " +
-                  dir.File("r.html") + " 2> " + dir.File("err.txt")),
+  EXPECT_EQ(Shell(testing::BinPath("rgmt") + " report " + dir.File("nope") + " --config " +
+                  kConfig + " -o " + dir.File("r.html") + " 2> " + dir.File("err.txt")),
             2);
   EXPECT_NE(Text(dir.File("err.txt")).find("nope/run.db"), std::string::npos);
   EXPECT_FALSE(std::filesystem::exists(dir.File("r.html")));

@@ -8,16 +8,16 @@
 
 #include <atomic>
 #include <cctype>
-#include <cstdio>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <thread>
 
 #include "common/bus/make_bus.h"
 #include "common/bus/security.h"
-#include "common/bus/typed.h"
 #include "common/bus/shm_cleanup.h"
+#include "common/bus/typed.h"
 #include "common/config/config.h"
 #include "common/metrics_log/csv_logger.h"
 #include "common/nn/weights_io.h"
@@ -61,10 +61,13 @@ std::vector<std::string> Command(const std::string& binary, const std::string& r
   return argv;
 }
 
-double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 // Polls `pred` on a read-only handle of RUN/run.db until it holds or `timeout_s` passes.
-bool WaitForDb(const std::string& db_path, double timeout_s, const std::function<bool(store::RunDb&)>& pred) {
+bool WaitForDb(const std::string& db_path, double timeout_s,
+               const std::function<bool(store::RunDb&)>& pred) {
   const double deadline = Now() + timeout_s;
   std::unique_ptr<store::RunDb> db;
   while (Now() < deadline) {
@@ -99,7 +102,8 @@ Eigen::VectorXf ActorParams(const std::string& checkpoint) {
 }
 
 // The actor parameters of the two runs' latest checkpoints are equal, bit for bit.
-void ExpectSameLatestActor(const testing::TempDir& a_dir, const testing::TempDir& b_dir, const std::string& what) {
+void ExpectSameLatestActor(const testing::TempDir& a_dir, const testing::TempDir& b_dir,
+                           const std::string& what) {
   const Eigen::VectorXf a = ActorParams(a_dir.File("checkpoints/latest.rgmtw"));
   const Eigen::VectorXf b = ActorParams(b_dir.File("checkpoints/latest.rgmtw"));
   ASSERT_GT(a.size(), 0);
@@ -119,11 +123,14 @@ std::vector<std::pair<pid_t, std::string>> ChildrenOf(pid_t parent) {
     if (close == std::string::npos) continue;
     int ppid = -1;
     char state = 0;
-    if (std::sscanf(stat->c_str() + close + 1, " %c %d", &state, &ppid) != 2 || ppid != parent || state == 'Z') continue;
+    if (std::sscanf(stat->c_str() + close + 1, " %c %d", &state, &ppid) != 2 || ppid != parent ||
+        state == 'Z')
+      continue;
     StatusOr<std::string> cmdline = ReadFile(e.path().string() + "/cmdline");
     if (!cmdline.ok() || cmdline->empty()) continue;
     const std::string argv0 = cmdline->substr(0, cmdline->find('\0'));
-    out.emplace_back(static_cast<pid_t>(std::stoi(name)), std::filesystem::path(argv0).filename().string());
+    out.emplace_back(static_cast<pid_t>(std::stoi(name)),
+                     std::filesystem::path(argv0).filename().string());
   }
   return out;
 }
@@ -134,7 +141,8 @@ std::string RunLogs(const testing::TempDir& dir) {
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(dir.File("logs"), ec)) {
     const StatusOr<std::string> text = ReadFile(e.path().string());
-    all += "\n== " + e.path().filename().string() + "\n" + (text.ok() ? *text : text.status().message());
+    all += "\n== " + e.path().filename().string() + "\n" +
+           (text.ok() ? *text : text.status().message());
   }
   return all;
 }
@@ -155,9 +163,9 @@ bool TrainAlone(const config::RunConfig& config, const testing::TempDir& dir, in
 class SilentActor {
  public:
   explicit SilentActor(const std::string& run)
-      : bus_(bus::MakeBus(config::LoadRunConfig(kConfig, Sets(run)).value().runtime(), run).value()),
-        heartbeats_(protocol::MakePublisher(*bus_, protocol::kHeartbeats)
-                        .value()),
+      : bus_(
+            bus::MakeBus(config::LoadRunConfig(kConfig, Sets(run)).value().runtime(), run).value()),
+        heartbeats_(protocol::MakePublisher(*bus_, protocol::kHeartbeats).value()),
         thread_([this, run] {
           protocol::HeaderStamper stamper(run, "actor-7");
           while (!done_.load()) {
@@ -199,13 +207,15 @@ TEST_F(RuntimeTest, LauncherRunsCoordinatorLearnerAndTwoActorsToKUpdates) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("launch");
   ChildProcess train;
-  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "2", "--iterations", "4", "--run-dir", dir.path()})));
+  ASSERT_TRUE(train.Start(
+      Command("rgmt", run, {"--actors", "2", "--iterations", "4", "--run-dir", dir.path()})));
   ASSERT_EQ(train.Wait(240), 0);
   auto db = store::RunDb::Open(dir.File("run.db"), store::Mode::kReadOnly).value();
   const std::vector<store::IterationRow> its = db->ListIterations().value();
   ASSERT_EQ(its.size(), 4u);
   EXPECT_EQ(its.back().iteration, 4);
-  for (const store::IterationRow& it : its) EXPECT_EQ(it.samples, 2 * 4 * 8) << "two actors' chunks per batch";
+  for (const store::IterationRow& it : its)
+    EXPECT_EQ(it.samples, 2 * 4 * 8) << "two actors' chunks per batch";
   const std::vector<store::BinRow> bins = db->ListBins("acquisition").value();
   ASSERT_GE(bins.size(), 5u);
   double p = 0;
@@ -217,7 +227,8 @@ TEST_F(RuntimeTest, LauncherRunsCoordinatorLearnerAndTwoActorsToKUpdates) {
     EXPECT_EQ(a.envs, 4);
     EXPECT_EQ(a.role_summary, "acquisition:4 consolidation:0");
     EXPECT_NE(a.state, store::ActorState::kLost);
-    EXPECT_NE(::kill(static_cast<pid_t>(a.pid), 0), 0) << "actor " << a.actor_id << " outlived the launcher";
+    EXPECT_NE(::kill(static_cast<pid_t>(a.pid), 0), 0)
+        << "actor " << a.actor_id << " outlived the launcher";
   }
   for (const char* log : {"coordinator", "learner", "actor_0", "actor_1"}) {
     EXPECT_TRUE(std::filesystem::exists(dir.File(std::string("logs/") + log + ".log"))) << log;
@@ -250,8 +261,9 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
     return args;
   };
   ChildProcess coordinator, learner, actor;
-  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dds_dir.path(), "--iterations",
-                                                              std::to_string(kUpdates), "--quiet"}))));
+  ASSERT_TRUE(learner.Start(Command(
+      "rgmt-learner", run,
+      with({"--run-dir", dds_dir.path(), "--iterations", std::to_string(kUpdates), "--quiet"}))));
   ASSERT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"}))));
   const double deadline = Now() + 120;
   while ((weights->NumMatched() < 1 || chunks->NumMatched() < 1) && Now() < deadline) {
@@ -277,7 +289,8 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   }
   ASSERT_TRUE(weights->raw().Flush(bus::Duration(10)).ok());
   ASSERT_TRUE(chunks->raw().Flush(bus::Duration(10)).ok());
-  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dds_dir.path()}))));
+  ASSERT_TRUE(
+      coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dds_dir.path()}))));
   int64_t actor_refused = 0;
   // Until the actor's last heartbeat (it sends one as it stops).
   while (heartbeats->Take(bus::Duration(10.0), &h)) {
@@ -289,7 +302,8 @@ TEST_F(RuntimeTest, OneSyncActorMatchesTheInProcessTrainerAndIgnoresAnotherRunId
   ASSERT_EQ(coordinator.Wait(60), 0);
   EXPECT_GE(actor_refused, 1) << "the actor's heartbeats did not count the stranger's weights";
   // The learner's count of refused chunks, in the last row of metrics.csv.
-  StatusOr<metrics_log::MetricsColumn> refused = metrics_log::ReadMetricsColumn(dds_dir.path(), "runtime/refused_chunks");
+  StatusOr<metrics_log::MetricsColumn> refused =
+      metrics_log::ReadMetricsColumn(dds_dir.path(), "runtime/refused_chunks");
   ASSERT_TRUE(refused.ok()) << refused.status().message();
   ASSERT_FALSE(refused->values.empty());
   EXPECT_GE(refused->values.back(), 1.0) << "the stranger's chunks were not refused";
@@ -315,15 +329,20 @@ TEST_F(RuntimeTest, TwoLearnerRanksGiveTheInProcessTrainersWeights) {
   // 8 samples per mini-batch in chunks of 2: 4 slots, 2 on each rank.
   sets.push_back("runtime.learner_chunk_size=2");
   sets.push_back("runtime.num_actors=1");
-  std::vector<std::string> args = {"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir",
-                                   mpi_dir.path(), "--learner-ranks", "2", "--set", "runtime.learner_chunk_size=2"};
+  std::vector<std::string> args = {"--actors",        "1",
+                                   "--iterations",    std::to_string(kUpdates),
+                                   "--run-dir",       mpi_dir.path(),
+                                   "--learner-ranks", "2",
+                                   "--set",           "runtime.learner_chunk_size=2"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args)));
   ASSERT_EQ(train.Wait(240), 0);
   StatusOr<std::string> log = ReadFile(mpi_dir.File("logs/learner.log"));
   ASSERT_TRUE(log.ok());
   EXPECT_NE(log->find("learner rank 1 of 2: following rank 0"), std::string::npos) << *log;
-  EXPECT_NE(log->find("learner rank 1: stopped at update " + std::to_string(kUpdates)), std::string::npos) << *log;
+  EXPECT_NE(log->find("learner rank 1: stopped at update " + std::to_string(kUpdates)),
+            std::string::npos)
+      << *log;
 
   ASSERT_TRUE(TrainAlone(config::LoadRunConfig(kConfig, sets).value(), local_dir, kUpdates));
   ExpectSameLatestActor(mpi_dir, local_dir, "2 learner ranks and one process");
@@ -339,8 +358,9 @@ TEST_F(RuntimeTest, TwoRunsOfOneConfigAtOnceNeverMeetAndEachGivesItsResultAlone)
   std::vector<std::string> sets = Sets(run);
   sets.push_back("runtime.num_actors=1");
   auto args = [&](const testing::TempDir& dir) {
-    return std::vector<std::string>{"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir",
-                                    dir.path(), "--quiet"};
+    return std::vector<std::string>{
+        "--actors",  "1",        "--iterations", std::to_string(kUpdates),
+        "--run-dir", dir.path(), "--quiet"};
   };
   ChildProcess a, b;
   ASSERT_TRUE(a.Start(Command("rgmt", run, args(a_dir))));
@@ -415,14 +435,15 @@ TEST_F(RuntimeTest, ASecuredRunTrainsAndRefusesStrangersOnItsTopics) {
     }
   });
   ChildProcess train;
-  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir",
-                                                dir.path(), "--quiet", "--set", "runtime.num_actors=1", "--set",
-                                                "runtime.run_nonce=strangers", "--set",
-                                                "runtime.security_dir=" + sec.File("run"), "--set",
-                                                // 1 in 20 runs, our actor's handshake with our learner never
-                                                // completed while the strangers handshook (Fast DDS 2.9.1):
-                                                // the actor gives up and is restarted (runtime.peer_wait_s)
-                                                "runtime.peer_wait_s=15"})));
+  ASSERT_TRUE(train.Start(
+      Command("rgmt", run,
+              {"--actors", "1", "--iterations", std::to_string(kUpdates), "--run-dir", dir.path(),
+               "--quiet", "--set", "runtime.num_actors=1", "--set", "runtime.run_nonce=strangers",
+               "--set", "runtime.security_dir=" + sec.File("run"), "--set",
+               // 1 in 20 runs, our actor's handshake with our learner never
+               // completed while the strangers handshook (Fast DDS 2.9.1):
+               // the actor gives up and is restarted (runtime.peer_wait_s)
+               "runtime.peer_wait_s=15"})));
   const int rc = train.Wait(240);
   done.store(true);
   strangers.join();
@@ -458,7 +479,8 @@ TEST_F(RuntimeTest, AnActorOrLearnerWithoutPeersExitsAfterPeerWait) {
     EXPECT_EQ(p.Wait(60), 1) << binary;
     const StatusOr<std::string> text = ReadFile(err);
     ASSERT_TRUE(text.ok());
-    EXPECT_NE(text->find("(runtime.peer_wait_s): discovery or authentication never completed"), std::string::npos)
+    EXPECT_NE(text->find("(runtime.peer_wait_s): discovery or authentication never completed"),
+              std::string::npos)
         << binary << ": " << *text;
   }
 }
@@ -480,9 +502,10 @@ TEST_F(RuntimeTest, AnActorWithHeartbeatsButNoChunksDoesNotHoldTheSyncBatch) {
   ChildProcess coordinator, learner, actor;
   const std::string learner_log = dir.File("learner_stderr.log");
   EXPECT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()}))));
-  EXPECT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations",
-                                                              std::to_string(kUpdates), "--quiet"})),
-                            learner_log));
+  EXPECT_TRUE(learner.Start(
+      Command("rgmt-learner", run,
+              with({"--run-dir", dir.path(), "--iterations", std::to_string(kUpdates), "--quiet"})),
+      learner_log));
   EXPECT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"}))));
   const int learner_rc = learner.Wait(240);
   silent_actor.Stop();
@@ -492,7 +515,8 @@ TEST_F(RuntimeTest, AnActorWithHeartbeatsButNoChunksDoesNotHoldTheSyncBatch) {
   StatusOr<std::string> log = ReadFile(learner_log);
   ASSERT_TRUE(log.ok());
   EXPECT_NE(log->find("goes on without actor(s) 7"), std::string::npos) << *log;
-  EXPECT_NE(log->find("learner: stopped at update " + std::to_string(kUpdates)), std::string::npos) << *log;
+  EXPECT_NE(log->find("learner: stopped at update " + std::to_string(kUpdates)), std::string::npos)
+      << *log;
 }
 
 // A run that makes no update (its only actor frozen with SIGSTOP) is reported by the launcher
@@ -503,8 +527,17 @@ TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("stall");
   const std::string launcher_log = dir.File("launcher_stderr.log");
-  std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir", dir.path(), "--quiet",
-                                   "--set", "runtime.stall_warning_s=2", "--set", "runtime.sync_resend_s=2"};
+  std::vector<std::string> args = {"--actors",
+                                   "1",
+                                   "--iterations",
+                                   "100000",
+                                   "--run-dir",
+                                   dir.path(),
+                                   "--quiet",
+                                   "--set",
+                                   "runtime.stall_warning_s=2",
+                                   "--set",
+                                   "runtime.sync_resend_s=2"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args), launcher_log));
   std::optional<store::ActorRow> actor;
@@ -523,9 +556,12 @@ TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
   ::kill(static_cast<pid_t>(actor->pid), SIGCONT);
   EXPECT_TRUE(warned) << "the launcher did not report the stalled run";
   int64_t at_thaw = 0;
-  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 1, [&](store::RunDb& db) { return (at_thaw = LastIteration(db)) > 0; }));
-  EXPECT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) { return LastIteration(db) > at_thaw; }))
-      << "the thawed run made no update; learner: " << ReadFile(dir.File("logs/learner.log")).value()
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 1,
+                        [&](store::RunDb& db) { return (at_thaw = LastIteration(db)) > 0; }));
+  EXPECT_TRUE(WaitForDb(dir.File("run.db"), 120,
+                        [&](store::RunDb& db) { return LastIteration(db) > at_thaw; }))
+      << "the thawed run made no update; learner: "
+      << ReadFile(dir.File("logs/learner.log")).value()
       << "\nactor: " << ReadFile(dir.File("logs/actor_0.log")).value()
       << "\ncoordinator: " << ReadFile(dir.File("logs/coordinator.log")).value();
   ::kill(train.pid(), SIGINT);
@@ -553,8 +589,16 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
   const std::string run = bus::testing::UniqueRunId("chaos");
   constexpr int kUpdates = 40;
   const std::string db_path = dir.File("run.db");
-  std::vector<std::string> args = {"--actors", "2", "--iterations", std::to_string(kUpdates), "--run-dir", dir.path(),
-                                   "--quiet", "--set", "runtime.max_restarts=10", "--set",
+  std::vector<std::string> args = {"--actors",
+                                   "2",
+                                   "--iterations",
+                                   std::to_string(kUpdates),
+                                   "--run-dir",
+                                   dir.path(),
+                                   "--quiet",
+                                   "--set",
+                                   "runtime.max_restarts=10",
+                                   "--set",
                                    "runtime.restart_backoff_s=0.2"};
   ChildProcess train;
   const std::string launcher_log = dir.File("launcher_stderr.log");
@@ -569,7 +613,8 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
   int64_t last = 0;
   for (size_t k = 0; k < victims.size(); ++k) {
     const int64_t after = last + 3;
-    ASSERT_TRUE(WaitForDb(db_path, 180, [&](store::RunDb& db) { return (last = LastIteration(db)) >= after; }))
+    ASSERT_TRUE(WaitForDb(db_path, 180,
+                          [&](store::RunDb& db) { return (last = LastIteration(db)) >= after; }))
         << "no progress after kill " << k << "; " << launcher_says();
     pid_t victim = -1;
     for (const auto& [pid, name] : ChildrenOf(train.pid())) {
@@ -579,11 +624,14 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
     ASSERT_GT(victim, 0) << "no " << victims[k] << " to kill";
     ASSERT_EQ(::kill(victim, SIGKILL), 0);
     const double killed_at = Now();
-    std::cerr << "chaos: killed " << victims[k] << " (pid " << victim << ") at update " << last << "\n";
+    std::cerr << "chaos: killed " << victims[k] << " (pid " << victim << ") at update " << last
+              << "\n";
     const int64_t at_kill = last;
-    ASSERT_TRUE(WaitForDb(db_path, 180, [&](store::RunDb& db) { return LastIteration(db) > at_kill; }))
+    ASSERT_TRUE(
+        WaitForDb(db_path, 180, [&](store::RunDb& db) { return LastIteration(db) > at_kill; }))
         << "the run did not recover from killing " << victims[k];
-    std::cerr << "chaos: update " << at_kill + 1 << " came " << Now() - killed_at << " s after the kill\n";
+    std::cerr << "chaos: update " << at_kill + 1 << " came " << Now() - killed_at
+              << " s after the kill\n";
   }
   ASSERT_EQ(train.Wait(300), 0) << launcher_says();
   StatusOr<std::string> log = ReadFile(launcher_log);
@@ -616,7 +664,8 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
   leftover.name_prefix = "fast_datasharing_";
   StatusOr<bus::ShmCleanupReport> r = bus::RemoveLeftoverShmFiles(leftover);
   ASSERT_TRUE(r.ok());
-  EXPECT_TRUE(r->removed.empty()) << r->removed.size() << " shared-memory pools of the run left, e.g. " << r->removed[0];
+  EXPECT_TRUE(r->removed.empty()) << r->removed.size()
+                                  << " shared-memory pools of the run left, e.g. " << r->removed[0];
 }
 
 // A full disk at a checkpoint (here a file size limit, RLIMIT_FSIZE, below the ~2.3 MB
@@ -628,8 +677,9 @@ TEST_F(RuntimeTest, AFullDiskAtACheckpointKeepsTheLastOneAndTheDatabaseAndEndsTh
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("fulldisk");
   ChildProcess first;
-  ASSERT_TRUE(first.Start(Command("rgmt", run, {"--actors", "1", "--iterations", "2", "--run-dir", dir.path(), "--quiet",
-                                                 "--set", "runtime.shm_segment_mb=1"})));
+  ASSERT_TRUE(first.Start(Command("rgmt", run,
+                                  {"--actors", "1", "--iterations", "2", "--run-dir", dir.path(),
+                                   "--quiet", "--set", "runtime.shm_segment_mb=1"})));
   ASSERT_EQ(first.Wait(240), 0);
   const std::string latest = dir.File("checkpoints/latest.rgmtw");
   const std::string before = ReadFile(latest).value();
@@ -637,8 +687,10 @@ TEST_F(RuntimeTest, AFullDiskAtACheckpointKeepsTheLastOneAndTheDatabaseAndEndsTh
 
   // 1.5 MiB: above the 1 MiB shared-memory segments of the bus, below the checkpoint.
   std::vector<std::string> argv = {"/bin/bash", "-c", "ulimit -f 1536 && exec \"$@\"", "bash"};
-  for (const std::string& a : Command("rgmt", run, {"--actors", "1", "--iterations", "2", "--resume", "--run-dir",
-                                                    dir.path(), "--quiet", "--set", "runtime.shm_segment_mb=1"})) {
+  for (const std::string& a :
+       Command("rgmt", run,
+               {"--actors", "1", "--iterations", "2", "--resume", "--run-dir", dir.path(),
+                "--quiet", "--set", "runtime.shm_segment_mb=1"})) {
     argv.push_back(a);
   }
   const std::string err_path = dir.File("launcher_stderr.log");
@@ -646,14 +698,16 @@ TEST_F(RuntimeTest, AFullDiskAtACheckpointKeepsTheLastOneAndTheDatabaseAndEndsTh
   ASSERT_TRUE(second.Start(argv, err_path));
   EXPECT_EQ(second.Wait(240), 3) << ReadFile(err_path).value();
   const std::string err = ReadFile(err_path).value();
-  EXPECT_NE(err.find("the checkpoint of update 4 was not written (latest.rgmtw is still update 2)"), std::string::npos)
+  EXPECT_NE(err.find("the checkpoint of update 4 was not written (latest.rgmtw is still update 2)"),
+            std::string::npos)
       << err;
   EXPECT_NE(err.find("File too large"), std::string::npos) << err;
   EXPECT_EQ(err.find("starting it again"), std::string::npos) << "a full disk was retried: " << err;
   EXPECT_EQ(ReadFile(latest).value(), before) << "latest.rgmtw changed";
   EXPECT_FALSE(std::filesystem::exists(dir.File("checkpoints/ckpt_000004.rgmtw")));
   for (const auto& e : std::filesystem::directory_iterator(dir.File("checkpoints"))) {
-    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << "left behind: " << e.path();
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos)
+        << "left behind: " << e.path();
   }
   auto db = store::RunDb::Open(dir.File("run.db"), store::Mode::kReadOnly).value();
   EXPECT_EQ(LastIteration(*db), 4);
@@ -669,30 +723,43 @@ TEST_F(RuntimeTest, AFullDiskAtACheckpointKeepsTheLastOneAndTheDatabaseAndEndsTh
 TEST_F(RuntimeTest, AStopFromElsewhereEndsTheRunWithAnErrorInsteadOfAHang) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("orphan");
-  std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir", dir.path(), "--quiet",
-                                   "--set", "runtime.orphaned_learner_timeout_s=3", "--set",
+  std::vector<std::string> args = {"--actors",
+                                   "1",
+                                   "--iterations",
+                                   "100000",
+                                   "--run-dir",
+                                   dir.path(),
+                                   "--quiet",
+                                   "--set",
+                                   "runtime.orphaned_learner_timeout_s=3",
+                                   "--set",
                                    "runtime.run_nonce=joined"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args)));
-  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) { return LastIteration(db) >= 2; })) << "no progress";
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) {
+    return LastIteration(db) >= 2;
+  })) << "no progress";
   std::vector<std::string> sets = Sets(run);
   sets.push_back("runtime.run_nonce=joined");
   config::RunConfig cfg = config::LoadRunConfig(kConfig, sets).value();
   auto bus = bus::MakeBus(cfg.runtime(), run).value();
   auto control = protocol::MakePublisher(*bus, protocol::kControl).value();
-  protocol::HeaderStamper other_learner(bus->run_id(), "learner");  // the same identity: accepted by all
+  protocol::HeaderStamper other_learner(bus->run_id(),
+                                        "learner");  // the same identity: accepted by all
   wire::RunControl stop;
   other_learner.Stamp(protocol::kControl, stop.mutable_header());
   stop.set_command(wire::RunControl::STOP);
   ASSERT_TRUE(control->Publish(stop, bus::Duration(1)).ok());
   (void)control->raw().Flush(bus::Duration(10));
   const double t0 = Now();
-  EXPECT_EQ(train.Wait(120), 1) << "the launcher did not end the orphaned run with exit 1" << RunLogs(dir);
+  EXPECT_EQ(train.Wait(120), 1) << "the launcher did not end the orphaned run with exit 1"
+                                << RunLogs(dir);
   EXPECT_LT(Now() - t0, 90);
   StatusOr<std::string> log = ReadFile(dir.File("logs/learner.log"));
   ASSERT_TRUE(log.ok());
   EXPECT_NE(log->find("learner: stopped at update"), std::string::npos) << *log;
-  EXPECT_TRUE(std::filesystem::exists(dir.File("checkpoints/latest.rgmtw"))) << "the stopped learner left no checkpoint";
+  EXPECT_TRUE(std::filesystem::exists(dir.File("checkpoints/latest.rgmtw")))
+      << "the stopped learner left no checkpoint";
 }
 
 // Coordinator, learner and 2 actors as separate processes: a SIGKILLed actor is marked lost
@@ -705,10 +772,12 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
   const std::vector<std::string> run_dir = {"--run-dir", dir.path()};
   ChildProcess coordinator, learner, actor0, actor1;
   ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, run_dir)));
-  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, {"--run-dir", dir.path(), "--iterations", "100000", "--quiet"})));
+  ASSERT_TRUE(learner.Start(Command(
+      "rgmt-learner", run, {"--run-dir", dir.path(), "--iterations", "100000", "--quiet"})));
   ASSERT_TRUE(actor0.Start(Command("rgmt-actor", run, {"--actor-id", "0"})));
   ASSERT_TRUE(actor1.Start(Command("rgmt-actor", run, {"--actor-id", "1"})));
-  ASSERT_TRUE(WaitForDb(db_path, 120, [](store::RunDb& db) { return LastIteration(db) >= 3; })) << "no progress";
+  ASSERT_TRUE(WaitForDb(db_path, 120, [](store::RunDb& db) { return LastIteration(db) >= 3; }))
+      << "no progress";
 
   actor1.Kill();
   ASSERT_TRUE(WaitForDb(db_path, 30, [](store::RunDb& db) {
@@ -716,28 +785,35 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
     return a && a->state == store::ActorState::kLost;
   })) << "the killed actor was not marked lost";
   int64_t after_loss = 0;
-  ASSERT_TRUE(WaitForDb(db_path, 5, [&](store::RunDb& db) { return (after_loss = LastIteration(db)) > 0; }));
+  ASSERT_TRUE(WaitForDb(db_path, 5,
+                        [&](store::RunDb& db) { return (after_loss = LastIteration(db)) > 0; }));
   ASSERT_TRUE(WaitForDb(db_path, 60, [&](store::RunDb& db) {
     auto last = db.LastIteration();
-    return last.ok() && last->has_value() && (**last).iteration >= after_loss + 3 && (**last).samples == 4 * 8;
+    return last.ok() && last->has_value() && (**last).iteration >= after_loss + 3 &&
+           (**last).samples == 4 * 8;
   })) << "the run did not go on with one actor";
 
   ChildProcess actor1_again;
   ASSERT_TRUE(actor1_again.Start(Command("rgmt-actor", run, {"--actor-id", "1"})));
   int64_t at_rejoin = 0;
-  ASSERT_TRUE(WaitForDb(db_path, 5, [&](store::RunDb& db) { return (at_rejoin = LastIteration(db)) > 0; }));
+  ASSERT_TRUE(
+      WaitForDb(db_path, 5, [&](store::RunDb& db) { return (at_rejoin = LastIteration(db)) > 0; }));
   std::string seen;  // the last state polled, for the failure message
-  ASSERT_TRUE(WaitForDb(db_path, 60, [&](store::RunDb& db) {
-    auto a = ActorRow(db, 1);
-    auto last = db.LastIteration();
-    const bool have_last = last.ok() && last->has_value();
-    seen = "actor 1 " + std::string(a ? store::ActorStateName(a->state) : "absent") + ", policy version " +
-           std::to_string(a ? a->policy_version : -1) + " (rejoined at update " + std::to_string(at_rejoin) +
-           "); last update " + std::to_string(have_last ? (**last).iteration : -1) + " with " +
-           std::to_string(have_last ? (**last).samples : -1) + " samples";
-    return a && a->state == store::ActorState::kAlive && a->policy_version >= at_rejoin && have_last &&
-           (**last).samples == 2 * 4 * 8;
-  })) << "the restarted actor did not rejoin with the current weights: " << seen;
+  ASSERT_TRUE(WaitForDb(
+      db_path, 60,
+      [&](store::RunDb& db) {
+        auto a = ActorRow(db, 1);
+        auto last = db.LastIteration();
+        const bool have_last = last.ok() && last->has_value();
+        seen = "actor 1 " + std::string(a ? store::ActorStateName(a->state) : "absent") +
+               ", policy version " + std::to_string(a ? a->policy_version : -1) +
+               " (rejoined at update " + std::to_string(at_rejoin) + "); last update " +
+               std::to_string(have_last ? (**last).iteration : -1) + " with " +
+               std::to_string(have_last ? (**last).samples : -1) + " samples";
+        return a && a->state == store::ActorState::kAlive && a->policy_version >= at_rejoin &&
+               have_last && (**last).samples == 2 * 4 * 8;
+      }))
+      << "the restarted actor did not rejoin with the current weights: " << seen;
 
   // The learner dies; its last checkpoint is even (checkpoint_every=2).
   learner.Kill();
@@ -747,8 +823,8 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
   const int64_t resumed_from = ckpt->GetInt("learner.version").value_or(-1);
   ASSERT_GE(resumed_from, 2);
   ChildProcess learner_again;
-  ASSERT_TRUE(learner_again.Start(
-      Command("rgmt-learner", run, {"--run-dir", dir.path(), "--iterations", "3", "--resume", "--quiet"})));
+  ASSERT_TRUE(learner_again.Start(Command(
+      "rgmt-learner", run, {"--run-dir", dir.path(), "--iterations", "3", "--resume", "--quiet"})));
   // --iterations 3 from the checkpoint: the learner ends the run at resumed_from + 3.
   ASSERT_EQ(learner_again.Wait(120), 0);
   EXPECT_EQ(coordinator.Wait(30), 0);
@@ -760,7 +836,8 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
   EXPECT_EQ(its.back().iteration, resumed_from + 3);
   for (const store::IterationRow& it : its) {
     if (it.iteration <= resumed_from) {
-      EXPECT_LT(it.wall_time, killed_at) << "iteration " << it.iteration << " was redone: not resumed";
+      EXPECT_LT(it.wall_time, killed_at)
+          << "iteration " << it.iteration << " was redone: not resumed";
     } else {
       EXPECT_GT(it.wall_time, killed_at) << "iteration " << it.iteration;
     }
@@ -773,7 +850,8 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
 TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("peerlost");
-  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set", "runtime.peer_lost_s=3"};
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set",
+                                          "runtime.peer_lost_s=3"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
@@ -781,11 +859,12 @@ TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
   ChildProcess coordinator, learner, actor;
   const std::string actor_log = dir.File("actor_stderr.log");
   ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()}))));
-  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "100000",
-                                                               "--quiet"}))));
+  ASSERT_TRUE(learner.Start(Command(
+      "rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "100000", "--quiet"}))));
   ASSERT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"})), actor_log));
-  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) { return LastIteration(db) >= 2; }))
-      << "no progress";
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) {
+    return LastIteration(db) >= 2;
+  })) << "no progress";
   learner.Kill();
   const double killed_at = Now();
   // Lost after the DDS lease (runtime.lease_duration_s, 2 s) and then peer_lost_s (3 s).
@@ -795,7 +874,9 @@ TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
   EXPECT_LT(took, 30.0);
   const StatusOr<std::string> text = ReadFile(actor_log);
   ASSERT_TRUE(text.ok());
-  EXPECT_NE(text->find("the learner is gone: no writer of its weights on the bus for"), std::string::npos) << *text;
+  EXPECT_NE(text->find("the learner is gone: no writer of its weights on the bus for"),
+            std::string::npos)
+      << *text;
   EXPECT_NE(text->find("(runtime.peer_lost_s)"), std::string::npos) << *text;
   coordinator.Kill();
 }
@@ -808,7 +889,8 @@ TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
   const std::string run = bus::testing::UniqueRunId("noprogress");
   testing::TempDir dir;
   SilentActor silent_actor(run);
-  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set", "runtime.no_progress_s=3"};
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set",
+                                          "runtime.no_progress_s=3"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
@@ -816,9 +898,9 @@ TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
   ChildProcess coordinator, learner;
   const std::string learner_log = dir.File("learner_stderr.log");
   ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()}))));
-  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "5",
-                                                               "--quiet"})),
-                            learner_log));
+  ASSERT_TRUE(learner.Start(
+      Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "5", "--quiet"})),
+      learner_log));
   const double started = Now();
   const int learner_rc = learner.Wait(120);
   const double took = Now() - started;
@@ -828,10 +910,13 @@ TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
   EXPECT_EQ(coordinator.Wait(60), 0) << "the coordinator did not follow the learner's STOP";
   const StatusOr<std::string> text = ReadFile(learner_log);
   ASSERT_TRUE(text.ok());
-  EXPECT_NE(text->find("no chunk from any actor for 3 s while waiting for version 0 (runtime.no_progress_s)"),
-            std::string::npos)
+  EXPECT_NE(
+      text->find(
+          "no chunk from any actor for 3 s while waiting for version 0 (runtime.no_progress_s)"),
+      std::string::npos)
       << *text;
-  EXPECT_NE(text->find("actor 7 COLLECTING at version 0, 0 chunks sent"), std::string::npos) << *text;
+  EXPECT_NE(text->find("actor 7 COLLECTING at version 0, 0 chunks sent"), std::string::npos)
+      << *text;
   EXPECT_NE(text->find("(silent-host pid 0)"), std::string::npos) << *text;
   EXPECT_TRUE(std::filesystem::exists(dir.File("checkpoints/latest.rgmtw")));
 }
@@ -844,8 +929,9 @@ TEST_F(RuntimeTest, TheLauncherEndsARunWhoseLearnerMadeNoProgress) {
   ChildProcess train;
   const std::string launcher_log = dir.File("launcher_stderr.log");
   // A bound shorter than the actors' start-up: the first batch never comes in time.
-  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--actors", "1", "--iterations", "5", "--run-dir", dir.path(),
-                                                "--quiet", "--set", "runtime.no_progress_s=0.001"}),
+  ASSERT_TRUE(train.Start(Command("rgmt", run,
+                                  {"--actors", "1", "--iterations", "5", "--run-dir", dir.path(),
+                                   "--quiet", "--set", "runtime.no_progress_s=0.001"}),
                           launcher_log));
   EXPECT_EQ(train.Wait(120), 4);
   const StatusOr<std::string> text = ReadFile(launcher_log);
@@ -859,19 +945,22 @@ TEST_F(RuntimeTest, TheLauncherEndsARunWhoseLearnerMadeNoProgress) {
 TEST_F(RuntimeTest, ACoordinatorWhoseLearnerIsGoneExitsAfterPeerLost) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("coordlost");
-  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set", "runtime.peer_lost_s=3"};
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set",
+                                          "runtime.peer_lost_s=3"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
   };
   ChildProcess coordinator, learner, actor;
   const std::string coordinator_log = dir.File("coordinator_stderr.log");
-  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()})), coordinator_log));
-  ASSERT_TRUE(learner.Start(Command("rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "100000",
-                                                               "--quiet"}))));
+  ASSERT_TRUE(coordinator.Start(Command("rgmt-coordinator", run, with({"--run-dir", dir.path()})),
+                                coordinator_log));
+  ASSERT_TRUE(learner.Start(Command(
+      "rgmt-learner", run, with({"--run-dir", dir.path(), "--iterations", "100000", "--quiet"}))));
   ASSERT_TRUE(actor.Start(Command("rgmt-actor", run, with({"--actor-id", "0"}))));
-  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) { return LastIteration(db) >= 2; }))
-      << "no progress";
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [](store::RunDb& db) {
+    return LastIteration(db) >= 2;
+  })) << "no progress";
   learner.Kill();
   const double killed_at = Now();
   EXPECT_EQ(coordinator.Wait(60), 1);
@@ -880,8 +969,9 @@ TEST_F(RuntimeTest, ACoordinatorWhoseLearnerIsGoneExitsAfterPeerLost) {
   EXPECT_LT(took, 30.0);
   const StatusOr<std::string> text = ReadFile(coordinator_log);
   ASSERT_TRUE(text.ok());
-  EXPECT_NE(text->find("coordinator: the learner is gone: no writer of its control topic on the bus for"),
-            std::string::npos)
+  EXPECT_NE(
+      text->find("coordinator: the learner is gone: no writer of its control topic on the bus for"),
+      std::string::npos)
       << *text;
   actor.Kill();
 }
@@ -891,15 +981,20 @@ TEST_F(RuntimeTest, StageTwoWithoutABaseIsRefusedAtStartUp) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("refuse");
   ChildProcess train;
-  ASSERT_TRUE(train.Start(Command("rgmt", run, {"--stage", "2", "--actors", "1", "--run-dir", dir.path()})));
+  ASSERT_TRUE(train.Start(
+      Command("rgmt", run, {"--stage", "2", "--actors", "1", "--run-dir", dir.path()})));
   EXPECT_EQ(train.Wait(120), 2);
   // Both the learner (no --from) and the coordinator (no stratification) refuse; whichever
   // the launcher sees first stops the other, so one of the two logs holds its reason.
-  const std::string learner = ReadFile(dir.File("logs/learner.log")).ok() ? *ReadFile(dir.File("logs/learner.log")) : "";
-  const std::string coord =
-      ReadFile(dir.File("logs/coordinator.log")).ok() ? *ReadFile(dir.File("logs/coordinator.log")) : "";
-  EXPECT_TRUE(learner.find("give --from CKPT") != std::string::npos || coord.find("rgmt stratify") != std::string::npos)
-      << learner << "\n" << coord;
+  const std::string learner =
+      ReadFile(dir.File("logs/learner.log")).ok() ? *ReadFile(dir.File("logs/learner.log")) : "";
+  const std::string coord = ReadFile(dir.File("logs/coordinator.log")).ok()
+                                ? *ReadFile(dir.File("logs/coordinator.log"))
+                                : "";
+  EXPECT_TRUE(learner.find("give --from CKPT") != std::string::npos ||
+              coord.find("rgmt stratify") != std::string::npos)
+      << learner << "\n"
+      << coord;
 }
 
 }  // namespace

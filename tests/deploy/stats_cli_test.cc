@@ -1,8 +1,8 @@
 // `rgmt stats` on a real run database, through the real binary.
 #include <gtest/gtest.h>
 
-#include <array>
 #include <sys/wait.h>
+#include <array>
 
 #include <algorithm>
 #include <cstdio>
@@ -46,7 +46,8 @@ TEST(StatsCliTest, QueriesARunDatabase) {
   EXPECT_EQ(rc, 0);
   EXPECT_EQ(its.rfind("iteration,samples_per_s,", 0), 0u) << its;
   EXPECT_EQ(std::count(its.begin(), its.end(), '\n'), 3);  // header + 2 updates
-  const std::string bins = RunCommand(rgmt + "bins" + db + " --format json --role acquisition", &rc);
+  const std::string bins =
+      RunCommand(rgmt + "bins" + db + " --format json --role acquisition", &rc);
   EXPECT_EQ(rc, 0);
   EXPECT_NE(bins.find("\"probability\":"), std::string::npos) << bins;
   const std::string clips = RunCommand(rgmt + "clips" + db, &rc);
@@ -64,18 +65,21 @@ TEST(StatsCliTest, QueriesARunDatabase) {
   ASSERT_GT(whole.size(), 8192u);
   ASSERT_TRUE(WriteFileAtomic(dir.File("truncated.db"), whole.substr(0, whole.size() / 2)).ok());
   std::string damaged = whole;
-  for (size_t i = 4096; i < damaged.size(); i += 97) damaged[i] = static_cast<char>(damaged[i] ^ 0x5a);
+  for (size_t i = 4096; i < damaged.size(); i += 97)
+    damaged[i] = static_cast<char>(damaged[i] ^ 0x5a);
   ASSERT_TRUE(WriteFileAtomic(dir.File("damaged.db"), damaged).ok());
   for (const char* name : {"truncated.db", "damaged.db"}) {
     for (const char* what : {"iterations", "bins", "clips", "actors"}) {
-      const int status = std::system((rgmt + what + " --db " + dir.File(name) + " >/dev/null 2>" +
-                                      dir.File("err.txt")).c_str());
+      const int status = std::system(
+          (rgmt + what + " --db " + dir.File(name) + " >/dev/null 2>" + dir.File("err.txt"))
+              .c_str());
       ASSERT_TRUE(WIFEXITED(status)) << name << " " << what << ": killed by a signal";
       const int code = WEXITSTATUS(status);
       const std::string err = ReadFile(dir.File("err.txt")).value();
       if (code != 0) {
         EXPECT_EQ(code, 2) << name << " " << what << ": " << err;
-        EXPECT_NE(err.find(dir.File(name)), std::string::npos) << name << " " << what << ": " << err;
+        EXPECT_NE(err.find(dir.File(name)), std::string::npos)
+            << name << " " << what << ": " << err;
       }
     }
   }

@@ -15,7 +15,8 @@
 namespace rgmt::deploy {
 namespace {
 
-ChildSpec Shell(const std::string& name, ChildRole role, const std::string& script, const std::string& log) {
+ChildSpec Shell(const std::string& name, ChildRole role, const std::string& script,
+                const std::string& log) {
   ChildSpec spec;
   spec.name = name;
   spec.role = role;
@@ -92,8 +93,10 @@ TEST(SupervisorTest, AFinalExitCodeIsNotRestarted) {
 TEST(SupervisorTest, SignalsReachOneRoleAndWaitAllEndsTheRest) {
   testing::TempDir dir;
   Supervisor s(RestartPolicy{});
-  ASSERT_TRUE(s.Start(Shell("learner", ChildRole::kLearner, "exec sleep 30", dir.path() + "/l.log")).ok());
-  ASSERT_TRUE(s.Start(Shell("actor 0", ChildRole::kActor, "exec sleep 30", dir.path() + "/a.log")).ok());
+  ASSERT_TRUE(
+      s.Start(Shell("learner", ChildRole::kLearner, "exec sleep 30", dir.path() + "/l.log")).ok());
+  ASSERT_TRUE(
+      s.Start(Shell("actor 0", ChildRole::kActor, "exec sleep 30", dir.path() + "/a.log")).ok());
   EXPECT_TRUE(s.Running(ChildRole::kLearner));
   EXPECT_TRUE(s.Running(ChildRole::kActor));
   EXPECT_FALSE(s.Running(ChildRole::kCoordinator));

@@ -16,7 +16,8 @@ namespace {
 std::vector<std::string> TickLabels(const std::string& svg, const std::string& cls) {
   std::vector<std::string> out;
   const std::regex re("<text class=\"" + cls + "\"[^>]*>([^<]*)</text>");
-  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator(); ++it) {
+  for (auto it = std::sregex_iterator(svg.begin(), svg.end(), re); it != std::sregex_iterator();
+       ++it) {
     out.push_back((*it)[1]);
   }
   return out;
@@ -32,8 +33,8 @@ TEST(SvgTicks, LinearTicksAreRoundStepsCoveringTheData) {
   struct Range {
     double lo, hi;
   };
-  for (const Range r : {Range{1, 30}, Range{0, 1}, Range{-0.37, 0.81}, Range{1.3e-5, 1.6e-5}, Range{95, 2249},
-                        Range{0.012, 0.015}, Range{-4, -3}}) {
+  for (const Range r : {Range{1, 30}, Range{0, 1}, Range{-0.37, 0.81}, Range{1.3e-5, 1.6e-5},
+                        Range{95, 2249}, Range{0.012, 0.015}, Range{-4, -3}}) {
     const Ticks t = NiceTicks(r.lo, r.hi);
     ASSERT_GE(t.values.size(), 2u) << r.lo << " " << r.hi;
     EXPECT_LE(t.values.size(), 7u) << r.lo << " " << r.hi;
@@ -81,12 +82,14 @@ TEST(SvgLineChart, AxisLabelsAreRoundAndTheRateAxisIsLog) {
   const std::string log = LineChart("lr", "update", "lr", {s}, {.log_y = true});
   const std::vector<std::string> y = TickLabels(log, "y-tick");
   ASSERT_FALSE(y.empty());
-  for (const std::string& label : y) EXPECT_TRUE(std::regex_match(label, std::regex("[125]e-[0-9]+|0\\.00[125]"))) << label;
+  for (const std::string& label : y)
+    EXPECT_TRUE(std::regex_match(label, std::regex("[125]e-[0-9]+|0\\.00[125]"))) << label;
   EXPECT_NE(log.find("lr (log)"), std::string::npos);
 }
 
 TEST(SvgLineChart, ASinglePointIsAMarkerWithItsValue) {
-  const std::string svg = LineChart("eval", "update", "success", {Series{"generalist", {50}, {0.75}}});
+  const std::string svg =
+      LineChart("eval", "update", "success", {Series{"generalist", {50}, {0.75}}});
   EXPECT_NE(svg.find("class=\"marker\""), std::string::npos) << svg;
   EXPECT_NE(svg.find(">0.75</text>"), std::string::npos) << svg;
   EXPECT_EQ(svg.find("<path"), std::string::npos) << "no zero-length line";

@@ -17,8 +17,9 @@ namespace {
 
 // The small config shrunk further: 1 actor x 4 envs, horizon 8.
 config::RunConfig Tiny(const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> sets = {"runtime.num_actors=1", "runtime.envs_per_actor=4", "ppo.horizon=8",
-                                   "runtime.checkpoint_every=1", "runtime.threads=1"};
+  std::vector<std::string> sets = {"runtime.num_actors=1", "runtime.envs_per_actor=4",
+                                   "ppo.horizon=8", "runtime.checkpoint_every=1",
+                                   "runtime.threads=1"};
   sets.insert(sets.end(), extra.begin(), extra.end());
   StatusOr<config::RunConfig> c =
       config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto", sets);
@@ -26,8 +27,8 @@ config::RunConfig Tiny(const std::vector<std::string>& extra = {}) {
   return *c;
 }
 
-Status Train(const config::RunConfig& cfg, const std::string& dir, int64_t iterations, bool resume = false,
-             const std::string& from = "") {
+Status Train(const config::RunConfig& cfg, const std::string& dir, int64_t iterations,
+             bool resume = false, const std::string& from = "") {
   TrainOptions o;
   o.config = cfg;
   o.run_dir = dir;
@@ -129,11 +130,12 @@ TEST(TrainerTest, StratifyThenStageTwoFull) {
     auto db = store::RunDb::Open(stage2.File("run.db"), store::Mode::kReadWrite).value();
     auto clips = db->ListClips().value();
     ASSERT_EQ(clips.size(), 5u);
-    for (size_t i = 0; i < clips.size(); ++i) clips[i].set = i < 3 ? store::ClipSet::kMastered : store::ClipSet::kChallenging;
+    for (size_t i = 0; i < clips.size(); ++i)
+      clips[i].set = i < 3 ? store::ClipSet::kMastered : store::ClipSet::kChallenging;
     ASSERT_TRUE(db->UpsertClips(clips).ok());
   }
-  const config::RunConfig cfg =
-      Tiny({"stage=STAGE_2", "variant=FULL", "runtime.envs_per_actor=5", "eval.every_updates=2", "eval.clips_per_set=2"});
+  const config::RunConfig cfg = Tiny({"stage=STAGE_2", "variant=FULL", "runtime.envs_per_actor=5",
+                                      "eval.every_updates=2", "eval.clips_per_set=2"});
   ASSERT_TRUE(Train(cfg, stage2.path(), 2, false, ckpt).ok());
   auto db = store::RunDb::Open(stage2.File("run.db"), store::Mode::kReadOnly).value();
   const auto its = db->ListIterations().value();

@@ -31,9 +31,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     return 0;
   }
   std::string printed;
-  fuzz::Require(google::protobuf::TextFormat::PrintToString(*cfg, &printed), "an accepted config prints");
+  fuzz::Require(google::protobuf::TextFormat::PrintToString(*cfg, &printed),
+                "an accepted config prints");
   const StatusOr<config::RunConfig> back = config::ParseRunConfig(printed, "printed.textproto");
   fuzz::Require(back.ok(), "the printed config parses again");
-  fuzz::Require(google::protobuf::util::MessageDifferencer::Equals(*cfg, *back), "print / parse keeps the config");
+  fuzz::Require(google::protobuf::util::MessageDifferencer::Equals(*cfg, *back),
+                "print / parse keeps the config");
   return 0;
 }

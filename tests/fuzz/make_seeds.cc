@@ -70,12 +70,14 @@ int main(int argc, char** argv) {
 
   // config: the shipped configs, and one with overrides.
   const std::string configs = std::string(RGMT_SOURCE_DIR) + "/deploy/configs/";
-  for (const char* name : {"small.textproto", "stage1_paper.textproto", "experiments/no_star.textproto"}) {
+  for (const char* name :
+       {"small.textproto", "stage1_paper.textproto", "experiments/no_star.textproto"}) {
     std::string text = ReadFile(configs + name).value();
     Put("config", std::filesystem::path(name).stem().string(), text);
   }
   Put("config", "small_with_sets",
-      ReadFile(configs + "small.textproto").value() + std::string("\0ppo.gamma=0.98\0policy.actor_hidden_dims=[8, 4]", 47));
+      ReadFile(configs + "small.textproto").value() +
+          std::string("\0ppo.gamma=0.98\0policy.actor_hidden_dims=[8, 4]", 47));
 
   // weights: a small actor + critic + Adam state (a checkpoint's shape), whole and without CRC.
   const config::PolicyConfig pc = nn::testing::SmallConfig();

@@ -12,9 +12,11 @@ using namespace rgmt;
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static motion::Importer* importer = motion::Importer::Create().value().release();
-  const StatusOr<motion::CsvMotion> csv = motion::ParseMotionCsv(fuzz::Bytes(data, size), "fuzz.csv");
+  const StatusOr<motion::CsvMotion> csv =
+      motion::ParseMotionCsv(fuzz::Bytes(data, size), "fuzz.csv");
   if (!csv.ok()) return 0;
-  fuzz::Require(csv->num_frames >= 1 && csv->values.size() == static_cast<size_t>(csv->num_frames) * motion::kCsvColumns,
+  fuzz::Require(csv->num_frames >= 1 && csv->values.size() == static_cast<size_t>(csv->num_frames) *
+                                                                  motion::kCsvColumns,
                 "a parsed CSV has num_frames x 36 values");
   const std::string text = motion::FormatMotionCsv(*csv);
   const StatusOr<motion::CsvMotion> again = motion::ParseMotionCsv(text, "again.csv");
@@ -27,8 +29,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   StatusOr<motion::Motion> m = importer->ImportCsv(*csv, "fuzz", "fuzz.csv", o);
   if (!m.ok()) return 0;
   motion::MotionLibrary library = motion::NewLibrary(o.max_clip_s);
-  fuzz::Require(motion::AddMotion(std::move(*m), &library).ok(), "an imported motion joins a library");
-  fuzz::Require(motion::ValidateLibrary(library, "fuzz").ok(), "an imported motion passes the library checks");
+  fuzz::Require(motion::AddMotion(std::move(*m), &library).ok(),
+                "an imported motion joins a library");
+  fuzz::Require(motion::ValidateLibrary(library, "fuzz").ok(),
+                "an imported motion passes the library checks");
   fuzz::Require(motion::ParseLibrary(motion::SerializeLibrary(library), "fuzz").ok(),
                 "a library of an imported motion reads back");
   return 0;

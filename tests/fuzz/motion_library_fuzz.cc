@@ -38,15 +38,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   float sink = 0;
   for (const motion::ClipRef& c : motion::AllClips(*library)) {
     const motion::MotionView v(library->motions(c.motion));
-    fuzz::Require(c.start_frame >= 0 && c.num_frames >= 1 && c.start_frame + c.num_frames <= v.num_frames(),
-                  "clips lie inside their motion");
+    fuzz::Require(
+        c.start_frame >= 0 && c.num_frames >= 1 && c.start_frame + c.num_frames <= v.num_frames(),
+        "clips lie inside their motion");
     for (int f = c.start_frame; f < c.start_frame + c.num_frames; ++f) {
       v.Qpos(f, qpos);
       v.Qvel(f, qvel);
-      sink += v.root_pos(f)[2] + v.root_quat(f)[0] + v.joint_pos(f)[0] + v.joint_vel(f)[0] + v.root_lin_vel(f)[0] +
-              v.root_ang_vel(f)[0];
+      sink += v.root_pos(f)[2] + v.root_quat(f)[0] + v.joint_pos(f)[0] + v.joint_vel(f)[0] +
+              v.root_lin_vel(f)[0] + v.root_ang_vel(f)[0];
       for (int b = 0; b < sim::kNumTracked; ++b) {
-        sink += v.body_pos(f, b)[0] + v.body_quat(f, b)[3] + v.body_lin_vel(f, b)[2] + v.body_ang_vel(f, b)[2];
+        sink += v.body_pos(f, b)[0] + v.body_quat(f, b)[3] + v.body_lin_vel(f, b)[2] +
+                v.body_ang_vel(f, b)[2];
       }
     }
   }

@@ -19,7 +19,8 @@ namespace {
 
 void Print(const StatusOr<store::Table>& t) {
   if (!t.ok()) return;
-  for (store::OutputFormat f : {store::OutputFormat::kTable, store::OutputFormat::kCsv, store::OutputFormat::kJson}) {
+  for (store::OutputFormat f :
+       {store::OutputFormat::kTable, store::OutputFormat::kCsv, store::OutputFormat::kJson}) {
     (void)store::FormatTable(*t, f);
   }
 }
@@ -37,8 +38,9 @@ void Count(const StatusOr<Rows>& rows) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   // On tmpfs when there is one (no fsync, no disk): the file is rewritten for every input.
   static const std::string& dir = *new std::string([] {
-    const std::filesystem::path base = std::filesystem::is_directory("/dev/shm") ? std::filesystem::path("/dev/shm")
-                                                                                 : std::filesystem::temp_directory_path();
+    const std::filesystem::path base = std::filesystem::is_directory("/dev/shm")
+                                           ? std::filesystem::path("/dev/shm")
+                                           : std::filesystem::temp_directory_path();
     std::string d = (base / ("rgmt_fuzz_run_db." + std::to_string(::getpid()))).string();
     std::filesystem::create_directories(d);
     return d;
@@ -49,7 +51,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (const char* suffix : {"", "-wal", "-shm", "-journal"}) std::remove((path + suffix).c_str());
   {
     std::FILE* f = std::fopen(path.c_str(), "wb");
-    fuzz::Require(f != nullptr && std::fwrite(data, 1, size, f) == size && std::fclose(f) == 0, "the input is written");
+    fuzz::Require(f != nullptr && std::fwrite(data, 1, size, f) == size && std::fclose(f) == 0,
+                  "the input is written");
   }
   StatusOr<std::unique_ptr<store::RunDb>> db = store::RunDb::Open(path, store::Mode::kReadOnly);
   if (!db.ok()) {
@@ -67,6 +70,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Count(d.ListIterations());
   (void)d.LastIteration();
   Print(d.Query("SELECT * FROM bins ORDER BY global_bin LIMIT 50"));
-  Print(d.Query("SELECT iteration, samples_per_s, success_rate FROM iterations ORDER BY iteration DESC LIMIT 5"));
+  Print(
+      d.Query("SELECT iteration, samples_per_s, success_rate FROM iterations ORDER BY iteration "
+              "DESC LIMIT 5"));
   return 0;
 }

@@ -26,7 +26,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const StatusOr<nn::WeightsFile> file = nn::DecodeWeights(bytes, "fuzz.rgmtw");
   if (!file.ok()) return 0;
   const std::string encoded = nn::EncodeWeights(*file);
-  fuzz::Require(nn::DecodeWeights(encoded, "again.rgmtw").ok(), "an accepted file encodes to a file that decodes");
+  fuzz::Require(nn::DecodeWeights(encoded, "again.rgmtw").ok(),
+                "an accepted file encodes to a file that decodes");
 
   StatusOr<std::unique_ptr<nn::Policy>> policy = nn::PolicyFromFile(*file, "fuzz.rgmtw");
   if (policy.ok()) {

@@ -44,29 +44,40 @@ Wire* Make() {
   o.domain = bus::InMemoryBus::NewDomain();
   w->bus = bus::InMemoryBus::Create(o).value();
   bus::Bus& b = *w->bus;
-  w->chunks = protocol::Inbox<wire::TrajectoryChunk>::Create(b, protocol::kTrajectories, 4, protocol::CheckChunk).value();
-  w->weights = protocol::Inbox<wire::PolicyWeights>::Create(b, protocol::kWeights, 4,
-                                                             [](const wire::PolicyWeights& m) {
-                                                               return protocol::CheckWeights(m, kParams);
-                                                             }).value();
-  w->tables = protocol::Inbox<wire::SamplingTable>::Create(b, protocol::kSampling, 4,
-                                                            [](const wire::SamplingTable& t) {
-                                                              return protocol::CheckSamplingTable(t, kClips, 0);
-                                                            }).value();
-  w->reports =
-      protocol::Inbox<wire::EpisodeReport>::Create(b, protocol::kEpisodes, 4, protocol::CheckEpisodeReport).value();
-  w->heartbeats =
-      protocol::Inbox<wire::Heartbeat>::Create(b, protocol::kHeartbeats, 4, protocol::CheckHeartbeat).value();
-  w->control = protocol::Inbox<wire::RunControl>::Create(b, protocol::kControl, 4, protocol::CheckRunControl).value();
-  w->mocap = protocol::Inbox<wire::MocapFrame>::Create(b, protocol::kMocap, 4, protocol::CheckMocapFrame).value();
-  for (const bus::TopicSpec* t : kTopics) w->out.push_back(b.CreatePublisher(std::string(t->name), t->qos).value());
+  w->chunks = protocol::Inbox<wire::TrajectoryChunk>::Create(b, protocol::kTrajectories, 4,
+                                                             protocol::CheckChunk)
+                  .value();
+  w->weights = protocol::Inbox<wire::PolicyWeights>::Create(
+                   b, protocol::kWeights, 4,
+                   [](const wire::PolicyWeights& m) { return protocol::CheckWeights(m, kParams); })
+                   .value();
+  w->tables =
+      protocol::Inbox<wire::SamplingTable>::Create(
+          b, protocol::kSampling, 4,
+          [](const wire::SamplingTable& t) { return protocol::CheckSamplingTable(t, kClips, 0); })
+          .value();
+  w->reports = protocol::Inbox<wire::EpisodeReport>::Create(b, protocol::kEpisodes, 4,
+                                                            protocol::CheckEpisodeReport)
+                   .value();
+  w->heartbeats = protocol::Inbox<wire::Heartbeat>::Create(b, protocol::kHeartbeats, 4,
+                                                           protocol::CheckHeartbeat)
+                      .value();
+  w->control =
+      protocol::Inbox<wire::RunControl>::Create(b, protocol::kControl, 4, protocol::CheckRunControl)
+          .value();
+  w->mocap =
+      protocol::Inbox<wire::MocapFrame>::Create(b, protocol::kMocap, 4, protocol::CheckMocapFrame)
+          .value();
+  for (const bus::TopicSpec* t : kTopics)
+    w->out.push_back(b.CreatePublisher(std::string(t->name), t->qos).value());
   return w;
 }
 
 template <typename T>
 void Unpack(const std::string& bytes, int64_t n) {
   std::vector<T> v(static_cast<size_t>(n));
-  fuzz::Require(protocol::UnpackArray(bytes, v.data(), v.size()), "an accepted array has the size its dims give");
+  fuzz::Require(protocol::UnpackArray(bytes, v.data(), v.size()),
+                "an accepted array has the size its dims give");
 }
 
 // Takes every queued message (the checks run inside Take).
@@ -105,11 +116,21 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       while (w->weights->Take(now, &m)) Unpack<float>(m.params(), m.num_params());
       break;
     }
-    case 2: Drain<wire::SamplingTable>(*w->tables); break;
-    case 3: Drain<wire::EpisodeReport>(*w->reports); break;
-    case 4: Drain<wire::Heartbeat>(*w->heartbeats); break;
-    case 5: Drain<wire::RunControl>(*w->control); break;
-    default: Drain<wire::MocapFrame>(*w->mocap); break;
+    case 2:
+      Drain<wire::SamplingTable>(*w->tables);
+      break;
+    case 3:
+      Drain<wire::EpisodeReport>(*w->reports);
+      break;
+    case 4:
+      Drain<wire::Heartbeat>(*w->heartbeats);
+      break;
+    case 5:
+      Drain<wire::RunControl>(*w->control);
+      break;
+    default:
+      Drain<wire::MocapFrame>(*w->mocap);
+      break;
   }
   return 0;
 }

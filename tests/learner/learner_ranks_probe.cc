@@ -53,9 +53,11 @@ int main(int argc, char** argv) {
     if (o.group != nullptr) ranks->SendUpdate(l, last, tiny::kProbs);
     const UpdateStats st = l.Update(last, tiny::kProbs);
     char line[512];
-    std::snprintf(line, sizeof(line), "update %" PRId64 " policy %a value %a entropy %a kl %a lr %a clip %a gnorm %a lcon %a lambda %a\n",
-                  st.update, st.policy_loss, st.value_loss, st.entropy, st.kl, st.learning_rate, st.clip_fraction,
-                  st.grad_norm, st.l_con, st.lambda_con);
+    std::snprintf(line, sizeof(line),
+                  "update %" PRId64
+                  " policy %a value %a entropy %a kl %a lr %a clip %a gnorm %a lcon %a lambda %a\n",
+                  st.update, st.policy_loss, st.value_loss, st.entropy, st.kl, st.learning_rate,
+                  st.clip_fraction, st.grad_norm, st.l_con, st.lambda_con);
     stats += line;
   }
   if (ranks) ranks->SendStop();

@@ -24,12 +24,14 @@ std::string Quote(const std::string& s) { return "'" + s + "'"; }
 // The probe's output file (checkpoint bytes + per-update statistics), run by `ranks`
 // processes (0: without mpirun) with `threads` threads each.
 std::string RunProbe(const rgmt::testing::TempDir& dir, int ranks, int threads, int chunk) {
-  const std::string out = dir.File("probe_" + std::to_string(ranks) + "_" + std::to_string(threads) + ".out");
+  const std::string out =
+      dir.File("probe_" + std::to_string(ranks) + "_" + std::to_string(threads) + ".out");
   std::string cmd;
   if (ranks > 0) {
     for (const std::string& a : LocalMpirunCommand(ranks)) cmd += Quote(a) + " ";
   }
-  cmd += Quote(kProbe) + " " + Quote(out) + " " + std::to_string(threads) + " " + std::to_string(chunk);
+  cmd += Quote(kProbe) + " " + Quote(out) + " " + std::to_string(threads) + " " +
+         std::to_string(chunk);
   const auto [rc, text] = rgmt::testing::RunCommand(cmd);
   EXPECT_EQ(rc, 0) << cmd << "\n" << text;
   StatusOr<std::string> bytes = ReadFile(out);
@@ -44,7 +46,8 @@ TEST(SlotLayoutTest, SlotsFollowTheBatchAndCoverItInBalancedRanges) {
   EXPECT_EQ(nn::ForBatch(o, 100).slots, 1);
   EXPECT_EQ(nn::ForBatch(o, 300).slots, 3);
   EXPECT_EQ(nn::ForBatch(o, 24576).slots, 64) << "the paper's mini-batch fills 64 slots";
-  for (const nn::Index total : {nn::Index{1}, nn::Index{7}, nn::Index{300}, nn::Index{24576}, nn::Index{24577}}) {
+  for (const nn::Index total :
+       {nn::Index{1}, nn::Index{7}, nn::Index{300}, nn::Index{24576}, nn::Index{24577}}) {
     nn::ParallelOptions b = nn::ForBatch(o, total);
     b.threads = 2;
     std::vector<nn::Index> per_slot(static_cast<size_t>(b.slots), 0);

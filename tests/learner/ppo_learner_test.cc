@@ -24,7 +24,6 @@ using tiny::MakeLearner;
 using tiny::TinyConfig;
 using tiny::TinyIo;
 
-
 TEST(PpoLearnerTest, ValidTransitionsDropFailedFragments) {
   auto l = MakeLearner(config::STAGE1);
   Eigen::MatrixXf last;
@@ -116,14 +115,18 @@ TEST(PpoLearnerTest, InputNormalisationFollowsTheRolloutsAfterEachUpdate) {
   }
   // After two updates: the statistics of both rollouts, o_t and a_{t-1} rows only.
   for (int r = 0; r < io.prop_dim; ++r) {
-    EXPECT_NEAR(an.mean(l->policy().params())[r], obs_all.row(io.o_t_offset() + r).mean(), 1e-5) << r;
+    EXPECT_NEAR(an.mean(l->policy().params())[r], obs_all.row(io.o_t_offset() + r).mean(), 1e-5)
+        << r;
   }
   for (int r = 0; r < io.action_dim; ++r) {
     const Eigen::ArrayXf x = obs_all.row(io.a_prev_offset() + r).array();
     const double sd = std::sqrt((x - x.mean()).square().mean());
-    EXPECT_NEAR(an.inv_std(l->policy().params())[io.prop_dim + r], 1.0 / (sd + nn::kNormStdEps), 1e-4) << r;
+    EXPECT_NEAR(an.inv_std(l->policy().params())[io.prop_dim + r], 1.0 / (sd + nn::kNormStdEps),
+                1e-4)
+        << r;
   }
-  for (int r = 0; r < kCritic; ++r) EXPECT_NEAR(cn.mean(l->critic().params())[r], crit_all.row(r).mean(), 1e-5);
+  for (int r = 0; r < kCritic; ++r)
+    EXPECT_NEAR(cn.mean(l->critic().params())[r], crit_all.row(r).mean(), 1e-5);
 }
 
 TEST(PpoLearnerTest, ResumedLearnerMakesTheSameNextUpdate) {
@@ -150,7 +153,8 @@ TEST(PpoLearnerTest, ResumedLearnerMakesTheSameNextUpdate) {
   const UpdateStats sb = b->Update(last, kProbs);
   ASSERT_EQ(a->policy().params().size(), b->policy().params().size());
   EXPECT_EQ(std::memcmp(a->policy().params().data(), b->policy().params().data(),
-                        sizeof(float) * a->policy().params().size()), 0);
+                        sizeof(float) * a->policy().params().size()),
+            0);
   EXPECT_EQ(sa.policy_loss, sb.policy_loss);
   EXPECT_EQ(sa.l_con, sb.l_con);
   EXPECT_EQ(sa.rho_bar, sb.rho_bar);
@@ -232,10 +236,13 @@ TEST(PpoLearnerTest, InspectedUpdateIsWrittenAsJson) {
   EXPECT_NE(json->find("\"update\": 2"), std::string::npos);
   EXPECT_NE(json->find("\"lambda_con\": " + std::to_string(st.lambda_con)), std::string::npos);
   EXPECT_NE(json->find("\"rho_bar\": " + std::to_string(st.rho_bar)), std::string::npos);
-  EXPECT_NE(json->find("\"pool\":{\"size\":" + std::to_string(st.star_pool)), std::string::npos) << *json;
+  EXPECT_NE(json->find("\"pool\":{\"size\":" + std::to_string(st.star_pool)), std::string::npos)
+      << *json;
   // 2 epochs x 2 mini-batches.
   size_t batches = 0;
-  for (size_t p = json->find("\"num_from_pool\""); p != std::string::npos; p = json->find("\"num_from_pool\"", p + 1)) ++batches;
+  for (size_t p = json->find("\"num_from_pool\""); p != std::string::npos;
+       p = json->find("\"num_from_pool\"", p + 1))
+    ++batches;
   EXPECT_EQ(batches, 4u);
 }
 

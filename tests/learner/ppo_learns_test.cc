@@ -36,8 +36,8 @@
 // cross -400 around update 60-70 of the 150.
 #include <gtest/gtest.h>
 
-#include <Eigen/Core>
 #include <mujoco/mujoco.h>
+#include <Eigen/Core>
 
 #include <algorithm>
 #include <chrono>
@@ -64,15 +64,15 @@ namespace rgmt::learner {
 namespace {
 
 constexpr int kNumEnvs = 64;
-constexpr int kEpisodeSteps = 200;      // 10 s at 20 Hz
-constexpr int kSubsteps = 5;            // 5 x 0.01 s physics per policy step
-constexpr double kRewardScale = 0.01;   // reward seen by the learner = -cost * kRewardScale
+constexpr int kEpisodeSteps = 200;     // 10 s at 20 Hz
+constexpr int kSubsteps = 5;           // 5 x 0.01 s physics per policy step
+constexpr double kRewardScale = 0.01;  // reward seen by the learner = -cost * kRewardScale
 constexpr uint64_t kSeed = 7;
-constexpr int kMaxUpdates = 150;        // x 64 envs x 24 steps (ppo.horizon) = 230k steps
+constexpr int kMaxUpdates = 150;  // x 64 envs x 24 steps (ppo.horizon) = 230k steps
 constexpr int kLastUpdates = 25;
 constexpr double kReturnThreshold = -400.0;  // Gym units (see the file comment)
 constexpr double kMinMargin = 500.0;
-constexpr double kMaxSeconds = 120.0;   // the budget (unsanitized Release builds only)
+constexpr double kMaxSeconds = 120.0;  // the budget (unsanitized Release builds only)
 
 // Layout of the actor's observation: one frame of (cos, sin, thetadot), one previous action,
 // one constant reference token.
@@ -114,8 +114,12 @@ class PendulumEnvs {
   // stagger: env e's first episode is cut short by e / E of its length (and not counted), so
   // that episodes end spread over the updates rather than all at once.
   PendulumEnvs(const mjModel* model, int num_envs, uint64_t seed, bool stagger)
-      : model_(model), noise_(seed), steps_(num_envs, 0), returns_(num_envs, 0.0),
-        prev_ctrl_(num_envs, 0.0), counted_(num_envs, 0) {
+      : model_(model),
+        noise_(seed),
+        steps_(num_envs, 0),
+        returns_(num_envs, 0.0),
+        prev_ctrl_(num_envs, 0.0),
+        counted_(num_envs, 0) {
     for (int e = 0; e < num_envs; ++e) {
       data_.push_back(sim::MakeData(model));
       Reset(e);
@@ -277,10 +281,11 @@ TEST(PpoLearnsTest, PendulumSwingUp) {
   // Baselines, one episode per env from the same start states: uniform random torques in the
   // motor's range, and the untrained policy sampling as the collection does.
   Noise baseline_noise(kSeed ^ 0xBEEF);
-  const double random_return = EpisodeReturn(
-      model, obs_dim, kSeed ^ 0x5A5A, [&](const Eigen::MatrixXf&, Eigen::MatrixXf* a) {
-        for (Eigen::Index e = 0; e < a->cols(); ++e) (*a)(0, e) = baseline_noise.Uniform(-1, 1);
-      });
+  const double random_return = EpisodeReturn(model, obs_dim, kSeed ^ 0x5A5A,
+                                             [&](const Eigen::MatrixXf&, Eigen::MatrixXf* a) {
+                                               for (Eigen::Index e = 0; e < a->cols(); ++e)
+                                                 (*a)(0, e) = baseline_noise.Uniform(-1, 1);
+                                             });
   const double untrained_return = EpisodeReturn(
       model, obs_dim, kSeed ^ 0x5A5A, [&](const Eigen::MatrixXf& obs, Eigen::MatrixXf* a) {
         Eigen::MatrixXf mean(1, E), std_m(1, E);
@@ -355,10 +360,11 @@ TEST(PpoLearnsTest, PendulumSwingUp) {
   const std::vector<double> window(episodes.begin() + static_cast<std::ptrdiff_t>(from),
                                    episodes.end());
   const double trained = Mean(window);
-  std::printf("random %.1f, untrained %.1f, trained (last %d updates, %zu episodes) %.1f; "
-              "threshold %.1f; %d updates in %.1f s\n",
-              random_return, untrained_return, kLastUpdates, window.size(), trained,
-              kReturnThreshold, kMaxUpdates, secs);
+  std::printf(
+      "random %.1f, untrained %.1f, trained (last %d updates, %zu episodes) %.1f; "
+      "threshold %.1f; %d updates in %.1f s\n",
+      random_return, untrained_return, kLastUpdates, window.size(), trained, kReturnThreshold,
+      kMaxUpdates, secs);
   EXPECT_EQ(total_diverged, 0);
   ASSERT_GE(window.size(), static_cast<size_t>(E));
   EXPECT_GE(trained, kReturnThreshold);

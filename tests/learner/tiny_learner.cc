@@ -52,8 +52,10 @@ LearnerOptions TinyOptions(config::Variant variant, int64_t inspect, std::string
   return o;
 }
 
-std::unique_ptr<PpoLearner> MakeLearner(config::Variant variant, int64_t inspect, std::string path) {
-  StatusOr<std::unique_ptr<PpoLearner>> l = PpoLearner::Create(TinyOptions(variant, inspect, std::move(path)));
+std::unique_ptr<PpoLearner> MakeLearner(config::Variant variant, int64_t inspect,
+                                        std::string path) {
+  StatusOr<std::unique_ptr<PpoLearner>> l =
+      PpoLearner::Create(TinyOptions(variant, inspect, std::move(path)));
   RGMT_CHECK(l.ok()) << l.status().message();
   return std::move(l).value();
 }
@@ -77,7 +79,8 @@ void FillRollout(PpoLearner* l, uint64_t seed, Eigen::MatrixXf* last_critic) {
     inf.ForwardInference(o, mean);
     nn::GaussianSample<float>(mean, p.log_std(), noise, act);
     nn::GaussianLogProb<float>(mean, p.log_std(), act, logp);
-    for (int e = 0; e < kEnvs; ++e) rew[e] = 0.1f * act(0, e) - 0.05f * act.col(e).squaredNorm() + 0.01f * c(0, e);
+    for (int e = 0; e < kEnvs; ++e)
+      rew[e] = 0.1f * act(0, e) - 0.05f * act.col(e).squaredNorm() + 0.01f * c(0, e);
     std::vector<uint8_t> fail(kEnvs, 0), to(kEnvs, 0), div(kEnvs, 0), role(kEnvs, 0);
     std::vector<int32_t> clip(kEnvs, 0), bin(kEnvs);
     std::vector<int64_t> ver(kEnvs, l->version());
@@ -93,6 +96,5 @@ void FillRollout(PpoLearner* l, uint64_t seed, Eigen::MatrixXf* last_critic) {
   last_critic->resize(kCritic, kEnvs);
   for (int i = 0; i < last_critic->size(); ++i) last_critic->data()[i] = n(rng);
 }
-
 
 }  // namespace rgmt::learner::tiny

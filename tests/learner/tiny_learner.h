@@ -19,7 +19,8 @@ inline const std::vector<double> kProbs = {0.4, 0.3, 0.2, 0.1};
 nn::PolicyIo TinyIo();
 config::RunConfig TinyConfig(config::Variant variant);
 LearnerOptions TinyOptions(config::Variant variant, int64_t inspect = -1, std::string path = "");
-std::unique_ptr<PpoLearner> MakeLearner(config::Variant variant, int64_t inspect = -1, std::string path = "");
+std::unique_ptr<PpoLearner> MakeLearner(config::Variant variant, int64_t inspect = -1,
+                                        std::string path = "");
 // A synthetic rollout from `l`'s policy: random observations, actions sampled from the
 // policy, rewards correlated with the action, some failures and time-outs; envs >= kEnvs - 2
 // consolidate.

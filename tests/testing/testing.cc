@@ -25,7 +25,8 @@ TempDir::TempDir() {
   const char* base = std::getenv("TEST_TMPDIR");
   std::random_device rd;
   const fs::path root = base && *base ? fs::path(base) : fs::temp_directory_path();
-  path_ = (root / ("rgmt_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()))).string();
+  path_ =
+      (root / ("rgmt_test_" + std::to_string(::getpid()) + "_" + std::to_string(rd()))).string();
   fs::create_directories(path_);
 }
 

@@ -7,8 +7,8 @@
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/prctl.h>
-#include <sys/stat.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -62,7 +62,9 @@ int TestDomainId() {
       if (::flock(fd, LOCK_EX | LOCK_NB) == 0) return d;  // fd stays open: the lock lives with us
       ::close(fd);
     }
-    std::fprintf(stderr, "TestDomainId: no free domain in 100..199 under %s; using 100 + pid %% 100\n", dir.c_str());
+    std::fprintf(stderr,
+                 "TestDomainId: no free domain in 100..199 under %s; using 100 + pid %% 100\n",
+                 dir.c_str());
     return 100 + first;
   }();
   return domain;

@@ -2,9 +2,9 @@
 // shared memory and over UDP with a Fast DDS Discovery Server on 127.0.0.1, on a test-only
 // domain of its own (TestDomainId). Every child is SIGKILLed with its test at the latest, and the
 // shared-memory files the children leave are removed.
+#include <fcntl.h>
 #include <google/protobuf/wrappers.pb.h>
 #include <gtest/gtest.h>
-#include <fcntl.h>
 #include <sys/file.h>
 #include <unistd.h>
 
@@ -224,8 +224,10 @@ TEST_F(DdsMultiProcessTest, AKilledCreatorOfTheDiscoveryPortLeavesItLockedForThe
   ASSERT_GE(fd, 0) << lock << " is gone after the creator's SIGKILL";
   const bool free = ::flock(fd, LOCK_EX | LOCK_NB) == 0;
   ::close(fd);
-  EXPECT_FALSE(free) << lock << " is free while this participant lives: a newcomer would delete the port";
-  auto newcomer = Peer({"--mode=pub", "--qos=latest", "--topic=news", "--count=1", "--size=100", "--linger=1"});
+  EXPECT_FALSE(free) << lock
+                     << " is free while this participant lives: a newcomer would delete the port";
+  auto newcomer =
+      Peer({"--mode=pub", "--qos=latest", "--topic=news", "--count=1", "--size=100", "--linger=1"});
   std::optional<std::string> got = sub->Take(Duration(kSlow));
   ASSERT_TRUE(got.has_value()) << "the newcomer after the kill was not heard";
   uint64_t seq = 1;
@@ -243,9 +245,11 @@ TEST_F(DdsMultiProcessTest, ANewcomerFindsTheParticipantsThereWhenTheDiscoveryPo
   auto bus = NewBus(Options(run_));
   ASSERT_TRUE(bus);
   auto sub = bus->CreateSubscriber("news", QosKind::kLatestState, 1).value();
-  const std::string port = "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * testing::TestDomainId());
+  const std::string port =
+      "/dev/shm/fastrtps_port" + std::to_string(7400 + 250 * testing::TestDomainId());
   ASSERT_EQ(::unlink(port.c_str()), 0) << port << ": " << std::strerror(errno);
-  auto newcomer = Peer({"--mode=pub", "--qos=latest", "--topic=news", "--count=1", "--size=100", "--linger=1"});
+  auto newcomer =
+      Peer({"--mode=pub", "--qos=latest", "--topic=news", "--count=1", "--size=100", "--linger=1"});
   std::optional<std::string> got = sub->Take(Duration(kSlow));
   ASSERT_TRUE(got.has_value()) << "the newcomer did not find the participant already there";
   uint64_t seq = 1;
@@ -311,7 +315,9 @@ std::set<std::string> MappedShmFiles(const std::string& pid) {
   std::string line;
   while (std::getline(maps, line)) {
     const size_t at = line.find("/dev/shm/");
-    if (at == std::string::npos || (line.size() - at > 10 && line.compare(line.size() - 10, 10, " (deleted)") == 0)) continue;
+    if (at == std::string::npos ||
+        (line.size() - at > 10 && line.compare(line.size() - 10, 10, " (deleted)") == 0))
+      continue;
     names.insert(line.substr(at + 9));
   }
   return names;
@@ -341,7 +347,8 @@ TEST_F(DdsMultiProcessTest, CleanupRemovesAKilledProcessFilesOnly) {
   // Clean up once our reader has noticed the death (lease expiry unmatches the writer):
   // removing a data-sharing pool a live reader is still releasing is a race inside Fast DDS
   // (a rare segfault seen in CI), and the launcher, too, cleans only after its children died.
-  for (int i = 0; i < 500 && sub->NumMatched() > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  for (int i = 0; i < 500 && sub->NumMatched() > 0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   EXPECT_EQ(sub->NumMatched(), 0) << "the killed writer was never unmatched";
   const std::set<std::string> own = MappedShmFiles("self");
   ASSERT_FALSE(own.empty());

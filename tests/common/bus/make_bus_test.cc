@@ -79,7 +79,8 @@ TEST(MakeBusTest, InitialPeersAndSecurityOptions) {
   rt.set_initial_peers("node-3");
   StatusOr<DdsBusOptions> name = DdsBusOptionsFromConfig(rt, "run1");
   EXPECT_EQ(name.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(name.status().message().find("initial_peers (node-3) must be IPv4 addresses"), std::string::npos)
+  EXPECT_NE(name.status().message().find("initial_peers (node-3) must be IPv4 addresses"),
+            std::string::npos)
       << name.status().message();
   rt.set_initial_peers("10.0.0.1");
   rt.set_discovery_server("10.0.0.5:11811");
@@ -89,7 +90,8 @@ TEST(MakeBusTest, InitialPeersAndSecurityOptions) {
   ASSERT_TRUE(InitSecurityDir(dir.File("sec"), {}).ok());
   rt.set_security_dir(dir.File("sec"));
   StatusOr<DdsBusOptions> no_role = DdsBusOptionsFromConfig(rt, "run1");
-  EXPECT_NE(no_role.status().message().find("no security role"), std::string::npos) << no_role.status().message();
+  EXPECT_NE(no_role.status().message().find("no security role"), std::string::npos)
+      << no_role.status().message();
   StatusOr<DdsBusOptions> server = DdsBusOptionsFromConfig(rt, "run1", "actor");
   EXPECT_EQ(server.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(server.status().message().find("2.10"), std::string::npos) << server.status().message();

@@ -31,7 +31,8 @@ namespace rgmt::bus {
 namespace {
 
 bool WaitUntil(const std::function<bool()>& done, double timeout_s) {
-  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(Duration(timeout_s));
+  const auto deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(Duration(timeout_s));
   while (!done()) {
     if (Clock::now() > deadline) return false;
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -82,10 +83,13 @@ TEST_F(SecurityTest, InitMakesAFolderThatVerifiesAndKeepsKeysPrivate) {
   }
   // Each role's grant names its certificate's subject and its own topics only.
   const std::string permissions = ReadFile(dir_ + "/permissions.xml").value();
-  const std::string ca_subject = IdentityCaSubject(dir_).value();  // "/O=rgmt/OU=run 1a2b3c4d/CN=rgmt run CA"
+  const std::string ca_subject =
+      IdentityCaSubject(dir_).value();  // "/O=rgmt/OU=run 1a2b3c4d/CN=rgmt run CA"
   const std::string unit = ca_subject.substr(ca_subject.find("OU=") + 3, 12);
-  EXPECT_NE(permissions.find("<subject_name>CN=actor,OU=" + unit + ",O=rgmt</subject_name>"), std::string::npos)
-      << ca_subject << "\n" << permissions;
+  EXPECT_NE(permissions.find("<subject_name>CN=actor,OU=" + unit + ",O=rgmt</subject_name>"),
+            std::string::npos)
+      << ca_subject << "\n"
+      << permissions;
   EXPECT_NE(IdentityCaSubject(other_ca_).value(), ca_subject);
   EXPECT_NE(permissions.find("<topic>rgmt/*/weights</topic>"), std::string::npos);
   const size_t actor = permissions.find("<grant name=\"actor\">");
@@ -104,19 +108,34 @@ TEST_F(SecurityTest, InitMakesAFolderThatVerifiesAndKeepsKeysPrivate) {
   EXPECT_NE(ReadFile(dir_ + "/ca.pem").value(), ca);
   EXPECT_TRUE(VerifySecurityDir(dir_).ok());
   int entries = 0;
-  for (const auto& e : std::filesystem::directory_iterator(tmp_.path())) entries += e.path().filename() != "" ? 1 : 0;
+  for (const auto& e : std::filesystem::directory_iterator(tmp_.path()))
+    entries += e.path().filename() != "" ? 1 : 0;
   EXPECT_EQ(entries, 2) << "only sec/ and other/ in the parent folder";
-  EXPECT_EQ(InitSecurityDir(tmp_.File("bad"), [] { SecurityInitOptions o; o.valid_days = 0; return o; }()).code(),
+  EXPECT_EQ(InitSecurityDir(tmp_.File("bad"),
+                            [] {
+                              SecurityInitOptions o;
+                              o.valid_days = 0;
+                              return o;
+                            }())
+                .code(),
             StatusCode::kInvalidArgument);
 }
 
 TEST_F(SecurityTest, VerifyNamesTheFileThatDoesNotVerify) {
   // Another CA's certificate for the actor.
-  ASSERT_TRUE(WriteFileAtomic(dir_ + "/actor/cert.pem", ReadFile(other_ca_ + "/actor/cert.pem").value()).ok());
+  ASSERT_TRUE(
+      WriteFileAtomic(dir_ + "/actor/cert.pem", ReadFile(other_ca_ + "/actor/cert.pem").value())
+          .ok());
   Status s = VerifySecurityDir(dir_);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("actor/cert.pem"), std::string::npos) << s.message();
-  ASSERT_TRUE(InitSecurityDir(dir_, [] { SecurityInitOptions o; o.force = true; return o; }()).ok());
+  ASSERT_TRUE(InitSecurityDir(dir_,
+                              [] {
+                                SecurityInitOptions o;
+                                o.force = true;
+                                return o;
+                              }())
+                  .ok());
   // A permissions document changed after signing (the actor may now publish weights).
   std::string p7s = ReadFile(dir_ + "/permissions.p7s").value();
   const size_t at = p7s.find("rgmt/*/trajectories");
@@ -128,15 +147,18 @@ TEST_F(SecurityTest, VerifyNamesTheFileThatDoesNotVerify) {
   EXPECT_NE(s.message().find("permissions.p7s"), std::string::npos) << s.message();
   // A secured participant refuses the tampered document too (Fast DDS verifies it).
   const std::string run = testing::UniqueRunId("tampered");
-  StatusOr<std::unique_ptr<DdsBus>> bus = DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "actor"));
+  StatusOr<std::unique_ptr<DdsBus>> bus =
+      DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "actor"));
   EXPECT_FALSE(bus.ok());
   // Missing files and unknown roles are named.
   ASSERT_TRUE(std::filesystem::remove(dir_ + "/learner/key.pem"));
   StatusOr<SecurityFiles> missing = FindSecurityFiles(dir_, "learner");
   EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
-  EXPECT_NE(missing.status().message().find("learner/key.pem"), std::string::npos) << missing.status().message();
+  EXPECT_NE(missing.status().message().find("learner/key.pem"), std::string::npos)
+      << missing.status().message();
   EXPECT_EQ(FindSecurityFiles(dir_, "root").status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "")).status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "")).status().code(),
+            StatusCode::kInvalidArgument);
 }
 
 // The signed permissions grant each role exactly the rows of kRunTopics it publishes.
@@ -151,7 +173,8 @@ TEST_F(SecurityTest, ThePermissionsGrantEachRoleTheTopicsOfTheTable) {
     ASSERT_LT(end, permissions.find("</grant>", grant)) << role;
     std::string expected;
     const uint8_t bit = static_cast<uint8_t>(
-        1u << (std::find(SecurityRoles().begin(), SecurityRoles().end(), role) - SecurityRoles().begin()));
+        1u << (std::find(SecurityRoles().begin(), SecurityRoles().end(), role) -
+               SecurityRoles().begin()));
     for (const TopicSpec& t : kRunTopics) {
       if (t.publishers & bit) {
         expected += "<topic>rgmt/*/" + std::string(t.name) + "</topic>";
@@ -217,14 +240,18 @@ TEST_F(SecurityTest, SecuredParticipantsTalkAndStrangersAreRefusedAndCounted) {
       got.push_back(s);
     }
   }
-  ASSERT_TRUE(WaitUntil([&] {
-    for (const std::string& m : sub->TakeAll()) {
-      uint64_t s = 0;
-      EXPECT_TRUE(testing::CheckPattern(m, &s));
-      got.push_back(s);
-    }
-    return got.size() >= 20 && actor->refused_participants() >= 2 && learner->refused_participants() >= 2;
-  }, 30)) << got.size() << " messages, " << actor->refused_participants() << " refused";
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        for (const std::string& m : sub->TakeAll()) {
+          uint64_t s = 0;
+          EXPECT_TRUE(testing::CheckPattern(m, &s));
+          got.push_back(s);
+        }
+        return got.size() >= 20 && actor->refused_participants() >= 2 &&
+               learner->refused_participants() >= 2;
+      },
+      30))
+      << got.size() << " messages, " << actor->refused_participants() << " refused";
   done.store(true);
   strangers.join();
   for (const std::string& m : sub->TakeAll()) {
@@ -303,13 +330,15 @@ class LoopbackCapture {
 
 // What crosses 127.0.0.1 when a learner sends 10 messages (each 64 KiB, fragmented) to an
 // actor over UDP; true if the actor got them all.
-bool SendOverUdp(const std::string& run, const std::string& dir, const std::string& payload, LoopbackCapture* cap) {
+bool SendOverUdp(const std::string& run, const std::string& dir, const std::string& payload,
+                 LoopbackCapture* cap) {
   auto learner = NewBus(Options(run, DdsTransport::kUdp, dir, dir.empty() ? "" : "learner"));
   auto actor = NewBus(Options(run, DdsTransport::kUdp, dir, dir.empty() ? "" : "actor"));
   if (!learner || !actor) return false;
   auto sub = actor->CreateSubscriber("weights", QosKind::kStream, 16).value();
   auto pub = learner->CreatePublisher("weights", QosKind::kStream).value();
-  if (!WaitUntil([&] { return pub->NumMatched() == 1 && sub->NumMatched() == 1; }, 30)) return false;
+  if (!WaitUntil([&] { return pub->NumMatched() == 1 && sub->NumMatched() == 1; }, 30))
+    return false;
   int got = 0;
   for (int i = 0; i < 10; ++i) {
     if (!pub->Publish(payload, Duration(10)).ok()) return false;
@@ -339,9 +368,11 @@ TEST_F(SecurityTest, UdpTrafficOfASecuredBusCarriesNoPlaintext) {
   ASSERT_TRUE(cap.ok());
   ASSERT_TRUE(SendOverUdp(run, dir_, payload, &cap));
   const std::string bytes = cap.bytes();
-  EXPECT_GT(bytes.size(), 10 * payload.size()) << "the secured messages crossed the loopback interface";
+  EXPECT_GT(bytes.size(), 10 * payload.size())
+      << "the secured messages crossed the loopback interface";
   EXPECT_EQ(bytes.find("rgmt-plaintext-marker"), std::string::npos) << "payload in plaintext";
-  EXPECT_EQ(bytes.find("rgmt/" + run + "/weights"), std::string::npos) << "topic name in plaintext (discovery)";
+  EXPECT_EQ(bytes.find("rgmt/" + run + "/weights"), std::string::npos)
+      << "topic name in plaintext (discovery)";
   EXPECT_EQ(bytes.find(run), std::string::npos) << "the run id in plaintext (a header, a name)";
   EXPECT_NE(open_bytes.find(open_run), std::string::npos);
 }

@@ -30,15 +30,20 @@ TEST(ConfigTest, DefaultsAreThePapersValues) {
   EXPECT_DOUBLE_EQ(c->ppo().clip_param(), 0.2);
   EXPECT_DOUBLE_EQ(c->ppo().entropy_coef(), 0.005);
   EXPECT_DOUBLE_EQ(c->pace().xi(), 0.8);
-  EXPECT_EQ(std::vector<int>(c->policy().state_encoder_dims().begin(), c->policy().state_encoder_dims().end()),
+  EXPECT_EQ(std::vector<int>(c->policy().state_encoder_dims().begin(),
+                             c->policy().state_encoder_dims().end()),
             (std::vector<int>{64, 128, 64}));
-  EXPECT_EQ(std::vector<int>(c->policy().action_encoder_dims().begin(), c->policy().action_encoder_dims().end()),
+  EXPECT_EQ(std::vector<int>(c->policy().action_encoder_dims().begin(),
+                             c->policy().action_encoder_dims().end()),
             (std::vector<int>{29, 64, 64}));
-  EXPECT_EQ(std::vector<int>(c->policy().command_encoder_dims().begin(), c->policy().command_encoder_dims().end()),
+  EXPECT_EQ(std::vector<int>(c->policy().command_encoder_dims().begin(),
+                             c->policy().command_encoder_dims().end()),
             (std::vector<int>{38, 128, 64}));
-  EXPECT_EQ(std::vector<int>(c->policy().actor_hidden_dims().begin(), c->policy().actor_hidden_dims().end()),
+  EXPECT_EQ(std::vector<int>(c->policy().actor_hidden_dims().begin(),
+                             c->policy().actor_hidden_dims().end()),
             (std::vector<int>{1024, 1024, 512, 256}));
-  EXPECT_EQ(std::vector<int>(c->policy().critic_hidden_dims().begin(), c->policy().critic_hidden_dims().end()),
+  EXPECT_EQ(std::vector<int>(c->policy().critic_hidden_dims().begin(),
+                             c->policy().critic_hidden_dims().end()),
             (std::vector<int>{1024, 1024, 512, 512}));
   // PACE.
   EXPECT_DOUBLE_EQ(c->pace().beta(), 0.99);
@@ -90,39 +95,49 @@ TEST(ConfigTest, ListsEveryProblem) {
 }
 
 TEST(ConfigTest, UnknownFieldAndTypeErrors) {
-  EXPECT_NE(Error("ppo {\n gama: 0.9\n}").find("run.textproto:2: unknown field 'gama'"), std::string::npos);
-  EXPECT_EQ(Error("ppo {\n num_epochs: abc\n}"), "run.textproto:2: num_epochs (abc) must be an integer");
+  EXPECT_NE(Error("ppo {\n gama: 0.9\n}").find("run.textproto:2: unknown field 'gama'"),
+            std::string::npos);
+  EXPECT_EQ(Error("ppo {\n num_epochs: abc\n}"),
+            "run.textproto:2: num_epochs (abc) must be an integer");
   EXPECT_NE(Error("ppo { schedule: SOMETIMES }").find("run.textproto:1:"), std::string::npos);
 }
 
 TEST(ConfigTest, CrossFieldRules) {
   EXPECT_EQ(Error("env { randomization { friction_min: 2.0 } }"),
-            "run.textproto:1: env.randomization.friction_min (2) must be <= env.randomization.friction_max (1.75)");
-  EXPECT_NE(Error("policy { state_encoder_dims: [63, 64] }").find("policy.state_encoder_dims[0] (63) must be 64"),
+            "run.textproto:1: env.randomization.friction_min (2) must be <= "
+            "env.randomization.friction_max (1.75)");
+  EXPECT_NE(Error("policy { state_encoder_dims: [63, 64] }")
+                .find("policy.state_encoder_dims[0] (63) must be 64"),
             std::string::npos);
-  EXPECT_NE(Error("runtime { sync: false }").find("runtime.max_policy_lag (0) must be >= 1 in async mode"),
+  EXPECT_NE(Error("runtime { sync: false }")
+                .find("runtime.max_policy_lag (0) must be >= 1 in async mode"),
             std::string::npos);
   EXPECT_NE(Error("runtime { gemm_backend: GEMM_EIGEN learner_precision: BF16 }")
                 .find("runtime.learner_precision (BF16) needs runtime.gemm_backend GEMM_ONEDNN"),
             std::string::npos);
-  EXPECT_NE(Error("runtime { gemm_backend: GEMM_BACKEND_UNSET }").find("runtime.gemm_backend"), std::string::npos);
+  EXPECT_NE(Error("runtime { gemm_backend: GEMM_BACKEND_UNSET }").find("runtime.gemm_backend"),
+            std::string::npos);
 }
 
 // Found by fuzzing (tests/fuzz/regressions/config): zero heads were refused by their bound
 // and then divided the latent size (SIGFPE); huge FSQ sizes overflowed their product.
 TEST(ConfigTest, ZeroHeadsAndHugeFsqSizesAreRefusedNotACrash) {
-  EXPECT_NE(Error("policy { history_heads: 0 }").find("policy.history_heads (0) must be >= 1"), std::string::npos);
-  EXPECT_NE(Error("policy { cross_attention_heads: 0 }").find("policy.cross_attention_heads (0) must be >= 1"),
+  EXPECT_NE(Error("policy { history_heads: 0 }").find("policy.history_heads (0) must be >= 1"),
             std::string::npos);
-  EXPECT_NE(Error("policy { fsq_tokens: 65536 fsq_token_dim: 65536 }").find("policy.fsq_token_dim (65536) times"),
+  EXPECT_NE(Error("policy { cross_attention_heads: 0 }")
+                .find("policy.cross_attention_heads (0) must be >= 1"),
+            std::string::npos);
+  EXPECT_NE(Error("policy { fsq_tokens: 65536 fsq_token_dim: 65536 }")
+                .find("policy.fsq_token_dim (65536) times"),
             std::string::npos);
 }
 
 TEST(ConfigTest, SetOverrides) {
-  StatusOr<RunConfig> c = ParseRunConfig("ppo { gamma: 0.9 }", "f",
-                                         {"ppo.gamma=0.98", "policy.actor_hidden_dims=[256,128]",
-                                          "runtime.transport=UDP", "runtime.discovery_server=127.0.0.1:11811",
-                                          "run_id=abc", "motions.library=a.motionlib,dir/b.motionlib"});
+  StatusOr<RunConfig> c =
+      ParseRunConfig("ppo { gamma: 0.9 }", "f",
+                     {"ppo.gamma=0.98", "policy.actor_hidden_dims=[256,128]",
+                      "runtime.transport=UDP", "runtime.discovery_server=127.0.0.1:11811",
+                      "run_id=abc", "motions.library=a.motionlib,dir/b.motionlib"});
   ASSERT_TRUE(c.ok()) << c.status().message();
   EXPECT_DOUBLE_EQ(c->ppo().gamma(), 0.98);
   ASSERT_EQ(c->policy().actor_hidden_dims_size(), 2);
@@ -166,27 +181,35 @@ TEST(ConfigTest, ShippedConfigsAreValid) {
 }
 
 TEST(ConfigTest, LayersReplaceWhatTheySetAndErrorsNameTheirFile) {
-  const std::string base = "ppo { gamma: 0.98 horizon: 32 }\npolicy { actor_hidden_dims: [64, 32] }\n";
-  const std::string overlay = "variant: NO_STAR\nppo { horizon: 16 }\npolicy { actor_hidden_dims: [8] }\n";
-  StatusOr<RunConfig> c = ParseRunConfigLayers({{base, "base.textproto"}, {overlay, "exp.textproto"}});
+  const std::string base =
+      "ppo { gamma: 0.98 horizon: 32 }\npolicy { actor_hidden_dims: [64, 32] }\n";
+  const std::string overlay =
+      "variant: NO_STAR\nppo { horizon: 16 }\npolicy { actor_hidden_dims: [8] }\n";
+  StatusOr<RunConfig> c =
+      ParseRunConfigLayers({{base, "base.textproto"}, {overlay, "exp.textproto"}});
   ASSERT_TRUE(c.ok()) << c.status().message();
   EXPECT_DOUBLE_EQ(c->ppo().gamma(), 0.98);  // kept from the base
   EXPECT_EQ(c->ppo().horizon(), 16);         // the later layer wins
-  ASSERT_EQ(c->policy().actor_hidden_dims_size(), 1) << "a repeated field is replaced, not appended";
+  ASSERT_EQ(c->policy().actor_hidden_dims_size(), 1)
+      << "a repeated field is replaced, not appended";
   EXPECT_EQ(c->policy().actor_hidden_dims(0), 8);
   EXPECT_EQ(c->variant(), NO_STAR);
-  const StatusOr<RunConfig> bad = ParseRunConfigLayers({{base, "base.textproto"}, {"ppo {\n gamma: 2\n}\n", "exp.textproto"}});
+  const StatusOr<RunConfig> bad =
+      ParseRunConfigLayers({{base, "base.textproto"}, {"ppo {\n gamma: 2\n}\n", "exp.textproto"}});
   ASSERT_FALSE(bad.ok());
-  EXPECT_NE(bad.status().message().find("exp.textproto:2: ppo.gamma (2)"), std::string::npos) << bad.status().message();
+  EXPECT_NE(bad.status().message().find("exp.textproto:2: ppo.gamma (2)"), std::string::npos)
+      << bad.status().message();
   // From files: a comma-separated list.
   testing::TempDir dir;
   testing::WriteText(dir.File("a.textproto"), base);
   testing::WriteText(dir.File("b.textproto"), overlay);
-  StatusOr<RunConfig> f = LoadRunConfig(dir.File("a.textproto") + "," + dir.File("b.textproto"), {"ppo.horizon=12"});
+  StatusOr<RunConfig> f =
+      LoadRunConfig(dir.File("a.textproto") + "," + dir.File("b.textproto"), {"ppo.horizon=12"});
   ASSERT_TRUE(f.ok()) << f.status().message();
   EXPECT_EQ(f->ppo().horizon(), 12);
   EXPECT_EQ(f->policy().actor_hidden_dims_size(), 1);
-  EXPECT_EQ(LoadRunConfig(dir.File("a.textproto") + ",").status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(LoadRunConfig(dir.File("a.textproto") + ",").status().code(),
+            StatusCode::kInvalidArgument);
 }
 
 TEST(ConfigTest, MissingFileIsNotFound) {

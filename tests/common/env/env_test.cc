@@ -54,11 +54,13 @@ TEST(EnvOptionsTest, RefusesBadCounts) {
 }
 
 TEST(EnvConfigTest, BadEnvironmentValuesUseTheConfigErrorStyle) {
-  StatusOr<config::RunConfig> c = config::ParseRunConfig("env {\n  control { decimation: 0 }\n}\n", "env.textproto");
+  StatusOr<config::RunConfig> c =
+      config::ParseRunConfig("env {\n  control { decimation: 0 }\n}\n", "env.textproto");
   ASSERT_FALSE(c.ok());
   EXPECT_EQ(c.status().message(), "env.textproto:2: env.control.decimation (0) must be >= 1");
   c = config::ParseRunConfig("", "x", {"env.termination.root_height_threshold_m=-1"});
-  EXPECT_NE(c.status().message().find("env.termination.root_height_threshold_m (-1) must be > 0"), std::string::npos);
+  EXPECT_NE(c.status().message().find("env.termination.root_height_threshold_m (-1) must be > 0"),
+            std::string::npos);
 }
 
 TEST(BatchedEnvTest, ShapesRolesAndBuffers) {
@@ -94,14 +96,15 @@ TEST(BatchedEnvTest, PdTorqueFollowsTheFormula) {
   const motion::MotionView view(lib->motions(clips[c].motion));
   const float* q_ref = view.joint_pos(clips[c].start_frame + 10);
   Eigen::MatrixXf a = Eigen::MatrixXf::Zero(kActionDim, 1);
-  a(3, 0) = 0.5f;    // a moderate residual on the left knee
-  a(0, 0) = 40.0f;   // a huge one on the left hip pitch: clipped to the effort limit
+  a(3, 0) = 0.5f;   // a moderate residual on the left knee
+  a(0, 0) = 40.0f;  // a huge one on the left hip pitch: clipped to the effort limit
   const PdGains& g = env->gains();
   std::array<double, kActionDim> expected;
   for (int j = 0; j < kActionDim; ++j) {
     const double q_tar = q_ref[j] + g.action_scale[j] * a(j, 0);
-    expected[j] = std::clamp(g.kp[j] * (q_tar - env->data(0)->qpos[7 + j]) - g.kd[j] * env->data(0)->qvel[6 + j],
-                             -g.effort[j], g.effort[j]);
+    expected[j] = std::clamp(
+        g.kp[j] * (q_tar - env->data(0)->qpos[7 + j]) - g.kd[j] * env->data(0)->qvel[6 + j],
+        -g.effort[j], g.effort[j]);
   }
   env->Step(a);
   for (int j = 0; j < kActionDim; ++j) EXPECT_NEAR(env->data(0)->ctrl[j], expected[j], 1e-9) << j;
@@ -124,7 +127,8 @@ TEST(BatchedEnvTest, MotionsAtAnotherRateAreRefused) {
   auto clips = motion::AllClips(*lib);
   StatusOr<std::unique_ptr<BatchedEnv>> env = BatchedEnv::Create(o, lib, clips, clips);
   ASSERT_FALSE(env.ok());
-  EXPECT_NE(env.status().message().find("fps; the policy runs at 100"), std::string::npos) << env.status().message();
+  EXPECT_NE(env.status().message().find("fps; the policy runs at 100"), std::string::npos)
+      << env.status().message();
 }
 
 TEST(BatchedEnvTest, FixedSeedRolloutIsBitIdentical) {
@@ -134,7 +138,8 @@ TEST(BatchedEnvTest, FixedSeedRolloutIsBitIdentical) {
     std::vector<float> trace;
     for (int t = 0; t < 60; ++t) {
       env->Step(RandomActions(3, rng));
-      trace.insert(trace.end(), env->actor_obs().data(), env->actor_obs().data() + env->actor_obs().size());
+      trace.insert(trace.end(), env->actor_obs().data(),
+                   env->actor_obs().data() + env->actor_obs().size());
       trace.insert(trace.end(), env->result().reward.data(), env->result().reward.data() + 3);
     }
     return trace;
@@ -307,7 +312,8 @@ TEST(BatchedEnvTest, RobotBodyVelocitiesAreThoseOfTheBodyOrigins) {
   double max_err = 0;
   for (int b = 0; b < sim::kNumTracked; ++b) {
     for (int k = 0; k < 3; ++k) {
-      max_err = std::max(max_err, std::fabs((after.pos[b][k] - before.pos[b][k]) / h - before.lin_vel[b][k]));
+      max_err = std::max(
+          max_err, std::fabs((after.pos[b][k] - before.pos[b][k]) / h - before.lin_vel[b][k]));
     }
   }
   EXPECT_LT(max_err, 1e-3);
@@ -352,7 +358,8 @@ TEST(BatchedEnvTest, RewardComparesTheNewStateWithTheReferenceOfItsOwnTime) {
   for (int k = 0; k < kNumRewardTerms; ++k) differs |= std::fabs(next[k] - now[k]) > 1e-9;
   ASSERT_TRUE(differs) << "the squat moves between frames 40 and 41";
   // The tracking terms (the first five) are those against ref(t + 1).
-  for (int k = 0; k < 5; ++k) EXPECT_NEAR(env->result().terms(k, 0), next[k], 1e-9) << RewardTermName(k);
+  for (int k = 0; k < 5; ++k)
+    EXPECT_NEAR(env->result().terms(k, 0), next[k], 1e-9) << RewardTermName(k);
 }
 
 }  // namespace

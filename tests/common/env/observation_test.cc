@@ -87,7 +87,7 @@ TEST(ObservationTest, HistoryShiftsOldestFirst) {
   EXPECT_EQ(out[0], 1.f);
   EXPECT_EQ(out[kPropDim], 2.f);
   EXPECT_EQ(out[2 * kPropDim], 3.f);
-  EXPECT_EQ(out[3 * kPropDim], 0.f);                 // action slot of the reset frame
+  EXPECT_EQ(out[3 * kPropDim], 0.f);  // action slot of the reset frame
   EXPECT_EQ(out[3 * kPropDim + kActionDim], 20.f);
   EXPECT_EQ(out[3 * kPropDim + 2 * kActionDim], 30.f);
   EXPECT_EQ(h.current_prop()[0], 3.f);
@@ -126,7 +126,8 @@ TEST(ObservationTest, EnvSlotsMatchTheReferenceState) {
       EXPECT_NEAR(prop[kPropJointVel + j], view.joint_vel(mf)[j], 1e-5);
     }
   }
-  for (int k = 0; k < l.history * kActionDim; ++k) EXPECT_EQ(obs[l.action_history_offset() + k], 0.f);
+  for (int k = 0; k < l.history * kActionDim; ++k)
+    EXPECT_EQ(obs[l.action_history_offset() + k], 0.f);
   // Reference tokens for frames f-10 .. f+10, clamped at the clip start.
   for (int k = -l.half_window; k <= l.half_window; ++k) {
     const int tf = clips[c].start_frame + std::clamp(f + k, 0, clips[c].num_frames - 1);
@@ -145,7 +146,8 @@ TEST(ObservationTest, EnvSlotsMatchTheReferenceState) {
       EXPECT_NEAR(token[kTokenAngVel + i], ww[i], 1e-5);
       EXPECT_NEAR(token[kTokenGravity + i], gg[i], 1e-5);
     }
-    for (int j = 0; j < sim::kNumJoints; ++j) EXPECT_NEAR(token[kTokenJointPos + j], view.joint_pos(tf)[j], 1e-6);
+    for (int j = 0; j < sim::kNumJoints; ++j)
+      EXPECT_NEAR(token[kTokenJointPos + j], view.joint_pos(tf)[j], 1e-6);
     // The critic's window is the same without perturbation.
     for (int i = 0; i < kTokenDim; ++i) {
       EXPECT_EQ(token[i], critic[l.critic_ref() + (k + l.half_window) * kTokenDim + i]);
@@ -156,14 +158,16 @@ TEST(ObservationTest, EnvSlotsMatchTheReferenceState) {
   const int a = AnchorIndex();
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(critic[l.critic_ref_anchor_pos() + i], 0, 1e-4);
   const float identity6[6] = {1, 0, 0, 0, 1, 0};
-  for (int i = 0; i < 6; ++i) EXPECT_NEAR(critic[l.critic_ref_anchor_ori() + i], identity6[i], 1e-4);
+  for (int i = 0; i < 6; ++i)
+    EXPECT_NEAR(critic[l.critic_ref_anchor_ori() + i], identity6[i], 1e-4);
   double qa[4];
   for (int i = 0; i < 4; ++i) qa[i] = view.body_quat(mf, a)[i];
   for (int b = 0; b < sim::kNumTracked; ++b) {
     double d[3], r[3];
     for (int i = 0; i < 3; ++i) d[i] = view.body_pos(mf, b)[i] - view.body_pos(mf, a)[i];
     InverseRotate(qa, d, r);
-    for (int i = 0; i < 3; ++i) EXPECT_NEAR(critic[l.critic_body_pos() + 3 * b + i], r[i], 1e-4) << b;
+    for (int i = 0; i < 3; ++i)
+      EXPECT_NEAR(critic[l.critic_body_pos() + 3 * b + i], r[i], 1e-4) << b;
   }
   double v_base[3];
   InverseRotate(quat, qvel, v_base);  // qvel[0:3] is the world linear velocity

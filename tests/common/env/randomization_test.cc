@@ -18,7 +18,8 @@ TEST(RandomizationTest, DynamicsRowsChangeTheModelWithinTheirRanges) {
   sim::ModelPtr nominal = sim::LoadG1Model().value();
   const int pelvis = mj_name2id(nominal.get(), mjOBJ_BODY, "pelvis");
   double fmin = 1e9, fmax = -1e9, mmin = 1e9, mmax = -1e9;
-  double cx = 0, cz = 0, smin = 1e9, smax = -1e9, kmin = 1e9, kmax = -1e9, zmin = 1e9, zmax = -1e9, amin = 1e9, amax = -1e9;
+  double cx = 0, cz = 0, smin = 1e9, smax = -1e9, kmin = 1e9, kmax = -1e9, zmin = 1e9, zmax = -1e9,
+         amin = 1e9, amax = -1e9;
   for (int r = 0; r < 200; ++r) {
     env->ResetEnvTo(0, 0, 0);
     const mjModel* m = env->model(0);
@@ -80,8 +81,10 @@ TEST(RandomizationTest, OffRowsKeepTheNominalModel) {
   sim::ModelPtr nominal = sim::LoadG1Model().value();
   for (int r = 0; r < 5; ++r) {
     env->ResetEnvTo(0, 0, 0);
-    for (int g = 0; g < nominal->ngeom; ++g) EXPECT_EQ(env->model(0)->geom_friction[3 * g], nominal->geom_friction[3 * g]);
-    for (int b = 0; b < nominal->nbody; ++b) EXPECT_EQ(env->model(0)->body_mass[b], nominal->body_mass[b]);
+    for (int g = 0; g < nominal->ngeom; ++g)
+      EXPECT_EQ(env->model(0)->geom_friction[3 * g], nominal->geom_friction[3 * g]);
+    for (int b = 0; b < nominal->nbody; ++b)
+      EXPECT_EQ(env->model(0)->body_mass[b], nominal->body_mass[b]);
   }
 }
 
@@ -113,8 +116,10 @@ TEST(RandomizationTest, AnEnvAtStrengthZeroRunsTheNominalDynamics) {
   EXPECT_EQ(env->dynamics(0).added_base_mass_kg, 0.0);
   for (int r = 0; r < 5; ++r) {
     env->ResetEnvTo(0, 0, 0);
-    for (int g = 0; g < nominal->ngeom; ++g) EXPECT_DOUBLE_EQ(env->model(0)->geom_friction[3 * g], 1.0);
-    for (int b = 0; b < nominal->nbody; ++b) EXPECT_EQ(env->model(0)->body_mass[b], nominal->body_mass[b]);
+    for (int g = 0; g < nominal->ngeom; ++g)
+      EXPECT_DOUBLE_EQ(env->model(0)->geom_friction[3 * g], 1.0);
+    for (int b = 0; b < nominal->nbody; ++b)
+      EXPECT_EQ(env->model(0)->body_mass[b], nominal->body_mass[b]);
     EXPECT_EQ(env->dynamics(0).motor_strength[3], 1.0);
   }
   // Back at full strength the episodes are randomized again.
@@ -138,7 +143,8 @@ TEST(RandomizationTest, ZeroOffsetShiftsTheJointReading) {
   const config::RandomizationConfig c;
   for (int j = 0; j < sim::kNumJoints; ++j) {
     const double diff = actor_now[kPropJointPos + j] - critic_now[kPropJointPos + j];
-    EXPECT_LE(std::fabs(diff - env->dynamics(0).zero_offset[j]), c.noise_joint_position_rad() + 1e-5);
+    EXPECT_LE(std::fabs(diff - env->dynamics(0).zero_offset[j]),
+              c.noise_joint_position_rad() + 1e-5);
   }
 }
 
@@ -160,7 +166,8 @@ TEST(RandomizationTest, ObservationNoiseAndPerStepTokenPerturbationStayInRange) 
         max_w = std::max<double>(max_w, std::fabs(now[kPropAngVel + k] - cr[kPropAngVel + k]));
       }
       for (int j = 0; j < sim::kNumJoints; ++j) {
-        max_qd = std::max<double>(max_qd, std::fabs(now[kPropJointVel + j] - cr[kPropJointVel + j]));
+        max_qd =
+            std::max<double>(max_qd, std::fabs(now[kPropJointVel + j] - cr[kPropJointVel + j]));
       }
       for (int t = 0; t < l.tokens(); ++t) {
         const float* ta = a + l.ref_offset() + t * kTokenDim;
@@ -168,10 +175,12 @@ TEST(RandomizationTest, ObservationNoiseAndPerStepTokenPerturbationStayInRange) 
         for (int k = 0; k < 3; ++k) {
           max_tv = std::max<double>(max_tv, std::fabs(ta[kTokenLinVel + k] - tc[kTokenLinVel + k]));
           max_tw = std::max<double>(max_tw, std::fabs(ta[kTokenAngVel + k] - tc[kTokenAngVel + k]));
-          max_tg = std::max<double>(max_tg, std::fabs(ta[kTokenGravity + k] - tc[kTokenGravity + k]));
+          max_tg =
+              std::max<double>(max_tg, std::fabs(ta[kTokenGravity + k] - tc[kTokenGravity + k]));
         }
         for (int j = 0; j < sim::kNumJoints; ++j) {
-          max_tq = std::max<double>(max_tq, std::fabs(ta[kTokenJointPos + j] - tc[kTokenJointPos + j]));
+          max_tq =
+              std::max<double>(max_tq, std::fabs(ta[kTokenJointPos + j] - tc[kTokenJointPos + j]));
         }
       }
     }
@@ -219,7 +228,8 @@ TEST(RandomizationTest, ResetStatePerturbationStartsOffTheReferenceAndKeepsToken
       max_w = std::max(max_w, std::fabs(d->qvel[3 + i] - qvel[3 + i]));
       EXPECT_DOUBLE_EQ(d->qpos[i], qpos[i]);  // the root position stays on the reference
     }
-    for (int j = 0; j < sim::kNumJoints; ++j) max_q = std::max(max_q, std::fabs(d->qpos[7 + j] - qpos[7 + j]));
+    for (int j = 0; j < sim::kNumJoints; ++j)
+      max_q = std::max(max_q, std::fabs(d->qpos[7 + j] - qpos[7 + j]));
     // Tilt: the angle between the robot's and the reference's up axes.
     double up_robot[3], up_ref[3];
     const double z[3] = {0, 0, 1};
@@ -228,8 +238,10 @@ TEST(RandomizationTest, ResetStatePerturbationStartsOffTheReferenceAndKeepsToken
     max_tilt = std::max(max_tilt, std::acos(std::clamp(mju_dot3(up_robot, up_ref), -1.0, 1.0)));
     // Actor tokens equal the critic's clean ones.
     const ObsLayout& l = env->layout();
-    const Eigen::VectorXf actor_ref = env->actor_obs().col(0).segment(l.ref_offset(), l.tokens() * kTokenDim);
-    const Eigen::VectorXf critic_ref = env->critic_obs().col(0).segment(l.critic_ref(), l.tokens() * kTokenDim);
+    const Eigen::VectorXf actor_ref =
+        env->actor_obs().col(0).segment(l.ref_offset(), l.tokens() * kTokenDim);
+    const Eigen::VectorXf critic_ref =
+        env->critic_obs().col(0).segment(l.critic_ref(), l.tokens() * kTokenDim);
     ASSERT_EQ(actor_ref, critic_ref);
   }
   const double eps = 1e-9;
@@ -244,8 +256,9 @@ TEST(RandomizationTest, ResetStatePerturbationStartsOffTheReferenceAndKeepsToken
   // A step later the tokens are still clean.
   env->Step(Eigen::MatrixXf::Zero(kActionDim, 1));
   const ObsLayout& l = env->layout();
-  EXPECT_EQ(Eigen::VectorXf(env->actor_obs().col(0).segment(l.ref_offset(), l.tokens() * kTokenDim)),
-            Eigen::VectorXf(env->critic_obs().col(0).segment(l.critic_ref(), l.tokens() * kTokenDim)));
+  EXPECT_EQ(
+      Eigen::VectorXf(env->actor_obs().col(0).segment(l.ref_offset(), l.tokens() * kTokenDim)),
+      Eigen::VectorXf(env->critic_obs().col(0).segment(l.critic_ref(), l.tokens() * kTokenDim)));
 }
 
 TEST(RandomizationTest, ResetStatePerturbationKeepsJointsInsideTheSoftLimits) {
@@ -260,10 +273,11 @@ TEST(RandomizationTest, ResetStatePerturbationKeepsJointsInsideTheSoftLimits) {
   for (int k = 0; k < 100; ++k) {
     double qpos[sim::kNq] = {0, 0, 0.8, 1, 0, 0, 0};
     double qvel[sim::kNv] = {};
-    for (int j = 0; j < sim::kNumJoints; ++j) qpos[7 + j] = j == 0 ? 0.3 : 0.1;  // joint 0 already outside
+    for (int j = 0; j < sim::kNumJoints; ++j)
+      qpos[7 + j] = j == 0 ? 0.3 : 0.1;  // joint 0 already outside
     r.PerturbStartState(rng, lo.data(), hi.data(), qpos, qvel);
     EXPECT_NEAR(mju_norm(qpos + 3, 4), 1.0, 1e-12);
-    EXPECT_LE(qpos[7], 0.3);   // never pushed further out
+    EXPECT_LE(qpos[7], 0.3);  // never pushed further out
     EXPECT_GE(qpos[7], -0.2);
     for (int j = 1; j < sim::kNumJoints; ++j) {
       EXPECT_GE(qpos[7 + j], -0.2);
@@ -277,11 +291,15 @@ TEST(RandomizationTest, MotorStrengthAboveOneRaisesTheTorqueLimit) {
   // strength (MuJoCo clamped it at the nominal effort before).
   EnvOptions o = testing::DefaultOptions(1, true);
   config::RandomizationConfig& r = *o.env.mutable_randomization();
-  for (auto set : {&config::RandomizationConfig::set_friction, &config::RandomizationConfig::set_added_base_mass,
-                   &config::RandomizationConfig::set_base_com_offset, &config::RandomizationConfig::set_pd_gain_scale,
-                   &config::RandomizationConfig::set_motor_zero_offset, &config::RandomizationConfig::set_armature_scale,
-                   &config::RandomizationConfig::set_push, &config::RandomizationConfig::set_observation_noise,
-                   &config::RandomizationConfig::set_command_perturbation}) {
+  for (auto set :
+       {&config::RandomizationConfig::set_friction,
+        &config::RandomizationConfig::set_added_base_mass,
+        &config::RandomizationConfig::set_base_com_offset,
+        &config::RandomizationConfig::set_pd_gain_scale,
+        &config::RandomizationConfig::set_motor_zero_offset,
+        &config::RandomizationConfig::set_armature_scale, &config::RandomizationConfig::set_push,
+        &config::RandomizationConfig::set_observation_noise,
+        &config::RandomizationConfig::set_command_perturbation}) {
     (r.*set)(false);
   }
   r.set_motor_strength_min(1.2);

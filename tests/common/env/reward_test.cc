@@ -54,8 +54,10 @@ TEST(RewardTest, ExactlyOnTheReferenceGivesOneAndZero) {
   double terms[kNumRewardTerms];
   RewardInputs in = x.Make(&ref, &ref);
   ComputeRewardTerms(in, Defaults(), terms);
-  for (int t = kAnchorOrientation; t <= kBodyAngularVelocity; ++t) EXPECT_DOUBLE_EQ(terms[t], 1.0) << RewardTermName(t);
-  for (int t = kActionRate; t < kNumRewardTerms; ++t) EXPECT_DOUBLE_EQ(terms[t], 0.0) << RewardTermName(t);
+  for (int t = kAnchorOrientation; t <= kBodyAngularVelocity; ++t)
+    EXPECT_DOUBLE_EQ(terms[t], 1.0) << RewardTermName(t);
+  for (int t = kActionRate; t < kNumRewardTerms; ++t)
+    EXPECT_DOUBLE_EQ(terms[t], 0.0) << RewardTermName(t);
   // Weighted: (0.5 + 4 * 1.0) * 0.02.
   EXPECT_NEAR(WeightedReward(terms, Defaults(), 0.02), 4.5 * 0.02, 1e-12);
 }
@@ -73,7 +75,8 @@ TEST(RewardTest, TheTableListsEveryTermOnceInEnumOrder) {
   }
   // The five tracking terms carry a kernel width, the four penalties none.
   for (int k = 0; k < kNumRewardTerms; ++k) {
-    EXPECT_EQ(RewardTerms()[static_cast<size_t>(k)].sigma != nullptr, k <= kBodyAngularVelocity) << RewardTermName(k);
+    EXPECT_EQ(RewardTerms()[static_cast<size_t>(k)].sigma != nullptr, k <= kBodyAngularVelocity)
+        << RewardTermName(k);
   }
   EXPECT_EQ(RewardTermIndex("no_such_term"), -1);
   EXPECT_STREQ(RewardTermName(kNumRewardTerms), "?");
@@ -133,9 +136,9 @@ TEST(RewardTest, PerturbedStateMatchesHandComputedValues) {
   mju_mulQuat(q, ref.quat[a].data(), roll);
   for (int k = 0; k < 4; ++k) robot.quat[a][k] = q[k];
   Inputs x;
-  x.action.fill(0.1);   // action rate: 29 * 0.1^2
-  x.q[3] = 1.05;        // 0.05 above the soft upper limit
-  x.q[4] = -1.2;        // 0.2 below the soft lower limit
+  x.action.fill(0.1);  // action rate: 29 * 0.1^2
+  x.q[3] = 1.05;       // 0.05 above the soft upper limit
+  x.q[4] = -1.2;       // 0.2 below the soft lower limit
   RewardInputs in = x.Make(&robot, &ref);
   in.undesired_contacts = 2;
   in.feet_slip = 0.3;
@@ -150,8 +153,8 @@ TEST(RewardTest, PerturbedStateMatchesHandComputedValues) {
   EXPECT_NEAR(terms[kJointLimit], 0.25, 1e-12);
   EXPECT_DOUBLE_EQ(terms[kUndesiredContacts], 2);
   EXPECT_DOUBLE_EQ(terms[kFeetSlip], 0.3);
-  const double expected = 0.5 * terms[0] + terms[1] + terms[2] + terms[3] + terms[4] - 0.1 * 0.29 - 10 * 0.25 -
-                          0.1 * 2 - 0.1 * 0.3;
+  const double expected = 0.5 * terms[0] + terms[1] + terms[2] + terms[3] + terms[4] - 0.1 * 0.29 -
+                          10 * 0.25 - 0.1 * 2 - 0.1 * 0.3;
   config::RewardConfig unscaled = Defaults();
   unscaled.set_scale_by_step_dt(false);
   EXPECT_NEAR(WeightedReward(terms, unscaled, 0.02), expected, 1e-12);
@@ -164,7 +167,9 @@ TEST(RewardTest, YawedRobotTracksTheRotatedReference) {
   BodyState robot = ref;
   const double yaw[4] = {std::cos(M_PI / 4), 0, 0, std::sin(M_PI / 4)};
   for (int b = 0; b < sim::kNumTracked; ++b) {
-    double d[3] = {ref.pos[b][0] - ref.pos[a][0], ref.pos[b][1] - ref.pos[a][1], ref.pos[b][2] - ref.pos[a][2]}, r[3];
+    double d[3] = {ref.pos[b][0] - ref.pos[a][0], ref.pos[b][1] - ref.pos[a][1],
+                   ref.pos[b][2] - ref.pos[a][2]},
+           r[3];
     mju_rotVecQuat(r, d, yaw);
     for (int k = 0; k < 3; ++k) robot.pos[b][k] = ref.pos[a][k] + r[k];
     mju_mulQuat(robot.quat[b].data(), yaw, ref.quat[b].data());

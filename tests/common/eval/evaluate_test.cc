@@ -19,7 +19,8 @@ struct EvalFixture {
 EvalFixture Make() {
   EvalFixture s;
   s.cfg = *config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto");
-  s.library = std::make_shared<const motion::MotionLibrary>(motion::LoadConfiguredLibrary(s.cfg.motions()).value());
+  s.library = std::make_shared<const motion::MotionLibrary>(
+      motion::LoadConfiguredLibrary(s.cfg.motions()).value());
   s.clips = motion::AllClips(*s.library);
   nn::PolicyIo io;
   s.policy = nn::Policy::Create(s.cfg.policy(), io, 3).value();
@@ -106,7 +107,8 @@ TEST(EvaluateTest, RefusesNoSeeds) {
   EvalFixture s = Make();
   EvalOptions o;
   o.env = s.cfg.env();
-  EXPECT_EQ(EvaluateClips(*s.policy, s.library, s.clips, o).status().message(), "evaluation needs at least one seed");
+  EXPECT_EQ(EvaluateClips(*s.policy, s.library, s.clips, o).status().message(),
+            "evaluation needs at least one seed");
 }
 
 }  // namespace

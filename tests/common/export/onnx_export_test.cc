@@ -7,18 +7,18 @@
 
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <sys/wait.h>
+#include <cmath>
 
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <sstream>
 #include <fstream>
 #include <memory>
 #include <random>
 #include <set>
+#include <sstream>
 #include <string>
 
 #include "common/config/config.h"
@@ -84,7 +84,8 @@ std::unique_ptr<nn::Policy> MakePolicy(const config::RunConfig& cfg, uint64_t se
 
 // Actor observations from rollouts of `policy` in the real environment (shipped motions,
 // the config's randomisation), `steps` policy steps of `envs` environments.
-Eigen::MatrixXf RecordObservations(const config::RunConfig& cfg, nn::Policy* policy, int envs, int steps) {
+Eigen::MatrixXf RecordObservations(const config::RunConfig& cfg, nn::Policy* policy, int envs,
+                                   int steps) {
   StatusOr<motion::MotionLibrary> lib = motion::LoadConfiguredLibrary(cfg.motions());
   RGMT_CHECK(lib.ok()) << lib.status().ToString();
   auto library = std::make_shared<const motion::MotionLibrary>(std::move(lib).value());
@@ -93,7 +94,8 @@ Eigen::MatrixXf RecordObservations(const config::RunConfig& cfg, nn::Policy* pol
   o.sampling = cfg.sampling();
   o.num_envs = envs;
   o.seed = 3;
-  StatusOr<std::unique_ptr<env::BatchedEnv>> e = env::BatchedEnv::Create(o, library, motion::AllClips(*library), {});
+  StatusOr<std::unique_ptr<env::BatchedEnv>> e =
+      env::BatchedEnv::Create(o, library, motion::AllClips(*library), {});
   RGMT_CHECK(e.ok()) << e.status().ToString();
   env::BatchedEnv& env = **e;
   env.Reset();
@@ -112,7 +114,8 @@ Eigen::MatrixXf Bounded(const nn::Policy& policy, const Eigen::MatrixXf& obs) {
   nn::Policy::Cache cache;
   Eigen::MatrixXf mean(policy.action_dim(), obs.cols());
   policy.Forward(obs, &cache, mean);
-  const Index dim = policy.config().state_encoder_dims(policy.config().state_encoder_dims_size() - 1);
+  const Index dim =
+      policy.config().state_encoder_dims(policy.config().state_encoder_dims_size() - 1);
   const int levels = policy.config().fsq_levels();
   const double half_l_d = (levels - 1) * (1.0 + 1e-3) / 2.0;
   const double offset_d = levels % 2 == 0 ? 0.5 : 0.0;
@@ -163,7 +166,6 @@ Eigen::MatrixXf ReadMatrix(const std::string& path, Index rows_per_col, Index co
   return m;
 }
 
-
 std::string Metadata(const onnx::ModelProto& model, const std::string& key) {
   for (const onnx::StringStringEntryProto& e : model.metadata_props()) {
     if (e.key() == key) return e.value();
@@ -195,7 +197,9 @@ TEST(OnnxExport, ModelStructureAndMetadata) {
     if (spec == nullptr) continue;
     exported.insert(t.name());
     ASSERT_EQ(t.raw_data().size(), static_cast<size_t>(spec->size()) * 4) << t.name();
-    EXPECT_EQ(std::memcmp(t.raw_data().data(), policy->params().data() + spec->offset, t.raw_data().size()), 0)
+    EXPECT_EQ(std::memcmp(t.raw_data().data(), policy->params().data() + spec->offset,
+                          t.raw_data().size()),
+              0)
         << t.name();
   }
   for (const nn::TensorSpec& t : policy->layout().tensors()) {
@@ -215,7 +219,8 @@ TEST(OnnxExport, ModelStructureAndMetadata) {
   }
   EXPECT_EQ(Metadata(model, "policy_rate_hz"), "50");
   EXPECT_EQ(Metadata(model, "obs_dim"), std::to_string(policy->obs_dim()));
-  EXPECT_EQ(Metadata(model, "observation_layout"), "prop_history:0:640,action_history:640:290,reference:930:798");
+  EXPECT_EQ(Metadata(model, "observation_layout"),
+            "prop_history:0:640,action_history:640:290,reference:930:798");
   EXPECT_EQ(Metadata(model, "config"), config::ToText(cfg));
   EXPECT_FALSE(Metadata(model, "rgmt_version").empty());
 }
@@ -245,21 +250,24 @@ TEST(OnnxExport, CommandUsesTheRunConfigBesideTheCheckpointAndRefusesBadInput) {
   const std::string ckpt = dir.File("run/checkpoints/latest.rgmtw");
   ASSERT_TRUE(nn::SavePolicy(ckpt, *policy, nullptr).ok());
   const std::string out = dir.File("policy.onnx");
-  auto [rc, text] = testing::RunCommand(testing::BinPath("rgmt") + " export --checkpoint " + ckpt + " --onnx " + out);
+  auto [rc, text] = testing::RunCommand(testing::BinPath("rgmt") + " export --checkpoint " + ckpt +
+                                        " --onnx " + out);
   ASSERT_EQ(rc, 0) << text;
   EXPECT_NE(text.find("run/config.textproto"), std::string::npos) << text;
   onnx::ModelProto model;
   ASSERT_TRUE(model.ParseFromString(ReadBinary(out)));
   EXPECT_EQ(Metadata(model, "config"), config::ToText(cfg));
   const env::PdGains gains = env::PdGains::FromConfig(cfg.env().control());
-  EXPECT_NEAR(std::stod(Metadata(model, "action_scale")), gains.action_scale[0], 1e-6 * gains.action_scale[0]);
+  EXPECT_NEAR(std::stod(Metadata(model, "action_scale")), gains.action_scale[0],
+              1e-6 * gains.action_scale[0]);
 
   // A truncated checkpoint: exit 2, the file named, no output written.
   const std::string bytes = ReadBinary(ckpt);
   const std::string bad = dir.File("bad.rgmtw");
   testing::WriteText(bad, bytes.substr(0, bytes.size() / 2));
   const std::string bad_out = dir.File("bad.onnx");
-  auto [bad_rc, bad_text] = testing::RunCommand(testing::BinPath("rgmt") + " export --checkpoint " + bad + " --onnx " + bad_out);
+  auto [bad_rc, bad_text] = testing::RunCommand(testing::BinPath("rgmt") + " export --checkpoint " +
+                                                bad + " --onnx " + bad_out);
   EXPECT_EQ(bad_rc, 2) << bad_text;
   EXPECT_NE(bad_text.find("bad.rgmtw"), std::string::npos) << bad_text;
   EXPECT_FALSE(std::filesystem::exists(bad_out));
@@ -300,18 +308,23 @@ TEST_P(OnnxRuntimeTest, CheckerAcceptsAndOnnxRuntimeMatchesForwardInference) {
   ASSERT_TRUE(WriteFileAtomic(debug_model, debug.SerializeAsString()).ok());
 
   // 1. The reference checker and strict shape inference.
-  auto [check_rc, check_out] = testing::RunCommand(std::string(RGMT_SYSTEM_PYTHON3) + " " + RGMT_EXPORT_TOOLS + "/check_onnx.py " + model);
+  auto [check_rc, check_out] = testing::RunCommand(std::string(RGMT_SYSTEM_PYTHON3) + " " +
+                                                   RGMT_EXPORT_TOOLS + "/check_onnx.py " + model);
   ASSERT_EQ(check_rc, 0) << check_out;
-  EXPECT_NE(check_out.find("\"output_shapes\": {\"actions\": [\"batch\", 29]}"), std::string::npos) << check_out;
+  EXPECT_NE(check_out.find("\"output_shapes\": {\"actions\": [\"batch\", 29]}"), std::string::npos)
+      << check_out;
   EXPECT_NE(check_out.find("\"opset\": 17"), std::string::npos) << check_out;
 
   // 2. ONNX Runtime on the recorded observations.
   const std::string obs_path = dir.File("obs.bin");
-  ASSERT_TRUE(WriteFileAtomic(obs_path, std::string_view(reinterpret_cast<const char*>(obs.data()), obs.size() * 4)).ok());
+  ASSERT_TRUE(WriteFileAtomic(obs_path, std::string_view(reinterpret_cast<const char*>(obs.data()),
+                                                         obs.size() * 4))
+                  .ok());
   const std::string prefix = dir.File("ort");
-  auto [ort_rc, ort_out] = testing::RunCommand("NODE_PATH=" + std::string(RGMT_NODE_MODULES) + " node " + RGMT_EXPORT_TOOLS +
-                               "/ort_run.js " + debug_model + " " + obs_path + " " + std::to_string(n) + " " +
-                               std::to_string(d) + " " + prefix);
+  auto [ort_rc, ort_out] =
+      testing::RunCommand("NODE_PATH=" + std::string(RGMT_NODE_MODULES) + " node " +
+                          RGMT_EXPORT_TOOLS + "/ort_run.js " + debug_model + " " + obs_path + " " +
+                          std::to_string(n) + " " + std::to_string(d) + " " + prefix);
   ASSERT_EQ(ort_rc, 0) << ort_out << "\n(onnxruntime-node missing? deploy/test.sh installs it into "
                        << RGMT_NODE_MODULES << ")";
   const Eigen::MatrixXf ort = ReadMatrix(prefix + ".actions.bin", a, n);
@@ -319,7 +332,8 @@ TEST_P(OnnxRuntimeTest, CheckerAcceptsAndOnnxRuntimeMatchesForwardInference) {
   // 3. Agreement: normwise relative error <= 1e-5 per sample, unless an FSQ level differs
   // between the runtimes, and then only where rgmt's bounded value is within float noise of a
   // rounding boundary.
-  const Index dim = policy->config().state_encoder_dims(policy->config().state_encoder_dims_size() - 1);
+  const Index dim =
+      policy->config().state_encoder_dims(policy->config().state_encoder_dims_size() - 1);
   Eigen::MatrixXf ours_b, ort_b;
   if (fsq) {
     ours_b = Bounded(*policy, obs);
@@ -339,8 +353,8 @@ TEST_P(OnnxRuntimeTest, CheckerAcceptsAndOnnxRuntimeMatchesForwardInference) {
         if (std::rint(ours_b(j, s)) != std::rint(ort_b(j, s))) {
           flip = true;
           EXPECT_LT(std::abs(b - std::floor(b) - 0.5), 1e-4)
-              << c.name << " sample " << s << " dim " << j << ": the runtimes round " << b << " and " << ort_b(j, s)
-              << " differently away from a boundary";
+              << c.name << " sample " << s << " dim " << j << ": the runtimes round " << b
+              << " and " << ort_b(j, s) << " differently away from a boundary";
         }
       }
     }
@@ -353,16 +367,20 @@ TEST_P(OnnxRuntimeTest, CheckerAcceptsAndOnnxRuntimeMatchesForwardInference) {
     EXPECT_LE(rel, 1e-5) << c.name << " sample " << s << ": |onnx - rgmt| / |rgmt| = " << rel;
   }
   if (fsq) {
-    EXPECT_GE(on_boundary, kBoundary) << c.name << ": the boundary samples did not land on boundaries";
+    EXPECT_GE(on_boundary, kBoundary)
+        << c.name << ": the boundary samples did not land on boundaries";
   }
-  std::cout << "[ onnx ] " << c.name << ": " << n << " recorded observations, max normwise relative error "
-            << worst << ", " << on_boundary << " on an FSQ rounding boundary (" << flipped
+  std::cout << "[ onnx ] " << c.name << ": " << n
+            << " recorded observations, max normwise relative error " << worst << ", "
+            << on_boundary << " on an FSQ rounding boundary (" << flipped
             << " rounded to another level by ONNX Runtime)\n"
             << "         checker: " << check_out << "         ort: " << ort_out;
 }
 
 INSTANTIATE_TEST_SUITE_P(Configs, OnnxRuntimeTest, ::testing::ValuesIn(kCases),
-                         [](const ::testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           return std::string(info.param.name);
+                         });
 
 }  // namespace
 }  // namespace rgmt::exporter

@@ -11,7 +11,7 @@ namespace {
 // A 3-body trajectory: root moving along x, limbs swinging.
 std::vector<double> Frame(int t) {
   const double s = 0.02 * t;
-  return {s, 0, 0.8,  s + 0.1 * std::sin(s), 0.2, 0.5,  s, -0.2 + 0.05 * std::cos(3 * s), 0.1};
+  return {s, 0, 0.8, s + 0.1 * std::sin(s), 0.2, 0.5, s, -0.2 + 0.05 * std::cos(3 * s), 0.1};
 }
 
 TEST(MetricsTest, KinematicReplayIsZero) {

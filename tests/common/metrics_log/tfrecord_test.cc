@@ -21,7 +21,10 @@ std::string Hex(const std::string& bytes) {
 // An empty record: length 0 as 8 zero bytes, MaskCrc(Crc32c(8 zero bytes) = 0x8C28B28A) =
 // 0x07980329, no data, MaskCrc(Crc32c("") = 0) = 0xA282EAD8; CRCs little-endian.
 TEST(TfRecordTest, EmptyRecordBytes) {
-  EXPECT_EQ(Hex(EncodeRecord("")), "0000000000000000" "29039807" "d8ea82a2");
+  EXPECT_EQ(Hex(EncodeRecord("")),
+            "0000000000000000"
+            "29039807"
+            "d8ea82a2");
 }
 
 TEST(TfRecordTest, ReadsBackRecordsInOrder) {

@@ -97,7 +97,8 @@ TEST(CsvReaderTest, HeaderLineIsRefusedAsLineOne) {
 
 TEST(CsvReaderTest, NanAndInf) {
   // The STYLE example, verbatim: line 311, column 9.
-  EXPECT_EQ(ErrorOf(Rows(310) + WithColumn(Row(), 9, "NaN") + "\n"), "walk.csv:311: column 9 is NaN");
+  EXPECT_EQ(ErrorOf(Rows(310) + WithColumn(Row(), 9, "NaN") + "\n"),
+            "walk.csv:311: column 9 is NaN");
   EXPECT_EQ(ErrorOf(WithColumn(Row(), 12, "nan") + "\n"), "walk.csv:1: column 12 is NaN");
   EXPECT_EQ(ErrorOf(WithColumn(Row(), 3, "inf") + "\n"), "walk.csv:1: column 3 is Inf");
   EXPECT_EQ(ErrorOf(WithColumn(Row(), 3, "-Infinity") + "\n"), "walk.csv:1: column 3 is -Inf");

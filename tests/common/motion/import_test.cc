@@ -146,8 +146,8 @@ TEST(ResampleTest, ThirtyToFiftyHzIsExactForLinearAndConstantRateMotion) {
 
 TEST(ResampleTest, ImportedMotionHoldsTheInterpolatedValues) {
   Importer importer(G1());
-  StatusOr<Motion> m = importer.ImportCsv(SampleCsv(31, 30, LinearRotating), "lin", "lin.csv",
-                                          Options(30));
+  StatusOr<Motion> m =
+      importer.ImportCsv(SampleCsv(31, 30, LinearRotating), "lin", "lin.csv", Options(30));
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   const MotionView view(*m);
   ASSERT_EQ(view.num_frames(), 51);
@@ -237,7 +237,8 @@ TEST(VelocityTest, ConstantVelocityMotion) {
 
 TEST(VelocityTest, QvelFollowsMujocoFreeJointConvention) {
   Importer importer(G1());
-  StatusOr<Motion> m = importer.ImportCsv(SampleCsv(50, 50, TiltedYaw), "yaw", "yaw.csv", Options(50));
+  StatusOr<Motion> m =
+      importer.ImportCsv(SampleCsv(50, 50, TiltedYaw), "yaw", "yaw.csv", Options(50));
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   const MotionView view(*m);
   const mjModel* model = G1();
@@ -255,7 +256,8 @@ TEST(VelocityTest, QvelFollowsMujocoFreeJointConvention) {
     view.Qpos(i + 1, q1);
     double fd[sim::kNv];
     mj_differentiatePos(model, fd, view.dt_s(), q0, q1);
-    for (int k = 0; k < sim::kNv; ++k) EXPECT_NEAR(qvel[k], fd[k], 2e-4) << "frame " << i << " dof " << k;
+    for (int k = 0; k < sim::kNv; ++k)
+      EXPECT_NEAR(qvel[k], fd[k], 2e-4) << "frame " << i << " dof " << k;
   }
 }
 
@@ -297,7 +299,8 @@ TEST(KinematicsTest, BodyPosesEqualMjKinematicsOfTheFrame) {
 
 TEST(KinematicsTest, RigidMotionGivesEveryBodyTheRootAngularVelocity) {
   Importer importer(G1());
-  StatusOr<Motion> m = importer.ImportCsv(SampleCsv(50, 50, TiltedYaw), "yaw", "yaw.csv", Options(50));
+  StatusOr<Motion> m =
+      importer.ImportCsv(SampleCsv(50, 50, TiltedYaw), "yaw", "yaw.csv", Options(50));
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   const MotionView view(*m);
   for (int i = 0; i < view.num_frames(); ++i) {

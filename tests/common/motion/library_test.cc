@@ -21,10 +21,12 @@ Motion Wave(const std::string& name, int frames = 30) {
   ImportOptions o;
   o.source_fps = 30;
   o.source = "test";
-  StatusOr<Motion> m = importer.ImportCsv(SampleCsv(frames, 30, [](double t, double* q) {
-    q[0] = 0.2 * t;
-    q[7 + 15] = 0.2 + 0.5 * std::sin(3 * t);
-  }), name, name + ".csv", o);
+  StatusOr<Motion> m = importer.ImportCsv(SampleCsv(frames, 30,
+                                                    [](double t, double* q) {
+                                                      q[0] = 0.2 * t;
+                                                      q[7 + 15] = 0.2 + 0.5 * std::sin(3 * t);
+                                                    }),
+                                          name, name + ".csv", o);
   EXPECT_TRUE(m.ok()) << m.status().ToString();
   return *m;
 }
@@ -97,12 +99,12 @@ TEST(LibraryTest, TruncatedFileIsRefused) {
   const std::string bytes = SerializeLibrary(TwoMotions());
   const std::string cut = bytes.substr(0, bytes.size() / 2);
   const std::string msg = ParseError(cut);
-  EXPECT_NE(msg.find("lib.motionlib: truncated: header says " +
-                     std::to_string(bytes.size() - 24) + " payload bytes, file has " +
-                     std::to_string(cut.size() - 24)),
+  EXPECT_NE(msg.find("lib.motionlib: truncated: header says " + std::to_string(bytes.size() - 24) +
+                     " payload bytes, file has " + std::to_string(cut.size() - 24)),
             std::string::npos)
       << msg;
-  EXPECT_NE(ParseError(bytes.substr(0, 12)).find("lib.motionlib: truncated: 12 bytes, shorter than the 24-byte header"),
+  EXPECT_NE(ParseError(bytes.substr(0, 12))
+                .find("lib.motionlib: truncated: 12 bytes, shorter than the 24-byte header"),
             std::string::npos);
   EXPECT_NE(ParseError(bytes + "x").find("trailing bytes"), std::string::npos);
 }
@@ -133,7 +135,8 @@ TEST(LibraryTest, GarbagePayloadWithAValidChecksum) {
   std::string bytes = FrameUnchecked(NewLibrary(10.0));
   std::string garbage(64, '\xff');
   std::string framed = bytes.substr(0, 12);
-  for (int k = 0; k < 8; ++k) framed.push_back(static_cast<char>((garbage.size() >> (8 * k)) & 0xff));
+  for (int k = 0; k < 8; ++k)
+    framed.push_back(static_cast<char>((garbage.size() >> (8 * k)) & 0xff));
   const uint32_t crc = Crc32(garbage);
   for (int k = 0; k < 4; ++k) framed.push_back(static_cast<char>((crc >> (8 * k)) & 0xff));
   EXPECT_EQ(ParseError(framed + garbage),
@@ -144,10 +147,10 @@ TEST(LibraryTest, InconsistentArraysAreRefused) {
   MotionLibrary lib = TwoMotions();
   lib.mutable_motions(0)->mutable_root_pos()->RemoveLast();
   const int n = lib.motions(0).num_frames();
-  EXPECT_EQ(ParseError(FrameUnchecked(lib)),
-            "lib.motionlib: motion 0 'wave': root_pos has " + std::to_string(3 * n - 1) +
-                " values, expected " + std::to_string(3 * n) + " (" + std::to_string(n) +
-                " frames x 3)");
+  EXPECT_EQ(ParseError(FrameUnchecked(lib)), "lib.motionlib: motion 0 'wave': root_pos has " +
+                                                 std::to_string(3 * n - 1) + " values, expected " +
+                                                 std::to_string(3 * n) + " (" + std::to_string(n) +
+                                                 " frames x 3)");
   lib = TwoMotions();
   lib.mutable_motions(1)->mutable_clips(1)->set_start_frame(499);
   EXPECT_NE(ParseError(FrameUnchecked(lib)).find("motion 1 'wave_long': clip 1 (start 499"),

@@ -43,7 +43,8 @@ TEST(SharedMotionsTest, EveryCsvImports) {
   MotionLibrary lib = NewLibrary(10.0);
   int files = 0;
   for (const Folder& folder : Folders()) {
-    const ImportOptions options = ImportOptions::FromConfig(config::MotionConfig(), folder.fps, folder.source);
+    const ImportOptions options =
+        ImportOptions::FromConfig(config::MotionConfig(), folder.fps, folder.source);
     for (const std::string& path : Csvs(folder.path)) {
       StatusOr<Motion> m = importer.ImportCsvFile(path, options);
       ASSERT_TRUE(m.ok()) << m.status().ToString();
@@ -79,10 +80,11 @@ TEST(SharedMotionsTest, KnownFrameCountsWhenPresent) {
   const std::string shared = rgmt::testing::SharedMotionsDir();
   Importer importer(motion_testing::G1());
   // the README's figures; the shipped walk_in_place stands in without the shared folder
-  const std::string path =
-      shared.empty() ? AssetPath("motions/walk_in_place.csv") : shared + "/lafan1/walk1_subject1.csv";
+  const std::string path = shared.empty() ? AssetPath("motions/walk_in_place.csv")
+                                          : shared + "/lafan1/walk1_subject1.csv";
   const double fps = shared.empty() ? 50 : 30;
-  StatusOr<Motion> m = importer.ImportCsvFile(path, ImportOptions::FromConfig(config::MotionConfig(), fps, "x"));
+  StatusOr<Motion> m =
+      importer.ImportCsvFile(path, ImportOptions::FromConfig(config::MotionConfig(), fps, "x"));
   ASSERT_TRUE(m.ok()) << m.status().ToString();
   EXPECT_EQ(m->source_frames(), shared.empty() ? 300 : 7840);
   EXPECT_EQ(m->num_frames(), shared.empty() ? 300 : 13066);

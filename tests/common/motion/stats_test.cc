@@ -66,10 +66,12 @@ TEST(StatsTest, KnownSpeeds) {
 TEST(StatsTest, PeakAndPercentileDiffer) {
   // the elbow sweeps at 1 rad/s with a 0.2-rad step at frame 100 of 200: central differences
   // put 1 + 0.2 / 0.04 = 6 rad/s on frames 99 and 100 only, so p99 stays near 1
-  const Motion m = FromFn([](double t, double* q) {
-    const int i = static_cast<int>(std::lround(t * 50));
-    q[7 + 18] = 0.2 + 1.0 * t + (i >= 100 ? 0.2 : 0.0);
-  }, 200);
+  const Motion m = FromFn(
+      [](double t, double* q) {
+        const int i = static_cast<int>(std::lround(t * 50));
+        q[7 + 18] = 0.2 + 1.0 * t + (i >= 100 ? 0.2 : 0.0);
+      },
+      200);
   const ClipStats s = ComputeClipStats(MotionView(m), 0, 0.05);
   EXPECT_NEAR(s.joint_speed_peak, 6.0, 1e-4);
   EXPECT_NEAR(s.joint_speed_p99, 1.0 + 0.01 * 5.0, 1e-4);  // rank 197.01 of 199
@@ -94,9 +96,11 @@ TEST(StatsTest, OneFootUpIsNotAirborne) {
 
 TEST(StatsTest, GroundLevelIsPerClip) {
   // clip 0 (frames 0..49) stands at 0.76, clip 1 (50..99) at 0.96: both clips grounded
-  const Motion m = FromFn([](double t, double* q) {
-    if (t >= 1.0 - 1e-9) q[2] += 0.2;
-  }, 100, 1.0);
+  const Motion m = FromFn(
+      [](double t, double* q) {
+        if (t >= 1.0 - 1e-9) q[2] += 0.2;
+      },
+      100, 1.0);
   ASSERT_EQ(m.clips_size(), 2);
   const std::vector<ClipStats> stats = [&] {
     MotionLibrary lib = NewLibrary(1.0);

@@ -86,7 +86,8 @@ TEST(SyntheticTest, JointsStayInRange) {
       for (int j = 0; j < sim::kNumJoints; ++j) {
         const double v = s.frames.frame(i)[kCsvJointColumn + j];
         ASSERT_GE(v, m->jnt_range[2 * (j + 1)]) << s.name << " " << i << " " << sim::kJointNames[j];
-        ASSERT_LE(v, m->jnt_range[2 * (j + 1) + 1]) << s.name << " " << i << " " << sim::kJointNames[j];
+        ASSERT_LE(v, m->jnt_range[2 * (j + 1) + 1])
+            << s.name << " " << i << " " << sim::kJointNames[j];
       }
     }
   }
@@ -106,7 +107,8 @@ TEST(SyntheticTest, FeetStayPlantedOnTheGround) {
         // the sole keeps its default-pose orientation
         const float* q = v.body_quat(i, f == 0 ? kLeftFoot : kRightFoot);
         const float* q0 = v.body_quat(0, f == 0 ? kLeftFoot : kRightFoot);
-        for (int k = 0; k < 4; ++k) ASSERT_NEAR(q[k], q0[k], 1e-5) << name << " frame " << i << ": the sole tilts";
+        for (int k = 0; k < 4; ++k)
+          ASSERT_NEAR(q[k], q0[k], 1e-5) << name << " frame " << i << ": the sole tilts";
       }
     }
   }

@@ -10,11 +10,11 @@
 namespace rgmt::nn {
 namespace {
 
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
 using testing::CheckLayer;
 using testing::LayerGrads;
 using testing::RandomMatrix;
-using Eigen::MatrixXd;
-using Eigen::VectorXd;
 
 constexpr Index kBatches[] = {1, 5};
 constexpr Index kDim = 6;

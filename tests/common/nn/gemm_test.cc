@@ -40,8 +40,8 @@ double RelativeError(const MatrixXf& got, const MatrixXd& want) {
 }
 
 TEST(GemmTest, BothBackendsMatchADoubleProductForEveryTransposeAndAccumulate) {
-  const Index shapes[][3] = {{2, 2, 1},      {5, 3, 40},     {128, 96, 64},  {32, 16, 38},
-                             {29, 400, 64},  {300, 70, 200}, {1024, 96, 384}, {64, 128, 96}};
+  const Index shapes[][3] = {{2, 2, 1},     {5, 3, 40},     {128, 96, 64},   {32, 16, 38},
+                             {29, 400, 64}, {300, 70, 200}, {1024, 96, 384}, {64, 128, 96}};
   for (GemmBackend backend : {GemmBackend::kOneDnn, GemmBackend::kEigen}) {
     BackendScope scope(backend);
     for (const auto& s : shapes) {
@@ -180,11 +180,20 @@ TEST(Bf16Test, RoundsToNearestEvenAndKeepsNanAndInfinity) {
 // The vector conversion (AVX512-BF16 where the CPU has it) gives ToBf16's bits, on the
 // values where rounding rules differ: ties, NaN, infinities, denormals, signed zeros.
 TEST(Bf16Test, TheVectorConversionIsTheScalarOne) {
-  std::vector<float> x = {1.00390625f, 1.01171875f, -1.00390625f, 0.0f, -0.0f,
-                          std::numeric_limits<float>::denorm_min(), -1e-40f, 1e-39f,
-                          std::numeric_limits<float>::min(), std::numeric_limits<float>::max(),
-                          std::numeric_limits<float>::infinity(), -std::numeric_limits<float>::infinity(),
-                          std::numeric_limits<float>::quiet_NaN(), -std::numeric_limits<float>::quiet_NaN()};
+  std::vector<float> x = {1.00390625f,
+                          1.01171875f,
+                          -1.00390625f,
+                          0.0f,
+                          -0.0f,
+                          std::numeric_limits<float>::denorm_min(),
+                          -1e-40f,
+                          1e-39f,
+                          std::numeric_limits<float>::min(),
+                          std::numeric_limits<float>::max(),
+                          std::numeric_limits<float>::infinity(),
+                          -std::numeric_limits<float>::infinity(),
+                          std::numeric_limits<float>::quiet_NaN(),
+                          -std::numeric_limits<float>::quiet_NaN()};
   std::mt19937 rng(5);
   std::uniform_int_distribution<uint32_t> bits;
   while (x.size() < 1000) {
@@ -221,7 +230,8 @@ TEST(Bf16Test, ProductsAreTheRoundedInputsSummedInFp32) {
     EXPECT_NE(s.message().find("avx2"), std::string::npos) << s.message();
     return;
   }
-  ASSERT_TRUE(GemmPrecisionStatus(GemmPrecision::kBf16).ok()) << GemmPrecisionStatus(GemmPrecision::kBf16).message();
+  ASSERT_TRUE(GemmPrecisionStatus(GemmPrecision::kBf16).ok())
+      << GemmPrecisionStatus(GemmPrecision::kBf16).message();
   const Index shapes[][3] = {{5, 3, 40}, {128, 96, 64}, {300, 70, 200}, {1024, 96, 384}};
   for (const auto& s : shapes) {
     const Index m = s[0], n = s[1], k = s[2];
@@ -233,8 +243,9 @@ TEST(Bf16Test, ProductsAreTheRoundedInputsSummedInFp32) {
         const MatrixXd rb = b.unaryExpr([](float x) { return Bf16Round(x); }).cast<double>();
         const MatrixXd want = Op(ra, ta) * Op(rb, tb);
         const MatrixXd fp32 = Op(a.cast<double>(), ta) * Op(b.cast<double>(), tb);
-        const std::string where = std::to_string(m) + "x" + std::to_string(n) + "x" + std::to_string(k) +
-                                  " ta " + std::to_string(ta) + " tb " + std::to_string(tb);
+        const std::string where = std::to_string(m) + "x" + std::to_string(n) + "x" +
+                                  std::to_string(k) + " ta " + std::to_string(ta) + " tb " +
+                                  std::to_string(tb);
         const MatrixXf c0 = MatrixXf::Random(m, n);
         MatrixXf c = c0, d = c0;
         {

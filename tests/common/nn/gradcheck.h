@@ -24,10 +24,10 @@ struct GradcheckOptions {
 
 // f maps x (n) to y (m); vjp(dy) returns dy^T J at x0 (n). Every entry of J is compared:
 // row i from vjp(e_i), column j from (f(x0 + eps e_j) - f(x0 - eps e_j)) / (2 eps).
-inline ::testing::AssertionResult CheckJacobian(
-    const std::function<VectorXd(const VectorXd&)>& f,
-    const std::function<VectorXd(const VectorXd&)>& vjp, const VectorXd& x0,
-    const GradcheckOptions& options = {}) {
+inline ::testing::AssertionResult CheckJacobian(const std::function<VectorXd(const VectorXd&)>& f,
+                                                const std::function<VectorXd(const VectorXd&)>& vjp,
+                                                const VectorXd& x0,
+                                                const GradcheckOptions& options = {}) {
   const VectorXd y0 = f(x0);
   const Eigen::Index m = y0.size(), n = x0.size();
   MatrixXd numeric(m, n), analytic(m, n);
@@ -45,7 +45,8 @@ inline ::testing::AssertionResult CheckJacobian(
     e(i) = 1;
     const VectorXd row = vjp(e);
     if (row.size() != n) {
-      return ::testing::AssertionFailure() << "vjp returned " << row.size() << " entries, want " << n;
+      return ::testing::AssertionFailure()
+             << "vjp returned " << row.size() << " entries, want " << n;
     }
     analytic.row(i) = row.transpose();
   }
@@ -55,7 +56,8 @@ inline ::testing::AssertionResult CheckJacobian(
     for (Eigen::Index j = 0; j < n; ++j) {
       const double a = analytic(i, j), num = numeric(i, j);
       if (!(std::abs(a - num) <= options.atol + options.rtol * std::abs(num))) {
-        if (bad++ == 0) first << "J(" << i << ", " << j << "): analytic " << a << ", numeric " << num;
+        if (bad++ == 0)
+          first << "J(" << i << ", " << j << "): analytic " << a << ", numeric " << num;
       }
     }
   }

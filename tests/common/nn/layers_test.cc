@@ -17,17 +17,17 @@
 namespace rgmt::nn {
 namespace {
 
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
 using testing::CheckLayer;
 using testing::LayerGrads;
 using testing::RandomAwayFromZero;
 using testing::RandomMatrix;
-using Eigen::MatrixXd;
-using Eigen::VectorXd;
 
 constexpr Index kBatches[] = {1, 5};
 
 TEST(MatMulTest, MatchesEigenForAllTransposesAndShapes) {
-  const Index shapes[][3] = {{1, 1, 1},   {3, 4, 2},    {7, 1, 9},    {1, 8, 5},
+  const Index shapes[][3] = {{1, 1, 1},   {3, 4, 2},     {7, 1, 9},      {1, 8, 5},
                              {64, 5, 64}, {128, 33, 29}, {200, 70, 300}, {50, 600, 40}};
   for (const auto& s : shapes) {
     const Index m = s[0], n = s[1], k = s[2];

@@ -12,10 +12,10 @@
 namespace rgmt::nn {
 namespace {
 
-using testing::CheckJacobian;
-using testing::RandomMatrix;
 using Eigen::MatrixXd;
 using Eigen::VectorXd;
+using testing::CheckJacobian;
+using testing::RandomMatrix;
 
 constexpr Index kA = 3;
 constexpr Index kBatches[] = {1, 7};
@@ -102,8 +102,8 @@ TEST(PpoSurrogateTest, GradcheckFromTheGaussian) {
     auto f = [&](const VectorXd& z) {
       MatrixXd dm = MatrixXd::Zero(kA, batch);
       VectorXd dl = VectorXd::Zero(kA);
-      return VectorXd::Constant(1, PpoSurrogateLoss<double>(MeanOf(z, batch), LogStdOf(z),
-                                                            actions, old, adv, w, 0.2, dm, dl));
+      return VectorXd::Constant(1, PpoSurrogateLoss<double>(MeanOf(z, batch), LogStdOf(z), actions,
+                                                            old, adv, w, 0.2, dm, dl));
     };
     auto vjp = [&](const VectorXd& dy) {
       MatrixXd dm = MatrixXd::Zero(kA, batch);
@@ -158,8 +158,8 @@ TEST(EntropyLossTest, ValueAndGradcheck) {
   };
   EXPECT_TRUE(CheckJacobian(f, vjp, log_std0));
   VectorXd d = VectorXd::Zero(kA);
-  EXPECT_NEAR(EntropyLoss<double>(log_std0, scale, d),
-              scale * GaussianEntropy<double>(log_std0), 1e-15);
+  EXPECT_NEAR(EntropyLoss<double>(log_std0, scale, d), scale * GaussianEntropy<double>(log_std0),
+              1e-15);
 }
 
 TEST(ConsolidationLossTest, ValueAndGradcheck) {
@@ -170,8 +170,7 @@ TEST(ConsolidationLossTest, ValueAndGradcheck) {
     if (batch > 1) w(0) = 0;  // a masked sample
     auto f = [&](const VectorXd& z) {
       MatrixXd d = MatrixXd::Zero(kA, batch);
-      return VectorXd::Constant(
-          1, ConsolidationLoss<double>(z.reshaped(kA, batch), ref, w, d));
+      return VectorXd::Constant(1, ConsolidationLoss<double>(z.reshaped(kA, batch), ref, w, d));
     };
     auto vjp = [&](const VectorXd& dy) {
       MatrixXd d = MatrixXd::Zero(kA, batch);
@@ -181,7 +180,8 @@ TEST(ConsolidationLossTest, ValueAndGradcheck) {
     EXPECT_TRUE(CheckJacobian(f, vjp, mean0.reshaped())) << "batch " << batch;
     MatrixXd d = MatrixXd::Zero(kA, batch);
     double want = 0;
-    for (Index i = batch > 1 ? 1 : 0; i < batch; ++i) want += (mean0.col(i) - ref.col(i)).squaredNorm() / batch;
+    for (Index i = batch > 1 ? 1 : 0; i < batch; ++i)
+      want += (mean0.col(i) - ref.col(i)).squaredNorm() / batch;
     EXPECT_NEAR(ConsolidationLoss<double>(mean0, ref, w, d), want, 1e-12);
   }
 }

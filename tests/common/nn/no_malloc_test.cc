@@ -31,10 +31,10 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace rgmt::nn {
 namespace {
 
-using testing::PaperConfig;
-using testing::RandomObs;
 using Eigen::MatrixXf;
 using Eigen::VectorXf;
+using testing::PaperConfig;
+using testing::RandomObs;
 
 #ifndef EIGEN_RUNTIME_NO_MALLOC
 #error "this test must be built with EIGEN_RUNTIME_NO_MALLOC"

@@ -79,7 +79,8 @@ TEST(PolicyConfigTest, RejectsInconsistentNetworks) {
   EXPECT_EQ(Error(c), "policy.history_heads (5) must divide the token size 64");
   c = Defaults();
   c.set_fsq_token_dim(16);
-  EXPECT_EQ(Error(c), "policy.fsq_tokens * policy.fsq_token_dim (2 * 16) must equal the token size 64");
+  EXPECT_EQ(Error(c),
+            "policy.fsq_tokens * policy.fsq_token_dim (2 * 16) must equal the token size 64");
   c.set_use_fsq(false);
   EXPECT_TRUE(ValidatePolicyConfig(c, PolicyIo()).ok());
   c = Defaults();

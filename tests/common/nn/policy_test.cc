@@ -15,16 +15,16 @@
 namespace rgmt::nn {
 namespace {
 
+using Eigen::MatrixXd;
+using Eigen::MatrixXf;
+using Eigen::VectorXd;
+using Eigen::VectorXf;
 using testing::CheckJacobian;
 using testing::PaperConfig;
 using testing::RandomMatrix;
 using testing::RandomObs;
 using testing::SmallConfig;
 using testing::SmallIo;
-using Eigen::MatrixXd;
-using Eigen::MatrixXf;
-using Eigen::VectorXd;
-using Eigen::VectorXf;
 
 constexpr Index kBatches[] = {1, 5};
 
@@ -75,9 +75,11 @@ void RandomizeNorm(Net* net, uint64_t seed) {
     for (size_t k = 0; k < trained.size(); ++k) out[static_cast<Index>(k)] = g[trained[k]];
     return out;
   };
-  ::testing::AssertionResult r = CheckJacobian([&](const VectorXd& x) { return f(scatter(x)); }, sub_vjp, x0);
+  ::testing::AssertionResult r =
+      CheckJacobian([&](const VectorXd& x) { return f(scatter(x)); }, sub_vjp, x0);
   if (!r) return r;
-  if (!frozen_zero) return ::testing::AssertionFailure() << "the input normalisation got a gradient";
+  if (!frozen_zero)
+    return ::testing::AssertionFailure() << "the input normalisation got a gradient";
   return ::testing::AssertionSuccess();
 }
 
@@ -185,8 +187,9 @@ TEST(PolicyTest, PaperSizeShapesAndTensors) {
   p.Forward(RandomObs(io, 3, 63).cast<float>(), &cache, mean);
   EXPECT_TRUE(mean.allFinite());
   Critic critic(PaperConfig(), 300, 2);
-  EXPECT_EQ(critic.num_params(),
-            (300 + 1) * 1024 + 1025 * 1024 + 1025 * 512 + 513 * 512 + 513 * 1 + 2 * 300);  // + input norm
+  EXPECT_EQ(
+      critic.num_params(),
+      (300 + 1) * 1024 + 1025 * 1024 + 1025 * 512 + 513 * 512 + 513 * 1 + 2 * 300);  // + input norm
   EXPECT_EQ(p.layout().Find("actor_input_norm.mean")->rows, 64 + 29);
 }
 
@@ -209,7 +212,8 @@ TEST(InputNormTest, NormalisesClampsAndLeavesTheRestAlone) {
 }
 
 TEST(InputNormTest, RunningMomentsMergeBatchesExactly) {
-  const MatrixXf a = RandomMatrix(3, 7, 70, -2, 3).cast<float>(), b = RandomMatrix(3, 11, 71, 0, 5).cast<float>();
+  const MatrixXf a = RandomMatrix(3, 7, 70, -2, 3).cast<float>(),
+                 b = RandomMatrix(3, 11, 71, 0, 5).cast<float>();
   RunningMoments m(3);
   m.Add(a);
   m.Add(b);

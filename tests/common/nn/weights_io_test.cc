@@ -18,9 +18,9 @@
 namespace rgmt::nn {
 namespace {
 
+using Eigen::VectorXf;
 using testing::SmallConfig;
 using testing::SmallIo;
-using Eigen::VectorXf;
 
 bool BitEqual(const VectorXf& a, const VectorXf& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
@@ -133,9 +133,10 @@ TEST(WeightsIoTest, AFileAskingForAnotherNetworkSizeIsRefusedBeforeAllocating) {
   WeightsFile huge = file;
   huge.config.set_actor_hidden_dims(0, 1 << 20);  // ~10^12 parameters
   const Status s = PolicyFromFile(huge, "x.rgmtw").status();
-  EXPECT_NE(Message(s).find("x.rgmtw: block 'actor' holds " + std::to_string(nets.actor.num_params()) +
-                            " parameters; the file's config and sizes make a network of"),
-            std::string::npos)
+  EXPECT_NE(
+      Message(s).find("x.rgmtw: block 'actor' holds " + std::to_string(nets.actor.num_params()) +
+                      " parameters; the file's config and sizes make a network of"),
+      std::string::npos)
       << Message(s);
   WeightsFile long_history = file;
   long_history.SetInt("io.history_length", int64_t{1} << 33);
@@ -201,7 +202,8 @@ TEST(WeightsIoTest, TheDocumentsTensorTableIsTheFileOrder) {
   std::vector<std::string> group;
   auto flush = [&] {
     for (int l = 0; l < cfg.history_layers(); ++l) {
-      for (const std::string& g : group) documented.push_back(std::regex_replace(g, std::regex("<l>"), std::to_string(l)));
+      for (const std::string& g : group)
+        documented.push_back(std::regex_replace(g, std::regex("<l>"), std::to_string(l)));
     }
     group.clear();
   };
@@ -211,7 +213,8 @@ TEST(WeightsIoTest, TheDocumentsTensorTableIsTheFileOrder) {
     const std::string first = line.substr(2, line.find(" |", 2) - 2);
     std::vector<std::string> names;
     const std::regex tick("`([^`]+)`");
-    for (auto it = std::sregex_iterator(first.begin(), first.end(), tick); it != std::sregex_iterator(); ++it) {
+    for (auto it = std::sregex_iterator(first.begin(), first.end(), tick);
+         it != std::sregex_iterator(); ++it) {
       names.push_back((*it)[1]);
     }
     std::smatch range;
@@ -232,7 +235,8 @@ TEST(WeightsIoTest, TheDocumentsTensorTableIsTheFileOrder) {
   const WeightsFile file = MakeWeightsFile(actor, nullptr);
   std::vector<std::string> actual;
   for (const TensorSpec& t : file.FindBlock("actor")->tensors) {
-    const std::string stem = std::regex_replace(t.name, std::regex("\\.(weight|bias|mean|inv_std)$"), "");
+    const std::string stem =
+        std::regex_replace(t.name, std::regex("\\.(weight|bias|mean|inv_std)$"), "");
     if (actual.empty() || actual.back() != stem) actual.push_back(stem);
   }
   EXPECT_EQ(documented, actual);
@@ -248,8 +252,8 @@ TEST(WeightsIoTest, ThePythonReaderReadsTheFile) {
   Adam adam(nets.critic.num_params(), AdamOptions());
   AddAdamState("critic", adam, &file);
   ASSERT_TRUE(WriteWeightsFile(path, file).ok());
-  const std::string cmd = std::string(RGMT_PYTHON3) + " " + RGMT_NN_DOCS_DIR +
-                          "/read_weights.py --sums " + path;
+  const std::string cmd =
+      std::string(RGMT_PYTHON3) + " " + RGMT_NN_DOCS_DIR + "/read_weights.py --sums " + path;
   FILE* pipe = popen(cmd.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
   std::string out;

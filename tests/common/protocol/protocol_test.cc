@@ -29,7 +29,8 @@ wire::TrajectoryChunk GoodChunk(int E = 2, int T = 3, int obs = 4, int critic = 
   PackArray(f.data(), static_cast<size_t>(n), c.mutable_log_prob());
   PackArray(f.data(), static_cast<size_t>(n), c.mutable_reward());
   std::vector<uint8_t> flags(static_cast<size_t>(n), 0);
-  for (auto* field : {c.mutable_failure(), c.mutable_timeout(), c.mutable_diverged(), c.mutable_role()}) {
+  for (auto* field :
+       {c.mutable_failure(), c.mutable_timeout(), c.mutable_diverged(), c.mutable_role()}) {
     PackArray(flags.data(), flags.size(), field);
   }
   std::vector<int32_t> idx(static_cast<size_t>(n), 3);
@@ -54,7 +55,8 @@ TEST(ProtocolTest, HeaderChecksNameTheMismatch) {
   h.set_schema_version(kSchemaVersion + 1);
   s = CheckHeader(h, true, "run-a", &why);
   EXPECT_EQ(why, Refusal::kOtherSchema);
-  EXPECT_NE(s.message().find("schema version 2, this build speaks 1"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("schema version 2, this build speaks 1"), std::string::npos)
+      << s.message();
   EXPECT_EQ(CheckHeader(wire::Header(), false, "run-a", &why).message(), "no header");
 }
 
@@ -99,7 +101,8 @@ TEST(ProtocolTest, WeightsAndTablesFitTheReceiver) {
   const float p[4] = {1, 2, 3, 4};
   PackArray(p, 4, w.mutable_params());
   EXPECT_TRUE(CheckWeights(w, 4).ok());
-  EXPECT_EQ(CheckWeights(w, 5).message(), "num_params (4) is not this network's 5 (another policy config?)");
+  EXPECT_EQ(CheckWeights(w, 5).message(),
+            "num_params (4) is not this network's 5 (another policy config?)");
   w.mutable_params()->resize(12);
   EXPECT_EQ(CheckWeights(w, 4).message(), "params has 12 bytes, its dims say 16");
 
@@ -112,7 +115,8 @@ TEST(ProtocolTest, WeightsAndTablesFitTheReceiver) {
   t.add_probabilities(0.25);
   t.add_probabilities(0.75);
   EXPECT_TRUE(CheckSamplingTable(t, 10, 99).ok());
-  EXPECT_NE(CheckSamplingTable(t, 10, 98).message().find("every process of a run must load the same motions"),
+  EXPECT_NE(CheckSamplingTable(t, 10, 98).message().find(
+                "every process of a run must load the same motions"),
             std::string::npos);
   t.add_consolidation_clips(10);
   EXPECT_EQ(CheckSamplingTable(t, 10, 99).message(), "consolidation clip 10 is out of range");
@@ -167,7 +171,8 @@ TEST(ProtocolTest, EveryBusTopicHasOneTypedDescriptor) {
   }
   EXPECT_EQ(names.size(), all.size());
   EXPECT_EQ(types.size(), all.size());
-  for (const bus::TopicSpec& t : bus::kRunTopics) EXPECT_EQ(names.count(std::string(t.name)), 1u) << t.name;
+  for (const bus::TopicSpec& t : bus::kRunTopics)
+    EXPECT_EQ(names.count(std::string(t.name)), 1u) << t.name;
   EXPECT_EQ(kWeights.name(), "weights");
   EXPECT_EQ(kTrajectories.qos(), bus::QosKind::kStream);
   EXPECT_EQ(kHeartbeats.qos(), bus::QosKind::kBestEffort);
@@ -179,8 +184,9 @@ TEST(ProtocolTest, InboxRefusesAndCountsWithoutCrashing) {
   o.run_id = "run-a";
   o.domain = bus::InMemoryBus::NewDomain();
   auto bus = bus::InMemoryBus::Create(o).value();
-  auto in = Inbox<wire::PolicyWeights>::Create(*bus, protocol::kWeights, 16,
-                                                [](const wire::PolicyWeights& w) { return CheckWeights(w, 2); })
+  auto in = Inbox<wire::PolicyWeights>::Create(
+                *bus, protocol::kWeights, 16,
+                [](const wire::PolicyWeights& w) { return CheckWeights(w, 2); })
                 .value();
   auto raw = bus->CreatePublisher(protocol::kWeights.name(), protocol::kWeights.qos()).value();
   auto typed = protocol::MakePublisher(*bus, protocol::kWeights).value();

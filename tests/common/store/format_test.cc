@@ -55,10 +55,7 @@ TEST(FormatTest, TableWithNoRowsPrintsHeader) {
 
 TEST(FormatTest, CsvQuotesCommasQuotesAndNewlines) {
   Table table{{"name", "note"}, {}, {}};
-  table.rows = {{"plain", "a,b"},
-                {"say \"hi\"", "two\nlines"},
-                {"cr\r", ""},
-                {" spaced ", "x"}};
+  table.rows = {{"plain", "a,b"}, {"say \"hi\"", "two\nlines"}, {"cr\r", ""}, {" spaced ", "x"}};
   EXPECT_EQ(FormatTable(table, OutputFormat::kCsv),
             "name,note\n"
             "plain,\"a,b\"\n"
@@ -88,8 +85,8 @@ TEST(FormatTest, JsonWritesNumbersUnquotedAndEmptyAsNull) {
   Table table;
   table.columns = {"iteration", "kl", "role"};
   table.kinds = {ColumnKind::kNumber, ColumnKind::kNumber, ColumnKind::kText};
-  table.rows = {{"1", "-1.5e-3", ""}, {"2", "", "acquisition"}, {"3", "nan", "x"},
-                {"007", "1.", "y"}};
+  table.rows = {
+      {"1", "-1.5e-3", ""}, {"2", "", "acquisition"}, {"3", "nan", "x"}, {"007", "1.", "y"}};
   EXPECT_EQ(FormatTable(table, OutputFormat::kJson),
             "[\n"
             "  {\"iteration\": 1, \"kl\": -1.5e-3, \"role\": \"\"},\n"

@@ -33,8 +33,8 @@ constexpr char kRole[] = "acquisition";
 std::vector<BinRow> Round(int round) {
   std::vector<BinRow> bins;
   for (int i = 0; i < kBins; ++i) {
-    bins.push_back({i / kBinsPerClip, i % kBinsPerClip, i, kRole, 1e-3 * round, round,
-                    round / 2, 1.0 / kBins, 1700000000.0 + round});
+    bins.push_back({i / kBinsPerClip, i % kBinsPerClip, i, kRole, 1e-3 * round, round, round / 2,
+                    1.0 / kBins, 1700000000.0 + round});
   }
   return bins;
 }
@@ -65,8 +65,9 @@ void Seed(const std::string& path) {
     std::string name = "motion_";
     name += std::to_string(m);
     motions.push_back({m, name, "test", 50, 1500});
-    for (int c = 0; c < 3; ++c) clips.push_back({3 * m + c, m, c, 500 * c, 500, ClipSet::kUnassigned, std::nullopt,
-                       std::nullopt, kRole});
+    for (int c = 0; c < 3; ++c)
+      clips.push_back(
+          {3 * m + c, m, c, 500 * c, 500, ClipSet::kUnassigned, std::nullopt, std::nullopt, kRole});
   }
   ASSERT_TRUE((*db)->UpsertMotions(motions).ok());
   ASSERT_TRUE((*db)->UpsertClips(clips).ok());
@@ -75,8 +76,7 @@ void Seed(const std::string& path) {
 
 // Reads until it has seen round `last` or `timeout` passes. Returns "" when every read
 // succeeded and was consistent, else the first problem; counts reads in `reads`.
-std::string ReadUntil(const std::string& path, int last, std::chrono::seconds timeout,
-                      int* reads) {
+std::string ReadUntil(const std::string& path, int last, std::chrono::seconds timeout, int* reads) {
   auto opened = RunDb::Open(path, Mode::kReadOnly);
   if (!opened.ok()) return opened.status().ToString();
   RunDb& db = **opened;

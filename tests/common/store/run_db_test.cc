@@ -80,13 +80,12 @@ TEST_F(RunDbTest, CreatesVersionedSchemaInWalMode) {
   EXPECT_EQ(QueryOne(*db, "PRAGMA busy_timeout"), std::to_string(kBusyTimeoutMs));
   EXPECT_EQ(QueryOne(*db, "PRAGMA foreign_keys"), "1");
   EXPECT_EQ(QueryOne(*db, "PRAGMA application_id"), std::to_string(kApplicationId));
-  auto tables = db->Query(
-      "SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name");
+  auto tables = db->Query("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name");
   ASSERT_TRUE(tables.ok());
   std::vector<std::string> names;
   for (const auto& row : tables->rows) names.push_back(row[0]);
-  EXPECT_EQ(names, (std::vector<std::string>{"actors", "bins", "clips", "iterations", "motions",
-                                             "runs"}));
+  EXPECT_EQ(names,
+            (std::vector<std::string>{"actors", "bins", "clips", "iterations", "motions", "runs"}));
 }
 
 TEST_F(RunDbTest, ReopeningKeepsDataAndVersion) {
@@ -184,7 +183,7 @@ TEST_F(RunDbTest, BinsRoundTripPerRole) {
 
 TEST_F(RunDbTest, ActorsRoundTrip) {
   auto db = OpenOrDie(Path(), Mode::kReadWrite);
-  ActorRow a{"node1-100", "node1", 100, "acquisition:26 consolidation:6", 32, 10.0, 12.5,
+  ActorRow a{"node1-100",        "node1", 100, "acquisition:26 consolidation:6", 32, 10.0, 12.5,
              ActorState::kAlive, 3};
   ActorRow b{"node0-7", "node0", 7, "acquisition:8", 8, 11.0, 11.0, ActorState::kLost, 1};
   ASSERT_TRUE(db->UpsertActor(a).ok());
@@ -301,7 +300,8 @@ TEST_F(RunDbTest, ReadOnlyHandleRefusesWrites) {
   EXPECT_EQ(bins.message(), Path() + ": INSERT INTO bins: database opened read-only");
   for (const Status& status :
        {db->UpsertRun({}), db->UpsertMotions({Motion(0)}), db->UpsertClips({Clip(0, 0)}),
-        db->UpsertActor({}), db->UpsertIteration({}), db->InTransaction([] { return OkStatus(); })}) {
+        db->UpsertActor({}), db->UpsertIteration({}),
+        db->InTransaction([] { return OkStatus(); })}) {
     EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition);
     EXPECT_TRUE(Contains(status.message(), "database opened read-only")) << status.message();
   }
@@ -385,8 +385,9 @@ TEST_F(RunDbTest, NewerSchemaIsRefused) {
     ASSERT_FALSE(db.ok());
     EXPECT_EQ(db.status().code(), StatusCode::kFailedPrecondition);
     EXPECT_EQ(db.status().message(),
-              Path() + ": schema version 2 is newer than this build supports (1); "
-                       "use a newer rgmt");
+              Path() +
+                  ": schema version 2 is newer than this build supports (1); "
+                  "use a newer rgmt");
   }
 }
 
@@ -414,15 +415,15 @@ TEST_F(RunDbTest, ForeignDatabasesAreRefused) {
 TEST_F(RunDbTest, QueryBindsParametersAndReportsColumnKinds) {
   auto db = OpenOrDie(Path(), Mode::kReadWrite);
   SeedClips(*db, 2);
-  auto table = db->Query("SELECT id, name, fps, frames * 2 AS twice, NULL AS missing "
-                         "FROM motions WHERE name = ?1",
-                         {"motion_1"});
+  auto table = db->Query(
+      "SELECT id, name, fps, frames * 2 AS twice, NULL AS missing "
+      "FROM motions WHERE name = ?1",
+      {"motion_1"});
   ASSERT_TRUE(table.ok()) << table.status().ToString();
-  EXPECT_EQ(table->columns,
-            (std::vector<std::string>{"id", "name", "fps", "twice", "missing"}));
-  EXPECT_EQ(table->kinds, (std::vector<ColumnKind>{ColumnKind::kNumber, ColumnKind::kText,
-                                                   ColumnKind::kNumber, ColumnKind::kNumber,
-                                                   ColumnKind::kText}));
+  EXPECT_EQ(table->columns, (std::vector<std::string>{"id", "name", "fps", "twice", "missing"}));
+  EXPECT_EQ(table->kinds,
+            (std::vector<ColumnKind>{ColumnKind::kNumber, ColumnKind::kText, ColumnKind::kNumber,
+                                     ColumnKind::kNumber, ColumnKind::kText}));
   ASSERT_EQ(table->rows.size(), 1u);
   EXPECT_EQ(table->rows[0], (std::vector<std::string>{"1", "motion_1", "50.0", "2002", ""}));
   const auto two = db->Query("SELECT 1; SELECT 2");

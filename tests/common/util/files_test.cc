@@ -29,17 +29,19 @@ TEST(FilesTest, AtomicWriteRoundTripAndLeavesNoTemp) {
 // What a SIGKILL between WriteFileAtomic's open and rename leaves is removed; nothing else.
 TEST(FilesTest, StaleTempFilesOfAtomicWritesAreRemovedAndNothingElse) {
   testing::TempDir dir;
-  for (const std::string name : {".latest.rgmtw.tmp707616", ".ckpt_00000002.rgmtw.tmp5", "latest.rgmtw",
-                                 ".latest.rgmtw.tmp", "latest.rgmtw.tmp12", ".notes.tmp12x", ".tmp3"}) {
+  for (const std::string name :
+       {".latest.rgmtw.tmp707616", ".ckpt_00000002.rgmtw.tmp5", "latest.rgmtw", ".latest.rgmtw.tmp",
+        "latest.rgmtw.tmp12", ".notes.tmp12x", ".tmp3"}) {
     ASSERT_TRUE(WriteFileAtomic(dir.File(name), "x").ok());
   }
   StatusOr<int> removed = RemoveStaleTempFiles(dir.path());
   ASSERT_TRUE(removed.ok()) << removed.status().message();
   EXPECT_EQ(*removed, 2);
   std::set<std::string> left;
-  for (const auto& e : std::filesystem::directory_iterator(dir.path())) left.insert(e.path().filename().string());
-  EXPECT_EQ(left, (std::set<std::string>{"latest.rgmtw", ".latest.rgmtw.tmp", "latest.rgmtw.tmp12", ".notes.tmp12x",
-                                         ".tmp3"}));
+  for (const auto& e : std::filesystem::directory_iterator(dir.path()))
+    left.insert(e.path().filename().string());
+  EXPECT_EQ(left, (std::set<std::string>{"latest.rgmtw", ".latest.rgmtw.tmp", "latest.rgmtw.tmp12",
+                                         ".notes.tmp12x", ".tmp3"}));
   EXPECT_FALSE(RemoveStaleTempFiles(dir.File("missing")).ok());
 }
 

@@ -19,8 +19,8 @@ TEST(FlagsTest, ParsesEveryKind) {
   p.AddBool("verbose", &verbose, "v");
   p.AddRepeated("set", &sets, "override");
   p.SetPositionals("FILE", &files, "inputs", 1);
-  ASSERT_TRUE(p.Parse({"a.csv", "-o", "lib", "--seeds=7", "--fps", "30", "--no-realtime", "--verbose",
-                       "--set", "a=1", "--set=b=2", "b.csv"})
+  ASSERT_TRUE(p.Parse({"a.csv", "-o", "lib", "--seeds=7", "--fps", "30", "--no-realtime",
+                       "--verbose", "--set", "a=1", "--set=b=2", "b.csv"})
                   .ok());
   EXPECT_EQ(out, "lib");
   EXPECT_EQ(n, 7);

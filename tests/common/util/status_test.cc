@@ -35,7 +35,8 @@ TEST(StatusTest, StatusOrPropagates) {
 }
 
 TEST(StatusDeathTest, CheckAbortsNamingFunctionAndValue) {
-  EXPECT_DEATH({ RGMT_CHECK(1 + 1 == 3) << "value " << 2; }, "CHECK failed in .*1 \\+ 1 == 3: value 2");
+  EXPECT_DEATH({ RGMT_CHECK(1 + 1 == 3) << "value " << 2; },
+               "CHECK failed in .*1 \\+ 1 == 3: value 2");
 }
 
 TEST(StatusDeathTest, ValueOfErrorAborts) {
