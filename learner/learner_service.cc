@@ -37,7 +37,8 @@ std::string Fmt(const char* fmt, double v) {
 
 // A float32 matrix view of a chunk field (the bytes were size-checked by CheckChunk).
 Eigen::Map<const Eigen::MatrixXf> FloatMatrix(const std::string& bytes, int rows, int cols) {
-  return Eigen::Map<const Eigen::MatrixXf>(reinterpret_cast<const float*>(bytes.data()), rows, cols);
+  return Eigen::Map<const Eigen::MatrixXf>(reinterpret_cast<const float*>(bytes.data()), rows,
+                                           cols);
 }
 Eigen::Map<const Eigen::VectorXf> FloatVector(const std::string& bytes, int n) {
   return Eigen::Map<const Eigen::VectorXf>(reinterpret_cast<const float*>(bytes.data()), n);
@@ -57,7 +58,9 @@ std::string CheckpointPath(const std::string& run_dir, int64_t update) {
   return run_dir + "/checkpoints/" + name;
 }
 
-std::string LatestCheckpointPath(const std::string& run_dir) { return run_dir + "/checkpoints/latest.rgmtw"; }
+std::string LatestCheckpointPath(const std::string& run_dir) {
+  return run_dir + "/checkpoints/latest.rgmtw";
+}
 
 struct LearnerService::Impl {
   LearnerServiceOptions options;
@@ -104,7 +107,8 @@ struct LearnerService::Impl {
       while (tables.size() > 64) tables.erase(tables.begin());
     }
     for (int id : liveness.Update(now)) {
-      RGMT_LOG(WARNING) << "learner: actor " << id << " lost (silent for " << options.config.runtime().actor_timeout_s()
+      RGMT_LOG(WARNING) << "learner: actor " << id << " lost (silent for "
+                        << options.config.runtime().actor_timeout_s()
                         << " s); batches go on without it";
     }
   }
@@ -116,7 +120,8 @@ struct LearnerService::Impl {
     stamper->Stamp(protocol::kWeights, w.mutable_header());
     w.set_version(learner->version());
     w.set_num_params(static_cast<int>(learner->policy().num_params()));
-    protocol::PackArray(learner->policy().params().data(), learner->policy().params().size(), w.mutable_params());
+    protocol::PackArray(learner->policy().params().data(), learner->policy().params().size(),
+                        w.mutable_params());
     RGMT_RETURN_IF_ERROR(weights_out->Publish(w, Seconds(0)));
     return PublishControl(wire::RunControl::RUN);
   }
@@ -131,14 +136,15 @@ struct LearnerService::Impl {
   }
 
   Status CheckChunkFits(const wire::TrajectoryChunk& c) const {
-    if (c.obs_dim() != io.obs_dim() || c.critic_dim() != critic_dim || c.action_dim() != io.action_dim ||
-        c.horizon() != options.config.ppo().horizon()) {
-      return InvalidArgumentError("chunk of actor " + std::to_string(c.actor_id()) + " has dims " +
-                                  std::to_string(c.obs_dim()) + "/" + std::to_string(c.critic_dim()) + "/" +
-                                  std::to_string(c.action_dim()) + " x " + std::to_string(c.horizon()) +
-                                  " steps; this learner takes " + std::to_string(io.obs_dim()) + "/" +
-                                  std::to_string(critic_dim) + "/" + std::to_string(io.action_dim) + " x " +
-                                  std::to_string(options.config.ppo().horizon()) + " (another config?)");
+    if (c.obs_dim() != io.obs_dim() || c.critic_dim() != critic_dim ||
+        c.action_dim() != io.action_dim || c.horizon() != options.config.ppo().horizon()) {
+      return InvalidArgumentError(
+          "chunk of actor " + std::to_string(c.actor_id()) + " has dims " +
+          std::to_string(c.obs_dim()) + "/" + std::to_string(c.critic_dim()) + "/" +
+          std::to_string(c.action_dim()) + " x " + std::to_string(c.horizon()) +
+          " steps; this learner takes " + std::to_string(io.obs_dim()) + "/" +
+          std::to_string(critic_dim) + "/" + std::to_string(io.action_dim) + " x " +
+          std::to_string(options.config.ppo().horizon()) + " (another config?)");
     }
     return OkStatus();
   }
@@ -150,113 +156,146 @@ struct LearnerService::Impl {
     for (const auto& [id, seen] : last_heartbeats) {
       const wire::Heartbeat& h = seen.first;
       out += (out.back() == ':' ? " actor " : "; actor ") + std::to_string(id) + " " +
-             wire::Heartbeat::State_Name(h.state()) + " at version " + std::to_string(h.policy_version()) + ", " +
-             std::to_string(h.chunks()) + " chunks sent, " + Fmt("%.1f", now - seen.second) + " s ago (" + h.host() +
-             " pid " + std::to_string(h.pid()) + ")";
+             wire::Heartbeat::State_Name(h.state()) + " at version " +
+             std::to_string(h.policy_version()) + ", " + std::to_string(h.chunks()) +
+             " chunks sent, " + Fmt("%.1f", now - seen.second) + " s ago (" + h.host() + " pid " +
+             std::to_string(h.pid()) + ")";
     }
     return out;
   }
+
+  // One batch being gathered: the chunks taken so far, by actor.
+  struct BatchWait {
+    int64_t version = 0;
+    double start = 0;
+    double last_note = 0;
+    std::map<int, std::vector<wire::TrajectoryChunk>> got;
+    int64_t count = 0;
+    double first_chunk_at = -1;
+    double last_taken = 0;  // the wait's start, then its last chunk taken
+  };
 
   // Gathers one batch (see the header); false if stopped first; kDeadlineExceeded when no
   // chunk was taken for runtime.no_progress_s.
   StatusOr<bool> GatherBatch(std::vector<wire::TrajectoryChunk>* batch, bool first) {
     const config::RuntimeConfig& rt = options.config.runtime();
-    const bool sync = rt.sync();
-    const int64_t version = learner->version();
-    const double start = protocol::SteadySeconds();
-    double last_note = start;
-    std::map<int, std::vector<wire::TrajectoryChunk>> got;
-    int64_t count = 0;
-    double first_chunk_at = -1;
-    double last_taken = start;  // the wait's start, then its last chunk taken
+    BatchWait w;
+    w.version = learner->version();
+    w.start = protocol::SteadySeconds();
+    w.last_note = w.start;
+    w.last_taken = w.start;
     wire::TrajectoryChunk c;
     for (;;) {
       if (Stopped()) return false;
       const double now = protocol::SteadySeconds();
       PollSideChannels(now);
-      if (!options.ingest_only && now - last_taken > rt.no_progress_s()) {
+      if (!options.ingest_only && now - w.last_taken > rt.no_progress_s()) {
         return DeadlineExceededError("learner: no chunk from any actor for " +
-                                     std::to_string(static_cast<int>(now - last_taken)) + " s while waiting for version " +
-                                     std::to_string(version) + " (runtime.no_progress_s); " + LastHeard(now));
+                                     std::to_string(static_cast<int>(now - w.last_taken)) +
+                                     " s while waiting for version " + std::to_string(w.version) +
+                                     " (runtime.no_progress_s); " + LastHeard(now));
       }
-      if (chunks_in->Take(Seconds(0.02), &c)) {
-        liveness.Seen(c.actor_id(), protocol::SteadySeconds());
-        const Status fits = CheckChunkFits(c);
-        const int64_t lag = version - c.policy_version();
-        if (!fits.ok()) {
-          RGMT_LOG(WARNING) << "learner: refused a chunk: " << fits.message();
-        } else if (sync ? lag != 0 : (lag < 0 || lag > rt.max_policy_lag())) {
-          if (++stale_chunks <= 10 || stale_chunks % 100 == 0) {
-            RGMT_LOG(INFO) << "learner: dropped a chunk of actor " << c.actor_id() << " at version "
-                           << c.policy_version() << " (learner at " << version << "; " << stale_chunks
-                           << " dropped so far)";
-          }
-          // Sync: an older chunk means its actor never got this version's weights (seen after
-          // a pause longer than the DDS lease: the rematched reader is not always given the
-          // last sample again). Publishing them again, at most once a second, gets it going.
-          if (sync && lag > 0 && now - last_republish_s >= 1.0) {
-            last_republish_s = now;
-            RGMT_LOG(INFO) << "learner: weights of version " << version << " sent again for actor " << c.actor_id();
-            if (Status s = PublishWeights(); !s.ok()) {
-              RGMT_LOG(WARNING) << "learner: publishing weights again: " << s.message();
-            }
-          }
-        } else {
-          last_taken = protocol::SteadySeconds();
-          ingest.chunks += 1;
-          ingest.bytes += static_cast<int64_t>(c.ByteSizeLong());
-          ingest.samples += static_cast<int64_t>(c.num_envs()) * c.horizon();
-          auto& v = got[c.actor_id()];
-          if (got.size() == 1 && v.empty()) first_chunk_at = protocol::SteadySeconds();
-          if (sync) v.clear();  // one per actor and version
-          v.push_back(std::move(c));
-          ++count;
-          c = wire::TrajectoryChunk();
-        }
-      }
+      if (chunks_in->Take(Seconds(0.02), &c)) Offer(&c, now, &w);
       if (options.ingest_only) {
-        if (protocol::SteadySeconds() - start >= options.ingest_seconds) break;
-        got.clear();
+        if (protocol::SteadySeconds() - w.start >= options.ingest_seconds) break;
+        w.got.clear();
         continue;
       }
-      const std::vector<int> alive = liveness.Alive();
-      bool ready = false;
-      if (sync) {
-        ready = !got.empty();
-        for (int id : alive) ready = ready && got.count(id) > 0;
-      } else {
-        ready = count >= std::max<int64_t>(1, static_cast<int64_t>(alive.size()));
-      }
-      if (ready && first && rt.num_actors() > 0 && static_cast<int>(alive.size()) < rt.num_actors() &&
-          protocol::SteadySeconds() - start < 3 * rt.actor_timeout_s()) {
-        ready = false;  // start-up: let every launched actor join the first batch
-      }
-      if (!ready && sync && first_chunk_at >= 0 &&
-          protocol::SteadySeconds() - first_chunk_at > rt.sync_straggler_timeout_s()) {
-        // Live (heartbeats) but no chunk: the batch goes on without them.
-        std::string missing;
-        for (int id : alive) {
-          if (got.count(id) == 0) missing += (missing.empty() ? "" : ", ") + std::to_string(id);
-        }
-        ++straggler_batches;
-        RGMT_LOG(WARNING) << "learner: version " << version << " goes on without actor(s) " << missing
-                          << ": alive but no chunk " << rt.sync_straggler_timeout_s()
-                          << " s after the first (runtime.sync_straggler_timeout_s; " << straggler_batches
-                          << " such batch(es) so far)";
-        ready = true;
-      }
-      if (ready) break;
-      if (protocol::SteadySeconds() - last_note > 30) {
-        last_note = protocol::SteadySeconds();
-        RGMT_LOG(INFO) << "learner: waiting for chunks of version " << version << " (" << got.size() << " of "
-                       << alive.size() << " live actors delivered)";
+      if (Ready(first, &w)) break;
+      if (protocol::SteadySeconds() - w.last_note > 30) {
+        w.last_note = protocol::SteadySeconds();
+        RGMT_LOG(INFO) << "learner: waiting for chunks of version " << w.version << " ("
+                       << w.got.size() << " of " << liveness.Alive().size()
+                       << " live actors delivered)";
       }
     }
     batch->clear();
-    for (auto& [id, v] : got) {
+    for (auto& [id, v] : w.got) {
       for (wire::TrajectoryChunk& x : v) batch->push_back(std::move(x));
     }
     return true;
+  }
+
+  // A chunk taken from the bus: refused when it does not fit, dropped when of another
+  // version than the batch allows, else added to the batch (*c is then reset).
+  void Offer(wire::TrajectoryChunk* c, double now, BatchWait* w) {
+    const config::RuntimeConfig& rt = options.config.runtime();
+    const bool sync = rt.sync();
+    liveness.Seen(c->actor_id(), protocol::SteadySeconds());
+    const Status fits = CheckChunkFits(*c);
+    const int64_t lag = w->version - c->policy_version();
+    if (!fits.ok()) {
+      RGMT_LOG(WARNING) << "learner: refused a chunk: " << fits.message();
+      return;
+    }
+    if (sync ? lag != 0 : (lag < 0 || lag > rt.max_policy_lag())) {
+      DropStale(*c, lag, now, w->version);
+      return;
+    }
+    w->last_taken = protocol::SteadySeconds();
+    ingest.chunks += 1;
+    ingest.bytes += static_cast<int64_t>(c->ByteSizeLong());
+    ingest.samples += static_cast<int64_t>(c->num_envs()) * c->horizon();
+    auto& v = w->got[c->actor_id()];
+    if (w->got.size() == 1 && v.empty()) w->first_chunk_at = protocol::SteadySeconds();
+    if (sync) v.clear();  // one per actor and version
+    v.push_back(std::move(*c));
+    ++w->count;
+    *c = wire::TrajectoryChunk();
+  }
+
+  void DropStale(const wire::TrajectoryChunk& c, int64_t lag, double now, int64_t version) {
+    if (++stale_chunks <= 10 || stale_chunks % 100 == 0) {
+      RGMT_LOG(INFO) << "learner: dropped a chunk of actor " << c.actor_id() << " at version "
+                     << c.policy_version() << " (learner at " << version << "; " << stale_chunks
+                     << " dropped so far)";
+    }
+    // Sync: an older chunk means its actor never got this version's weights (seen after a
+    // pause longer than the DDS lease: the rematched reader is not always given the last
+    // sample again). Publishing them again, at most once a second, gets it going.
+    if (options.config.runtime().sync() && lag > 0 && now - last_republish_s >= 1.0) {
+      last_republish_s = now;
+      RGMT_LOG(INFO) << "learner: weights of version " << version << " sent again for actor "
+                     << c.actor_id();
+      if (Status s = PublishWeights(); !s.ok()) {
+        RGMT_LOG(WARNING) << "learner: publishing weights again: " << s.message();
+      }
+    }
+  }
+
+  // Sync: a chunk from every live actor (at start-up, from every launched one for up to
+  // 3 actor_timeout_s); sync_straggler_timeout_s after the first chunk the batch goes on
+  // without the silent ones. Async: as many chunks as live actors.
+  bool Ready(bool first, BatchWait* w) {
+    const config::RuntimeConfig& rt = options.config.runtime();
+    const bool sync = rt.sync();
+    const std::vector<int> alive = liveness.Alive();
+    bool ready = false;
+    if (sync) {
+      ready = !w->got.empty();
+      for (int id : alive) ready = ready && w->got.count(id) > 0;
+    } else {
+      ready = w->count >= std::max<int64_t>(1, static_cast<int64_t>(alive.size()));
+    }
+    if (ready && first && rt.num_actors() > 0 && static_cast<int>(alive.size()) < rt.num_actors() &&
+        protocol::SteadySeconds() - w->start < 3 * rt.actor_timeout_s()) {
+      ready = false;  // start-up: let every launched actor join the first batch
+    }
+    if (!ready && sync && w->first_chunk_at >= 0 &&
+        protocol::SteadySeconds() - w->first_chunk_at > rt.sync_straggler_timeout_s()) {
+      // Live (heartbeats) but no chunk: the batch goes on without them.
+      std::string missing;
+      for (int id : alive) {
+        if (w->got.count(id) == 0) missing += (missing.empty() ? "" : ", ") + std::to_string(id);
+      }
+      ++straggler_batches;
+      RGMT_LOG(WARNING) << "learner: version " << w->version << " goes on without actor(s) "
+                        << missing << ": alive but no chunk " << rt.sync_straggler_timeout_s()
+                        << " s after the first (runtime.sync_straggler_timeout_s; "
+                        << straggler_batches << " such batch(es) so far)";
+      return true;
+    }
+    return ready;
   }
 };
 
@@ -265,7 +304,8 @@ LearnerService::~LearnerService() = default;
 
 IngestStats LearnerService::ingest() const { return impl_->ingest; }
 
-StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(const LearnerServiceOptions& options, bus::Bus* bus) {
+StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(
+    const LearnerServiceOptions& options, bus::Bus* bus) {
   auto impl = std::make_unique<Impl>();
   Impl& m = *impl;
   m.options = options;
@@ -278,7 +318,8 @@ StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(const LearnerSe
                                 " starts from pi_base: give --from CKPT (a Stage I checkpoint)");
   }
   m.liveness = protocol::LivenessTracker(cfg.runtime().actor_timeout_s());
-  m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(), protocol::MakeSenderId("learner"));
+  m.stamper =
+      std::make_unique<protocol::HeaderStamper>(bus->run_id(), protocol::MakeSenderId("learner"));
   RGMT_RETURN_IF_ERROR(MakeDirs(dir + "/checkpoints"));
   // A learner killed while writing a checkpoint leaves its temp file; this one is the folder's
   // only writer.
@@ -295,21 +336,24 @@ StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(const LearnerSe
   m.library_crc = protocol::LibraryCrc(m.all);
   m.io.history_length = cfg.env().observation().history_length();
   m.io.ref_tokens = 2 * cfg.env().observation().ref_half_window() + 1;
-  m.critic_dim = env::ObsLayout{m.io.history_length, cfg.env().observation().ref_half_window()}.critic_dim();
+  m.critic_dim =
+      env::ObsLayout{m.io.history_length, cfg.env().observation().ref_half_window()}.critic_dim();
 
   const int num_clips = static_cast<int>(m.all.size());
   const uint32_t crc = m.library_crc;
   // Room for two chunks per expected actor: actors block (back-pressure) beyond that.
   const int queue = std::max(8, 2 * std::max(1, cfg.runtime().num_actors()));
-  RGMT_ASSIGN_OR_RETURN(m.chunks_in, Inbox<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectories, queue,
-                                                                           protocol::CheckChunk));
+  RGMT_ASSIGN_OR_RETURN(m.chunks_in,
+                        Inbox<wire::TrajectoryChunk>::Create(*bus, protocol::kTrajectories, queue,
+                                                             protocol::CheckChunk));
   RGMT_ASSIGN_OR_RETURN(m.tables_in, Inbox<wire::SamplingTable>::Create(
                                          *bus, protocol::kSampling, 4,
                                          [num_clips, crc](const wire::SamplingTable& t) {
                                            return protocol::CheckSamplingTable(t, num_clips, crc);
                                          }));
-  RGMT_ASSIGN_OR_RETURN(m.heartbeats_in, Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeats, 1024,
-                                                                         protocol::CheckHeartbeat));
+  RGMT_ASSIGN_OR_RETURN(
+      m.heartbeats_in,
+      Inbox<wire::Heartbeat>::Create(*bus, protocol::kHeartbeats, 1024, protocol::CheckHeartbeat));
   RGMT_ASSIGN_OR_RETURN(m.weights_out, protocol::MakePublisher(*bus, protocol::kWeights));
   RGMT_ASSIGN_OR_RETURN(m.control_out, protocol::MakePublisher(*bus, protocol::kControl));
   return std::unique_ptr<LearnerService>(new LearnerService(std::move(impl)));
@@ -359,11 +403,13 @@ struct LearnerService::Phases {
     const double wait_from = last_note;
     while (m.latest_table.header().sequence() == 0) {
       if (m.Stopped()) return false;
-      if (const double waited = protocol::SteadySeconds() - wait_from; waited > cfg.runtime().peer_wait_s()) {
-        return UnavailableError("learner: no sampling table from the coordinator in " +
-                                std::to_string(static_cast<int>(waited)) +
-                                " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
-                                "a fresh participant");
+      if (const double waited = protocol::SteadySeconds() - wait_from;
+          waited > cfg.runtime().peer_wait_s()) {
+        return UnavailableError(
+            "learner: no sampling table from the coordinator in " +
+            std::to_string(static_cast<int>(waited)) +
+            " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
+            "a fresh participant");
       }
       m.PollSideChannels(protocol::SteadySeconds());
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -410,7 +456,8 @@ struct LearnerService::Phases {
                                            : cfg.ppo().max_iterations();
     if (ranks != nullptr) {
       ranks->SendInit(lo, learner);
-      RGMT_LOG(INFO) << "learner: " << ranks->size() << " MPI ranks share each update's gradient slots";
+      RGMT_LOG(INFO) << "learner: " << ranks->size()
+                     << " MPI ranks share each update's gradient slots";
     }
     RGMT_ASSIGN_OR_RETURN(m.db, store::RunDb::Open(dir + "/run.db", store::Mode::kReadWrite));
     RGMT_ASSIGN_OR_RETURN(m.logger, metrics_log::MetricsLogger::Create({dir, true, true, false}));
@@ -426,12 +473,15 @@ struct LearnerService::Phases {
       std::vector<motion::ClipRef> out;
       const size_t n = static_cast<size_t>(from.size());
       const size_t k = std::min<size_t>(n, static_cast<size_t>(cfg.eval().clips_per_set()));
-      for (size_t i = 0; i < k; ++i) out.push_back(m.all[from[static_cast<int>(i * n / std::max<size_t>(k, 1))]]);
+      for (size_t i = 0; i < k; ++i)
+        out.push_back(m.all[from[static_cast<int>(i * n / std::max<size_t>(k, 1))]]);
       return out;
     };
     const bool stage2 = m.settings.init_from_base;
-    generalist_clips = sample_clips(stage2 ? first_table.consolidation_clips() : first_table.acquisition_clips());
-    specialist_clips = stage2 ? sample_clips(first_table.acquisition_clips()) : std::vector<motion::ClipRef>{};
+    generalist_clips =
+        sample_clips(stage2 ? first_table.consolidation_clips() : first_table.acquisition_clips());
+    specialist_clips =
+        stage2 ? sample_clips(first_table.acquisition_clips()) : std::vector<motion::ClipRef>{};
   }
 
   StatusOr<EvalPoint> Evaluate(const std::vector<motion::ClipRef>& clips) const {
@@ -455,10 +505,11 @@ struct LearnerService::Phases {
     Status s = nn::WriteWeightsFile(CheckpointPath(dir, learner.version()), ckpt);
     if (s.ok()) s = nn::WriteWeightsFile(LatestCheckpointPath(dir), ckpt);
     if (!s.ok()) {
-      return Status(s.code(), "the checkpoint of update " + std::to_string(learner.version()) + " was not written (" +
-                                  (last_checkpoint >= 0
-                                       ? "latest.rgmtw is still update " + std::to_string(last_checkpoint)
-                                       : std::string("there is no earlier one")) +
+      return Status(s.code(), "the checkpoint of update " + std::to_string(learner.version()) +
+                                  " was not written (" +
+                                  (last_checkpoint >= 0 ? "latest.rgmtw is still update " +
+                                                              std::to_string(last_checkpoint)
+                                                        : std::string("there is no earlier one")) +
                                   "): " + s.message());
     }
     last_checkpoint = learner.version();
@@ -488,7 +539,8 @@ struct LearnerService::Phases {
 
   // 3. The batch into the storage, in actor order; the state after each env's last step into
   // *last_critic.
-  BatchSummary IntoStorage(const std::vector<wire::TrajectoryChunk>& batch, Eigen::MatrixXf* last_critic) {
+  BatchSummary IntoStorage(const std::vector<wire::TrajectoryChunk>& batch,
+                           Eigen::MatrixXf* last_critic) {
     BatchSummary b;
     for (const wire::TrajectoryChunk& c : batch) b.envs += c.num_envs();
     UpdateEngine& learner = *m.learner;
@@ -499,7 +551,8 @@ struct LearnerService::Phases {
     int offset = 0;
     for (const wire::TrajectoryChunk& c : batch) {
       AddChunk(c, offset, &storage, &b);
-      last_critic->middleCols(offset, c.num_envs()) = FloatMatrix(c.last_critic_obs(), c.critic_dim(), c.num_envs());
+      last_critic->middleCols(offset, c.num_envs()) =
+          FloatMatrix(c.last_critic_obs(), c.critic_dim(), c.num_envs());
       for (const wire::EpisodeSummary& e : c.episodes()) {
         if (e.role() != 0) continue;
         b.ep_len += e.length();
@@ -514,7 +567,8 @@ struct LearnerService::Phases {
     return b;
   }
 
-  static void AddChunk(const wire::TrajectoryChunk& c, int offset, RolloutStorage* storage, BatchSummary* b) {
+  static void AddChunk(const wire::TrajectoryChunk& c, int offset, RolloutStorage* storage,
+                       BatchSummary* b) {
     const int n = c.num_envs(), T = c.horizon();
     const auto obs = FloatMatrix(c.actor_obs(), c.obs_dim(), n * T);
     const auto cobs = FloatMatrix(c.critic_obs(), c.critic_dim(), n * T);
@@ -528,11 +582,21 @@ struct LearnerService::Phases {
     for (int t = 0; t < T; ++t) {
       const Eigen::Index c0 = static_cast<Eigen::Index>(t) * n;
       const size_t o = static_cast<size_t>(c0);
-      StepBatch step{obs.middleCols(c0, n),    cobs.middleCols(c0, n),  act.middleCols(c0, n),
-                     mean.middleCols(c0, n),   stdv.middleCols(c0, n),  logp.segment(c0, n),
-                     zeros,                    rew.segment(c0, n),      Bytes(c.failure(), o, n),
-                     Bytes(c.timeout(), o, n), Bytes(c.diverged(), o, n), Bytes(c.role(), o, n),
-                     Ints(c.clip(), o, n),     Ints(c.bin(), o, n),     versions};
+      StepBatch step{obs.middleCols(c0, n),
+                     cobs.middleCols(c0, n),
+                     act.middleCols(c0, n),
+                     mean.middleCols(c0, n),
+                     stdv.middleCols(c0, n),
+                     logp.segment(c0, n),
+                     zeros,
+                     rew.segment(c0, n),
+                     Bytes(c.failure(), o, n),
+                     Bytes(c.timeout(), o, n),
+                     Bytes(c.diverged(), o, n),
+                     Bytes(c.role(), o, n),
+                     Ints(c.clip(), o, n),
+                     Ints(c.bin(), o, n),
+                     versions};
       storage->AddEnvs(t, offset, step);
       for (int e = 0; e < n; ++e) {
         if (static_cast<uint8_t>(c.role()[o + e]) == static_cast<uint8_t>(Role::kAcquisition)) {
@@ -546,7 +610,8 @@ struct LearnerService::Phases {
   // STAR's table: the one the chunks' starts were drawn from (uniform if it is gone).
   std::vector<double> TableOf(const std::vector<wire::TrajectoryChunk>& batch) const {
     const wire::SamplingTable* table = &m.latest_table;
-    if (auto it = m.tables.find(batch.front().sampling_version()); it != m.tables.end()) table = &it->second;
+    if (auto it = m.tables.find(batch.front().sampling_version()); it != m.tables.end())
+      table = &it->second;
     std::vector<double> probs(table->probabilities().begin(), table->probabilities().end());
     if (static_cast<int>(probs.size()) != num_bins) probs.assign(num_bins, 1.0 / num_bins);
     return probs;
@@ -554,9 +619,11 @@ struct LearnerService::Phases {
 
   // 4. After the update: metrics.csv / TensorBoard (with the in-run evaluation when due),
   // run.db's row and the progress line.
-  Status Record(const UpdateStats& st, const BatchSummary& b, const UpdateTiming& timing, size_t actors) {
+  Status Record(const UpdateStats& st, const BatchSummary& b, const UpdateTiming& timing,
+                size_t actors) {
     const double nan = std::nan("");
-    const double mean_len = b.ended ? b.ep_len / b.ended : nan, mean_ret = b.ended ? b.ep_ret / b.ended : nan;
+    const double mean_len = b.ended ? b.ep_len / b.ended : nan,
+                 mean_ret = b.ended ? b.ep_ret / b.ended : nan;
     const double success = b.ended ? b.succ / b.ended : nan;
     EvalPoint gen, spec;
     const int every = cfg.eval().every_updates();
@@ -597,21 +664,23 @@ struct LearnerService::Phases {
       row.specialist_mpjpe = spec.mpjpe;
     }
     if (Status w = m.db->UpsertIteration(row); !w.ok()) {
-      return StopOn(Status(w.code(), "run.db: update " + std::to_string(st.update) + " not recorded: " + w.message()));
+      return StopOn(Status(w.code(), "run.db: update " + std::to_string(st.update) +
+                                         " not recorded: " + w.message()));
     }
     if (m.options.progress) {
-      m.options.progress("update " + std::to_string(st.update) + "/" + std::to_string(m.target) + " | " +
-                         Fmt("%.0f", timing.samples_per_s()) + " samples/s | ep_len " + Fmt("%.1f", mean_len) +
-                         " | return " + Fmt("%.3f", mean_ret) + " | clip_end " + Fmt("%.2f", success) +
-                         " | rho_bar " + Fmt("%.3f", st.rho_bar) + " | lambda " + Fmt("%.2f", st.lambda_con) +
-                         " | kl " + Fmt("%.4f", st.kl) + " | lr " + Fmt("%.1e", st.mean_learning_rate) + " | std " +
-                         Fmt("%.3f", st.action_std) + " | actors " + std::to_string(actors));
+      m.options.progress(
+          "update " + std::to_string(st.update) + "/" + std::to_string(m.target) + " | " +
+          Fmt("%.0f", timing.samples_per_s()) + " samples/s | ep_len " + Fmt("%.1f", mean_len) +
+          " | return " + Fmt("%.3f", mean_ret) + " | clip_end " + Fmt("%.2f", success) +
+          " | rho_bar " + Fmt("%.3f", st.rho_bar) + " | lambda " + Fmt("%.2f", st.lambda_con) +
+          " | kl " + Fmt("%.4f", st.kl) + " | lr " + Fmt("%.1e", st.mean_learning_rate) +
+          " | std " + Fmt("%.3f", st.action_std) + " | actors " + std::to_string(actors));
     }
     return OkStatus();
   }
 
-  Status LogMetrics(const UpdateStats& st, const BatchSummary& b, const UpdateTiming& timing, size_t actors,
-                    const EvalPoint& gen, const EvalPoint& spec) {
+  Status LogMetrics(const UpdateStats& st, const BatchSummary& b, const UpdateTiming& timing,
+                    size_t actors, const EvalPoint& gen, const EvalPoint& spec) {
     const double nan = std::nan("");
     metrics_log::MetricsLogger& log = *m.logger;
     log.Log("episode/length", b.ended ? b.ep_len / b.ended : nan);
@@ -675,9 +744,10 @@ Status LearnerService::Run() {
   if (!started) return OkStatus();
   RGMT_RETURN_IF_ERROR(p.BuildLearner());
   UpdateEngine& learner = *m.learner;
-  RGMT_LOG(INFO) << "learner: " << config::Variant_Name(p.cfg.variant()) << ", " << learner.policy().num_params()
-                 << " actor parameters, " << p.num_bins << " acquisition bins, updates " << learner.version()
-                 << " -> " << m.target << ", " << (p.cfg.runtime().sync() ? "sync" : "async");
+  RGMT_LOG(INFO) << "learner: " << config::Variant_Name(p.cfg.variant()) << ", "
+                 << learner.policy().num_params() << " actor parameters, " << p.num_bins
+                 << " acquisition bins, updates " << learner.version() << " -> " << m.target << ", "
+                 << (p.cfg.runtime().sync() ? "sync" : "async");
   RGMT_RETURN_IF_ERROR(m.PublishWeights());
   if (m.options.ingest_only) return p.IngestOnly();
 
@@ -707,7 +777,8 @@ Status LearnerService::Run() {
     timing.samples = static_cast<int64_t>(b.envs) * p.cfg.ppo().horizon();
     last_done = t2;
     RGMT_RETURN_IF_ERROR(p.Record(st, b, timing, batch.size()));
-    if (st.update % p.cfg.runtime().checkpoint_every() == 0) RGMT_RETURN_IF_ERROR(p.StopOn(p.WriteCheckpoint()));
+    if (st.update % p.cfg.runtime().checkpoint_every() == 0)
+      RGMT_RETURN_IF_ERROR(p.StopOn(p.WriteCheckpoint()));
   }
   return p.Finish();
 }
