@@ -1,25 +1,12 @@
-// `rgmt train` on one machine as processes (DESIGN.md section 2): starts rgmt-coordinator,
-// rgmt-learner and N rgmt-actor processes (the binaries beside `rgmt`), each logging to
-// RUN/logs/<name>.log, and shows a live progress line read from RUN/run.db (iteration,
-// samples/s, success rate, rho_bar, lambda_con, actors alive).
+// `rgmt train` on one machine as processes (DESIGN.md section 2): rgmt-coordinator,
+// rgmt-learner and N rgmt-actor (the binaries beside `rgmt`), each logging to
+// RUN/logs/<name>.log, supervised until the run ends, with a live progress line read from
+// RUN/run.db. Who restarts what and when, and what each exit means: docs/reliability.md
+// ("Supervision", "No run hangs silently").
 //
-// Lifetime: the learner ends the run (it publishes STOP; the others exit by themselves). A
-// stop request (Ctrl-C) sends SIGTERM to the learner first, which checkpoints and ends the
-// run. Supervision: a process that dies (a signal, or an exit other than 0 and 2) is started
-// again after runtime.restart_backoff_s x 2^k, up to runtime.max_restarts times each: an
-// actor with its id, the learner with --resume from its last checkpoint up to the run's
-// target, the coordinator from run.db; each restart is logged and counted in the progress
-// line. Exits 2 (bad input) and 3 (a full disk: the learner stopped the run, its last
-// checkpoint and run.db intact) are not retried. A run that completes after restarts exits 0. A learner or coordinator that cannot be
-// restarted stops everything (exit 1; 2 for bad input at start-up); an actor that cannot is
-// reported and the run goes on with the others (the coordinator marks it lost), exit 1.
-// Children are in their own process group, get SIGTERM if the launcher dies
-// (PR_SET_PDEATHSIG), and the shared-memory files they leave are removed at the end.
-//
-// Identity: unless runtime.run_nonce is set, the launcher draws one for the run, so its bus
-// topics ("rgmt/<run_id>.<nonce>/...") are its own: two runs of one config never meet. A
-// coordinator that stops while the learner runs on ends the run with exit 1 after
-// runtime.orphaned_learner_timeout_s; no new update for runtime.stall_warning_s is logged.
+// Contract: a run gets its own bus identity (a fresh runtime.run_nonce unless one is set), so
+// two runs of one config never meet; LaunchLocal returns when every child has exited, with
+// the exit code LaunchResult names.
 #ifndef RGMT_DEPLOY_LAUNCHER_H_
 #define RGMT_DEPLOY_LAUNCHER_H_
 
