@@ -1,6 +1,7 @@
 // `rgmt deploy` (deploy/policy_runner.h) and `rgmt stream` (deploy/stream_source.h).
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "common/bus/make_bus.h"
 #include "common/config/config.h"
@@ -40,6 +41,77 @@ StatusOr<motion::Motion> LoadMotion(const std::string& path, double csv_fps, int
                                 ") must be in [0, " + std::to_string(lib.motions_size()) + ")");
   }
   return lib.motions(static_cast<int>(index));
+}
+
+// The reference buffer's options from the run config.
+ReferenceOptions ReferenceOptionsFrom(const config::RunConfig& cfg) {
+  const config::ControlConfig& control = cfg.env().control();
+  ReferenceOptions ro;
+  ro.dt = control.physics_dt_s() * control.decimation();
+  ro.half_window = cfg.env().observation().ref_half_window();
+  ro.lookahead_frames = cfg.deploy().lookahead_frames();
+  ro.stall_hold_s = cfg.deploy().stall_hold_s();
+  ro.stall_fade_s = cfg.deploy().stall_fade_s();
+  return ro;
+}
+
+// The live reference: the deploy role's bus and a checked Inbox on the mocap topic; poll
+// moves what arrived into the buffer.
+struct MocapStream {
+  std::unique_ptr<bus::Bus> bus;
+  std::unique_ptr<protocol::Inbox<wire::MocapFrame>> inbox;
+  PollFn poll;
+};
+
+StatusOr<std::unique_ptr<MocapStream>> OpenMocapStream(const config::RunConfig& cfg) {
+  auto s = std::make_unique<MocapStream>();
+  StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg.runtime(), cfg.run_id(), "deploy");
+  if (!b.ok()) return Status(b.status().code(), "bus: " + b.status().message());
+  s->bus = std::move(*b);
+  auto in = protocol::Inbox<wire::MocapFrame>::Create(*s->bus, protocol::kMocap, 1024,
+                                                      protocol::CheckMocapFrame);
+  if (!in.ok()) return InternalError(in.status().message());
+  s->inbox = std::move(*in);
+  protocol::Inbox<wire::MocapFrame>* inbox = s->inbox.get();
+  s->poll = [inbox](ReferenceBuffer* buffer, double now) {
+    wire::MocapFrame f;
+    while (inbox->Take(bus::Duration(0), &f)) {
+      RefFrame r;
+      r.t = f.timestamp_s();
+      for (int c = 0; c < 3; ++c) r.root_pos[c] = f.root_pos(c);
+      for (int c = 0; c < 4; ++c) r.root_quat[c] = f.root_quat(c);
+      for (int j = 0; j < sim::kNumJoints; ++j) r.joints[j] = f.joint_pos(j);
+      buffer->Add(r, f.frame(), f.header().sender(), now);
+    }
+  };
+  RGMT_LOG(INFO) << "deploy: waiting for the mocap stream on "
+                 << bus::FullTopicName(cfg.run_id(), protocol::kMocap.name());
+  return s;
+}
+
+// The fixed reference: every frame of motion `index` of `path` into `ref`; the motion must
+// be at the policy's rate (1 / ref's dt).
+Status FillFromMotion(const std::string& path, double fps, int64_t index,
+                      const config::RunConfig& cfg, double dt, ReferenceBuffer* ref) {
+  RGMT_ASSIGN_OR_RETURN(motion::Motion m, LoadMotion(path, fps, index, cfg));
+  const motion::MotionView view(m);
+  if (std::abs(view.fps() * dt - 1.0) > 1e-6) {
+    std::ostringstream msg;  // the rates as ostream prints them ("30 Hz", "50 Hz")
+    msg << path << " is at " << view.fps() << " Hz; the policy runs at " << 1.0 / dt
+        << " Hz (import it at that rate)";
+    return InvalidArgumentError(msg.str());
+  }
+  double qpos[sim::kNq];
+  for (int i = 0; i < view.num_frames(); ++i) {
+    view.Qpos(i, qpos);
+    RefFrame r;
+    r.t = i * dt;
+    for (int c = 0; c < 3; ++c) r.root_pos[c] = qpos[c];
+    for (int c = 0; c < 4; ++c) r.root_quat[c] = qpos[3 + c];
+    for (int j = 0; j < sim::kNumJoints; ++j) r.joints[j] = qpos[7 + j];
+    ref->Add(r, static_cast<uint64_t>(i), "file", 0);
+  }
+  return OkStatus();
 }
 
 }  // namespace
@@ -101,13 +173,7 @@ int DeployMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt deploy: " << fits.message() << "\n";
     return kExitBadInput;
   }
-  const config::ControlConfig& control = cfg->env().control();
-  ReferenceOptions ro;
-  ro.dt = control.physics_dt_s() * control.decimation();
-  ro.half_window = cfg->env().observation().ref_half_window();
-  ro.lookahead_frames = cfg->deploy().lookahead_frames();
-  ro.stall_hold_s = cfg->deploy().stall_hold_s();
-  ro.stall_fade_s = cfg->deploy().stall_fade_s();
+  const ReferenceOptions ro = ReferenceOptionsFrom(*cfg);
   ReferenceBuffer ref(ro, stream);
   RunnerOptions o;
   o.config = *cfg;
@@ -118,58 +184,20 @@ int DeployMain(const std::vector<std::string>& args) {
   o.stop = InstallStopSignals();
   o.progress = [](const std::string& line) { RGMT_LOG(INFO) << "deploy: " << line; };
 
-  std::unique_ptr<bus::Bus> bus;
-  std::unique_ptr<protocol::Inbox<wire::MocapFrame>> inbox;
+  std::unique_ptr<MocapStream> live;
   PollFn poll = [](ReferenceBuffer*, double) {};
   if (stream) {
-    StatusOr<std::unique_ptr<bus::Bus>> b = bus::MakeBus(cfg->runtime(), cfg->run_id(), "deploy");
-    if (!b.ok()) {
-      std::cerr << "rgmt deploy: bus: " << b.status().message() << "\n";
-      return ExitCodeFor(b.status());
+    StatusOr<std::unique_ptr<MocapStream>> opened = OpenMocapStream(*cfg);
+    if (!opened.ok()) {
+      std::cerr << "rgmt deploy: " << opened.status().message() << "\n";
+      return ExitCodeFor(opened.status());
     }
-    bus = std::move(*b);
-    auto in = protocol::Inbox<wire::MocapFrame>::Create(*bus, protocol::kMocap, 1024,
-                                                        protocol::CheckMocapFrame);
-    if (!in.ok()) {
-      std::cerr << "rgmt deploy: " << in.status().message() << "\n";
-      return kExitFailure;
-    }
-    inbox = std::move(*in);
-    poll = [&inbox](ReferenceBuffer* buffer, double now) {
-      wire::MocapFrame f;
-      while (inbox->Take(bus::Duration(0), &f)) {
-        RefFrame r;
-        r.t = f.timestamp_s();
-        for (int c = 0; c < 3; ++c) r.root_pos[c] = f.root_pos(c);
-        for (int c = 0; c < 4; ++c) r.root_quat[c] = f.root_quat(c);
-        for (int j = 0; j < sim::kNumJoints; ++j) r.joints[j] = f.joint_pos(j);
-        buffer->Add(r, f.frame(), f.header().sender(), now);
-      }
-    };
-    RGMT_LOG(INFO) << "deploy: waiting for the mocap stream on "
-                   << bus::FullTopicName(cfg->run_id(), protocol::kMocap.name());
-  } else {
-    StatusOr<motion::Motion> m = LoadMotion(motion_path, fps, motion_index, *cfg);
-    if (!m.ok()) {
-      std::cerr << "rgmt deploy: " << m.status().message() << "\n";
-      return ExitCodeFor(m.status());
-    }
-    const motion::MotionView view(*m);
-    if (std::abs(view.fps() * ro.dt - 1.0) > 1e-6) {
-      std::cerr << "rgmt deploy: " << motion_path << " is at " << view.fps()
-                << " Hz; the policy runs at " << 1.0 / ro.dt << " Hz (import it at that rate)\n";
-      return kExitBadInput;
-    }
-    double qpos[sim::kNq];
-    for (int i = 0; i < view.num_frames(); ++i) {
-      view.Qpos(i, qpos);
-      RefFrame r;
-      r.t = i * ro.dt;
-      for (int c = 0; c < 3; ++c) r.root_pos[c] = qpos[c];
-      for (int c = 0; c < 4; ++c) r.root_quat[c] = qpos[3 + c];
-      for (int j = 0; j < sim::kNumJoints; ++j) r.joints[j] = qpos[7 + j];
-      ref.Add(r, static_cast<uint64_t>(i), "file", 0);
-    }
+    live = std::move(*opened);
+    poll = live->poll;
+  } else if (Status s = FillFromMotion(motion_path, fps, motion_index, *cfg, ro.dt, &ref);
+             !s.ok()) {
+    std::cerr << "rgmt deploy: " << s.message() << "\n";
+    return ExitCodeFor(s);
   }
   // The robot's control loop allocates nothing (the Eigen products; oneDNN may allocate).
   nn::SetGemmBackend(nn::GemmBackend::kEigen);
@@ -178,10 +206,7 @@ int DeployMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt deploy: " << rep.status().message() << "\n";
     return ExitCodeFor(rep.status());
   }
-  if (inbox) {
-    RunnerReport& r = *rep;
-    r.stream.malformed += static_cast<int64_t>(inbox->refusals().total());
-  }
+  if (live) rep->stream.malformed += static_cast<int64_t>(live->inbox->refusals().total());
   std::cout << (format == "json" ? rep->Json() + "\n" : rep->Table());
   return kExitOk;
 }
