@@ -610,6 +610,7 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
   const std::vector<std::string> victims = {"rgmt-actor", "rgmt-learner", "rgmt-coordinator",
                                             "rgmt-actor", "rgmt-learner", "rgmt-coordinator"};
   std::vector<pid_t> seen;
+  std::vector<int64_t> learner_killed_at;  // the last update in run.db at each learner kill
   int64_t last = 0;
   for (size_t k = 0; k < victims.size(); ++k) {
     const int64_t after = last + 3;
@@ -627,6 +628,7 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
     std::cerr << "chaos: killed " << victims[k] << " (pid " << victim << ") at update " << last
               << "\n";
     const int64_t at_kill = last;
+    if (victims[k] == "rgmt-learner") learner_killed_at.push_back(at_kill);
     ASSERT_TRUE(
         WaitForDb(db_path, 180, [&](store::RunDb& db) { return LastIteration(db) > at_kill; }))
         << "the run did not recover from killing " << victims[k];
@@ -638,6 +640,25 @@ TEST_F(RuntimeTest, ChaosKillsOfEveryProcessAreSurvivedAndTheRunReachesItsUpdate
   ASSERT_TRUE(log.ok());
   EXPECT_NE(log->find("learner died (killed by"), std::string::npos) << *log;
   EXPECT_NE(log->find("starting it again"), std::string::npos) << *log;
+  // Each restarted learner resumed from its last checkpoint (every 2 updates), not from
+  // scratch: "learner: resumed from ... at update N" with N within a checkpoint of the kill.
+  const StatusOr<std::string> learner_text = ReadFile(dir.File("logs/learner.log"));
+  ASSERT_TRUE(learner_text.ok()) << learner_text.status().message();
+  const std::string& learner_log = *learner_text;
+  std::vector<int64_t> resumed_at;
+  for (size_t at = learner_log.find("learner: resumed from "); at != std::string::npos;
+       at = learner_log.find("learner: resumed from ", at + 1)) {
+    const size_t n = learner_log.find(" at update ", at);
+    ASSERT_NE(n, std::string::npos) << learner_log.substr(at, 200);
+    resumed_at.push_back(std::stoll(learner_log.substr(n + 11)));
+  }
+  ASSERT_EQ(resumed_at.size(), learner_killed_at.size()) << learner_log;
+  for (size_t i = 0; i < resumed_at.size(); ++i) {
+    EXPECT_GE(resumed_at[i], std::max<int64_t>(1, learner_killed_at[i] - 2))
+        << "restart " << i << " resumed at " << resumed_at[i] << ", killed at update "
+        << learner_killed_at[i];
+    EXPECT_LE(resumed_at[i], learner_killed_at[i] + 4);  // updates between the read and the kill
+  }
 
   auto db = store::RunDb::Open(db_path, store::Mode::kReadOnly).value();
   const std::vector<store::IterationRow> its = db->ListIterations().value();
