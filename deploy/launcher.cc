@@ -167,6 +167,7 @@ class ProgressLine {
     l += " | actors " + std::to_string(alive) + "/" + std::to_string(plan_.num_actors) + " alive";
     if (restarts > 0) l += " | restarts " + std::to_string(restarts);
     const int64_t now_it = last->has_value() ? (**last).iteration : 0;
+    if (last->has_value()) last_iteration_ = now_it;
     if (options_.progress && (l != line_ || final) &&
         (now_it != shown_iteration_ || final || line_.empty())) {
       options_.progress(l, final);
@@ -179,7 +180,6 @@ class ProgressLine {
 
  private:
   std::string UpdateText(const store::IterationRow& it) {
-    last_iteration_ = it.iteration;
     auto opt = [](const std::optional<double>& v, const char* fmt) {
       return v ? Fmt(fmt, *v) : std::string("-");
     };
@@ -218,9 +218,7 @@ class LocalRun {
 
   LaunchResult Run() {
     if (Status s = StartAll(); !s.ok()) {
-      supervisor_.Signal(SIGTERM);
-      supervisor_.WaitAll(10, SIGKILL);
-      supervisor_.WaitAll(5, SIGKILL);
+      StopAll(10, SIGKILL);
       result_.exit_code = 1;
       result_.message = s.message();
       return result_;

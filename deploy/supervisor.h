@@ -97,7 +97,6 @@ class Supervisor {
 
   // Stable addresses: a Start does not move the children before it.
   const std::deque<Child>& children() const { return children_; }
-  const RestartPolicy& policy() const { return policy_; }
 
  private:
   Status Spawn(Child& child, const std::vector<std::string>& args);
