@@ -6,6 +6,8 @@ add_library(rgmt_deploy
   launcher.cc
   supervisor.cc
   motion_command.cc
+  node.cc
+  node_command.cc
   pipeline_commands.cc
   policy_runner.cc
   reference_stream.cc

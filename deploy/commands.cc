@@ -24,6 +24,7 @@ struct Subcommand {
 const Subcommand kSubcommands[] = {
     {"train", TrainMain,
      "train a tracking policy (Stage I, or Stage II with --stage 2 --from CKPT)"},
+    {"node", NodeMain, "run one cluster node's share of a run, supervised (rgmt.sbatch's node.sh)"},
     {"stratify", StratifyMain, "split clips into mastered / challenging sets with pi_base"},
     {"eval", EvalMain, "evaluate a checkpoint: success, MPJPE, d_vel, d_acc over seeds"},
     {"export", ExportMain, "write a checkpoint's actor as an ONNX model with its deploy metadata"},

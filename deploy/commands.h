@@ -43,6 +43,9 @@ int MotionMain(const std::vector<std::string>& args);
 // `rgmt train ...` (deploy/train_command.cc).
 int TrainMain(const std::vector<std::string>& args);
 
+// `rgmt node ...`: one cluster node's share of a run (deploy/node_command.cc).
+int NodeMain(const std::vector<std::string>& args);
+
 // `rgmt stratify ...` and `rgmt eval ...` (deploy/pipeline_commands.cc).
 int StratifyMain(const std::vector<std::string>& args);
 int EvalMain(const std::vector<std::string>& args);

@@ -37,20 +37,6 @@ std::string SelfDir() {
   return ec ? "." : exe.parent_path().string();
 }
 
-// `name` if it has a '/', else the first executable `name` on $PATH; "" if none.
-std::string FindInPath(const std::string& name) {
-  if (name.find('/') != std::string::npos) return ::access(name.c_str(), X_OK) == 0 ? name : "";
-  const char* path = std::getenv("PATH");
-  std::string dirs = path != nullptr ? path : "/usr/bin:/bin";
-  for (size_t b = 0, e; b <= dirs.size(); b = e + 1) {
-    e = dirs.find(':', b);
-    if (e == std::string::npos) e = dirs.size();
-    const std::string candidate = (e > b ? dirs.substr(b, e - b) : std::string(".")) + "/" + name;
-    if (::access(candidate.c_str(), X_OK) == 0) return candidate;
-  }
-  return "";
-}
-
 std::string Fmt(const char* fmt, double v) {
   char buf[64];
   std::snprintf(buf, sizeof(buf), fmt, v);
@@ -64,10 +50,12 @@ struct RunPlan {
   std::string dir;
   std::string cfg_path;
   std::string bin;
-  int num_actors = 0;
+  int num_actors = 0;   // the run's
+  int first_actor = 0;  // the actors here: first_actor .. + local_actors - 1
+  int local_actors = 0;
   int64_t start_iteration = 0;
   int64_t target = 0;
-  std::vector<std::string> mpirun;  // empty: the learner runs as one process
+  std::vector<std::string> mpirun;  // the learner's wrapper; empty: it runs as one process
 };
 
 // The run's config made concrete (actors, nonce, absolute security folder) and written; an
@@ -83,13 +71,33 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
   if (options.num_actors > 0) cfg.mutable_runtime()->set_num_actors(options.num_actors);
   plan.num_actors = ResolveNumActors(cfg.runtime());
   cfg.mutable_runtime()->set_num_actors(plan.num_actors);
+  const NodeShare& share = options.share;
+  plan.first_actor = share.first_actor;
+  plan.local_actors = share.num_actors < 0 ? plan.num_actors : share.num_actors;
+  if (plan.first_actor < 0 || plan.first_actor + plan.local_actors > plan.num_actors) {
+    return InvalidArgumentError("actors " + std::to_string(plan.first_actor) + " .. " +
+                                std::to_string(plan.first_actor + plan.local_actors - 1) +
+                                " are not among the run's " + std::to_string(plan.num_actors) +
+                                " (runtime.num_actors)");
+  }
   // The run's own identity on the bus: another run of this config (on this machine or this
   // DDS domain) never meets it. A nonce given with --set is kept (to join a run on purpose).
-  if (cfg.runtime().run_nonce().empty()) cfg.mutable_runtime()->set_run_nonce(bus::NewRunNonce());
-  // A secured run: every role's files are there (exit 2 at once, not a child's failure), and
-  // the children (another working folder under mpirun) get the folder as an absolute path.
+  if (share.draw_nonce && cfg.runtime().run_nonce().empty())
+    cfg.mutable_runtime()->set_run_nonce(bus::NewRunNonce());
+  std::vector<std::string> roles, exes;
+  if (share.head) {
+    roles = {"coordinator", "learner"};
+    exes = {"rgmt-coordinator", "rgmt-learner"};
+  }
+  if (plan.local_actors > 0) {
+    roles.push_back("actor");
+    exes.push_back("rgmt-actor");
+  }
+  // A secured run: the files of every role run here are there (exit 2 at once, not a child's
+  // failure), and the children (another working folder under mpirun) get the folder as an
+  // absolute path.
   if (const std::string& sec = cfg.runtime().security_dir(); !sec.empty()) {
-    for (const char* role : {"coordinator", "learner", "actor"}) {
+    for (const std::string& role : roles) {
       if (auto f = bus::FindSecurityFiles(sec, role); !f.ok()) {
         return InvalidArgumentError("runtime.security_dir: " + f.status().message());
       }
@@ -101,12 +109,12 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
   if (Status s = MakeDirs(plan.dir + "/logs"); !s.ok()) return InvalidArgumentError(s.message());
   std::string text;
   google::protobuf::TextFormat::PrintToString(cfg, &text);
-  plan.cfg_path = plan.dir + "/config.textproto";
+  plan.cfg_path = plan.dir + "/" + share.config_name;
   if (Status s = WriteFileAtomic(plan.cfg_path, text); !s.ok())
     return InvalidArgumentError(s.message());
 
   plan.bin = options.bin_dir.empty() ? SelfDir() : options.bin_dir;
-  for (const char* exe : {"rgmt-coordinator", "rgmt-learner", "rgmt-actor"}) {
+  for (const std::string& exe : exes) {
     if (::access((plan.bin + "/" + exe).c_str(), X_OK) != 0) {
       return InvalidArgumentError(
           plan.bin + "/" + exe +
@@ -114,7 +122,7 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
     }
   }
   // The iteration the run starts from, for "update i/target".
-  if (options.resume && std::filesystem::exists(plan.dir + "/run.db")) {
+  if (share.head && options.resume && std::filesystem::exists(plan.dir + "/run.db")) {
     if (auto db = store::RunDb::Open(plan.dir + "/run.db", store::Mode::kReadOnly); db.ok()) {
       if (auto last = (*db)->LastIteration(); last.ok() && last->has_value()) {
         plan.start_iteration = (*last)->iteration;
@@ -124,8 +132,11 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
   plan.target = options.iterations >= 0 ? plan.start_iteration + options.iterations
                                         : cfg.ppo().max_iterations();
 
-  // The learner's MPI ranks: mpirun from PATH (or $RGMT_MPIRUN) starts them.
-  if (options.learner_ranks > 1) {
+  // The learner's MPI ranks: mpirun from PATH (or $RGMT_MPIRUN) starts them, or the node's
+  // own wrapper.
+  if (!share.learner_wrapper.empty()) {
+    plan.mpirun = share.learner_wrapper;
+  } else if (options.learner_ranks > 1) {
     if (!learner::LearnerRanks::Available()) {
       return InvalidArgumentError("--learner-ranks " + std::to_string(options.learner_ranks) +
                                   ": this build has no MPI (install libopenmpi-dev and rebuild; "
@@ -291,29 +302,56 @@ class LocalRun {
     return spec;
   }
 
+  ChildSpec DiscoverySpec() const {
+    ChildSpec spec;
+    spec.name = "discovery server";
+    spec.role = ChildRole::kDiscovery;
+    spec.path = share().discovery_server.front();
+    spec.args.assign(share().discovery_server.begin() + 1, share().discovery_server.end());
+    spec.log_path = plan_.dir + "/logs/discovery.log";
+    return spec;
+  }
+
   Status StartAll() {
-    RGMT_RETURN_IF_ERROR(
-        supervisor_.Start(Spec("coordinator", ChildRole::kCoordinator, "rgmt-coordinator",
-                               {"--run-dir", plan_.dir}, "coordinator")));
-    RGMT_RETURN_IF_ERROR(supervisor_.Start(LearnerSpec()));
-    for (int a = 0; a < plan_.num_actors; ++a) {
+    if (share().head) {
+      if (!share().discovery_server.empty())
+        RGMT_RETURN_IF_ERROR(supervisor_.Start(DiscoverySpec()));
+      RGMT_RETURN_IF_ERROR(
+          supervisor_.Start(Spec("coordinator", ChildRole::kCoordinator, "rgmt-coordinator",
+                                 {"--run-dir", plan_.dir}, "coordinator")));
+      RGMT_RETURN_IF_ERROR(supervisor_.Start(LearnerSpec()));
+    }
+    for (int a = plan_.first_actor; a < plan_.first_actor + plan_.local_actors; ++a) {
       const std::string id = std::to_string(a);
-      RGMT_RETURN_IF_ERROR(supervisor_.Start(
-          Spec("actor " + id, ChildRole::kActor, "rgmt-actor", {"--actor-id", id}, "actor_" + id)));
+      RGMT_RETURN_IF_ERROR(
+          supervisor_.Start(Spec("actor " + id, ChildRole::kActor, "rgmt-actor", {"--actor-id", id},
+                                 "actor_" + id + share().actor_log_suffix)));
     }
     const config::RunConfig& cfg = plan_.cfg;
-    RGMT_LOG(INFO) << "started coordinator, learner"
-                   << (options_.learner_ranks > 1
-                           ? " (" + std::to_string(options_.learner_ranks) + " MPI ranks)"
-                           : "")
-                   << " and " << plan_.num_actors << " actor(s) on bus topics "
+    const std::string ranks =
+        !share().learner_wrapper.empty()
+            ? " (under " + share().learner_wrapper.front() + ")"
+            : (options_.learner_ranks > 1
+                   ? " (" + std::to_string(options_.learner_ranks) + " MPI ranks)"
+                   : "");
+    RGMT_LOG(INFO) << "started "
+                   << (share().head
+                           ? std::string(
+                                 share().discovery_server.empty() ? "" : "a discovery server, ") +
+                                 "coordinator, learner" + ranks + " and "
+                           : std::string())
+                   << plan_.local_actors << " actor(s) on bus topics "
                    << bus::FullTopicName(bus::BusRunId(cfg.runtime(), cfg.run_id()), "*")
                    << BusDomainNote(cfg.runtime(), cfg.run_id()) << "; logs in " << plan_.dir
                    << "/logs";
     return OkStatus();
   }
 
+  const NodeShare& share() const { return options_.share; }
+
+  // The progress line: the head's (run.db is the coordinator's, on the head's disk).
   void Refresh(bool final) {
+    if (!share().head) return;
     progress_.Refresh(final, result_.restarts);
     result_.last_iteration = progress_.last_iteration();
   }
@@ -352,6 +390,8 @@ class LocalRun {
         return OnActorExit(c);
       case ChildRole::kCoordinator:
         return OnCoordinatorExit(c);
+      case ChildRole::kDiscovery:
+        return OnDiscoveryExit(c);
     }
   }
 
@@ -360,6 +400,7 @@ class LocalRun {
     if (ExitedCleanly(c.status)) {
       stopping_ = true;
       supervisor_.CancelRestarts();
+      supervisor_.Signal(SIGTERM, ChildRole::kDiscovery);  // the peers have matched already
       supervisor_.WaitAll(15, SIGTERM);
       supervisor_.WaitAll(5, SIGKILL);
     } else if (Restart(c)) {
@@ -400,6 +441,18 @@ class LocalRun {
     }
   }
 
+  // The discovery server runs until the run ends; the other nodes cannot find the head
+  // without it.
+  void OnDiscoveryExit(Child& c) {
+    if (stopping_) return;
+    if (Restart(c)) {
+      ++result_.restarts;
+    } else {
+      NoteFailure(c, true);
+      StopAll(15, SIGTERM);
+    }
+  }
+
   // The coordinator ended cleanly while the learner runs on: a STOP the learner did not send
   // (another run with this bus id), so nobody feeds the learner.
   void EndAnOrphanedLearner() {
@@ -436,6 +489,7 @@ class LocalRun {
 
   // No new update for runtime.stall_warning_s: say so (once per period), with who is alive.
   void WarnIfStalled() {
+    if (!share().head) return;
     if (result_.last_iteration != stall_iteration_) {
       stall_iteration_ = result_.last_iteration;
       stall_since_ = SteadySeconds();

@@ -13,11 +13,31 @@
 #include <atomic>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "common/util/status.h"
 #include "proto/config.pb.h"
 
 namespace rgmt::deploy {
+
+// The run's processes that this machine runs: all of them (`rgmt train`), or one cluster
+// node's share (`rgmt node`, deploy/node.h). Both go through the one LocalRun supervision.
+struct NodeShare {
+  bool head = true;              // the coordinator and the learner (and a discovery server below)
+  int first_actor = 0;           // the ids of the actors here: first_actor .. + num_actors - 1
+  int num_actors = -1;           // -1: every actor of the run (runtime.num_actors)
+  std::string actor_log_suffix;  // "_<host>": RUN/logs/actor_<id><suffix>.log
+  // A command started as a child on the head before the others (the Fast DDS Discovery
+  // Server of runtime.discovery_server), stopped when the run ends; empty: none.
+  std::vector<std::string> discovery_server;
+  // The command the learner runs under (srun --overlap ... for a learner on several nodes);
+  // empty: --learner-ranks decides (mpirun on this machine, or none).
+  std::vector<std::string> learner_wrapper;
+  std::string config_name = "config.textproto";  // the concrete config, in RUN/
+  // Draw a runtime.run_nonce when the config has none. A node must not: every node of a job
+  // has to share one (rgmt.sbatch draws it).
+  bool draw_nonce = true;
+};
 
 struct LaunchOptions {
   config::RunConfig config;  // the run (validated); runtime.num_actors is set from num_actors
@@ -30,6 +50,7 @@ struct LaunchOptions {
   // > 1: rgmt-learner runs as this many MPI ranks on this machine (learner/learner_ranks.h).
   int learner_ranks = 1;
   std::string bin_dir;  // where the process binaries are; "" = beside this executable
+  NodeShare share;
   const std::atomic<bool>* stop = nullptr;
   // The progress line (redrawn in place on a terminal, one line per update otherwise).
   std::function<void(const std::string& line, bool final)> progress;

@@ -34,7 +34,8 @@ struct RestartPolicy {
   bool IsFinal(int status) const;
 };
 
-enum class ChildRole { kCoordinator, kLearner, kActor };
+// kDiscovery: a Fast DDS Discovery Server a cluster head runs for the others.
+enum class ChildRole { kCoordinator, kLearner, kActor, kDiscovery };
 
 struct ChildSpec {
   std::string name;  // "learner", "coordinator", "actor 3": in logs and messages
@@ -64,6 +65,8 @@ bool ExitedCleanly(int status);
 int ExitCodeOf(int status);
 // The last n lines of a text file ("" when unreadable), for error messages.
 std::string TailOfFile(const std::string& path, int n);
+// `name` if it has a '/', else the first executable `name` on $PATH; "" if none.
+std::string FindInPath(const std::string& name);
 // Seconds on the steady clock.
 double SteadySeconds();
 

@@ -47,7 +47,7 @@ fi
 its=$("$bin/rgmt" stats iterations --db "$run/run.db" --format csv | tail -n +2 | wc -l)
 actors_seen=$("$bin/rgmt" stats actors --db "$run/run.db" --format csv | tail -n +2 | wc -l)
 echo "iterations $its, actors $actors_seen"
-grep -q "actors done, 0 failed" "$tmp/node1.out" || { cat "$tmp/node1.out"; exit 1; }
+grep -q "2 actors done, 0 died, 0 restarted" "$tmp/node1.out" || { cat "$tmp/node1.out"; exit 1; }
 if pgrep -f "fast-discovery-server.*-p $port" > /dev/null; then echo "the discovery server outlived the run"; exit 1; fi
 if [[ "$secure" == --secure ]]; then
   [[ ! -e "$run/logs/discovery.log" ]] || { echo "a secured run started a discovery server"; exit 1; }
