@@ -48,6 +48,18 @@ Status CheckRefFrame(RefFrame* f) {
   if (!std::isfinite(f->t) || !finite(f->root_pos) || !finite(f->root_quat) || !finite(f->joints)) {
     return InvalidArgumentError("a value is not finite");
   }
+  // Finite but no pose (two frames 1e308 apart have an infinite velocity; the
+  // reference_stream fuzz target holds At() to finite samples): a timestamp beyond 1e12 s, a
+  // root beyond 1e4 m, a joint beyond 100 rad.
+  auto within = [](const auto& a, double bound) {
+    return std::all_of(a.begin(), a.end(), [bound](double v) { return std::abs(v) <= bound; });
+  };
+  if (std::abs(f->t) > 1e12 || !within(f->root_pos, 1e4) || !within(f->joints, 100.0) ||
+      !within(f->root_quat, 1e6)) {
+    return InvalidArgumentError(
+        "a value is beyond any pose (|t| <= 1e12 s, |root| <= 1e4 m, "
+        "|joint| <= 100 rad)");
+  }
   double n = 0;
   for (double v : f->root_quat) n += v * v;
   n = std::sqrt(n);
@@ -86,8 +98,12 @@ ReferenceBuffer::Added ReferenceBuffer::Add(const RefFrame& in, uint64_t number,
     ++counters_.late;
     return Added::kLate;
   }
-  if (!frames_.empty() && number > last_number_ + 1 && result != Added::kRestarted) {
-    counters_.gaps += static_cast<int64_t>(number - last_number_ - 1);
+  if (!frames_.empty() && number > last_number_ && number - last_number_ > 1 &&
+      result != Added::kRestarted) {
+    // Saturating: a sender's numbers may jump anywhere in 64 bits.
+    const uint64_t missing = number - last_number_ - 1;
+    const auto room = static_cast<uint64_t>(INT64_MAX - counters_.gaps);
+    counters_.gaps += static_cast<int64_t>(std::min(missing, room));
   }
   if (frames_.empty() || f.t > frames_.back().t) {
     frames_.push_back(f);
