@@ -1,11 +1,20 @@
 #include "common/store/sqlite_util.h"
 
+#include <cerrno>
+#include <cstring>
 #include <string>
 
 namespace rgmt::store::internal {
 namespace {
 
-StatusCode CodeFor(int rc) {
+// `errno` is the OS error behind an SQLITE_IOERR (sqlite3_system_errno), or 0.
+StatusCode CodeFor(int rc, int errno_value = 0) {
+  // A write the OS refused for space: SQLite says SQLITE_FULL for ENOSPC only, and
+  // SQLITE_IOERR_WRITE for a quota (EDQUOT) or a file size limit (EFBIG).
+  if ((rc & 0xff) == SQLITE_IOERR &&
+      (errno_value == ENOSPC || errno_value == EDQUOT || errno_value == EFBIG)) {
+    return StatusCode::kResourceExhausted;
+  }
   switch (rc & 0xff) {
     case SQLITE_BUSY:
     case SQLITE_LOCKED:
@@ -54,7 +63,10 @@ std::string ReadOnlyUri(const std::string& path) {
 Status SqliteStatus(int rc, const std::string& file, std::string_view what, sqlite3* db) {
   std::string message = db != nullptr ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
   if ((rc & 0xff) == SQLITE_NOTADB) message += " (corrupted, or not an SQLite file)";
-  return Status(CodeFor(rc), file + ": " + std::string(what) + ": " + message);
+  const int os_error = db != nullptr ? sqlite3_system_errno(db) : 0;
+  if ((rc & 0xff) == SQLITE_IOERR && os_error != 0)
+    message += std::string(" (") + std::strerror(os_error) + ")";
+  return Status(CodeFor(rc, os_error), file + ": " + std::string(what) + ": " + message);
 }
 
 Status Exec(sqlite3* db, const std::string& file, std::string_view what, const char* sql) {
@@ -64,7 +76,10 @@ Status Exec(sqlite3* db, const std::string& file, std::string_view what, const c
   std::string message = error != nullptr ? error : sqlite3_errstr(rc);
   sqlite3_free(error);
   if ((rc & 0xff) == SQLITE_NOTADB) message += " (corrupted, or not an SQLite file)";
-  return Status(CodeFor(rc), file + ": " + std::string(what) + ": " + message);
+  const int os_error = sqlite3_system_errno(db);
+  if ((rc & 0xff) == SQLITE_IOERR && os_error != 0)
+    message += std::string(" (") + std::strerror(os_error) + ")";
+  return Status(CodeFor(rc, os_error), file + ": " + std::string(what) + ": " + message);
 }
 
 Stmt::Stmt(sqlite3_stmt* stmt, const std::string* file, std::string_view label)
