@@ -116,6 +116,7 @@ struct ActorService::Impl {
   std::atomic<int> state{wire::Heartbeat::STARTING};
   std::atomic<int64_t> version{-1};
   std::atomic<int64_t> chunks{0};
+  std::atomic<int64_t> steps{0};  // env steps, counted by the rollout worker
   std::atomic<double> steps_per_s{0};
   std::mutex mu;
   std::condition_variable cv;
@@ -156,6 +157,7 @@ struct ActorService::Impl {
       h.set_state(static_cast<wire::Heartbeat::State>(state.load()));
       h.set_steps_per_s(steps_per_s.load());
       h.set_chunks(chunks.load());
+      h.set_steps(steps.load(std::memory_order_relaxed));
       h.set_refused(Refused());
       const Status s = heartbeat_out->Publish(h, Seconds(0));
       if (!s.ok()) {
@@ -331,6 +333,7 @@ struct ActorService::Loop {
     wo.env.first_env_index = static_cast<int64_t>(id) * wo.env.num_envs;
     wo.env.randomization_strength = env::RampStrength(cfg.env().randomization(), weights.version());
     wo.horizon = cfg.ppo().horizon();
+    wo.steps_done = &m.steps;
     first_env_index = wo.env.first_env_index;
     nn::SetGemmBackend(nn::GemmBackendOf(cfg.runtime()));
     RGMT_ASSIGN_OR_RETURN(
@@ -416,9 +419,9 @@ struct ActorService::Loop {
   Status LearnerGone() {
     const double now = protocol::SteadySeconds();
     if (!learner_watch.Lost(m.weights_in->NumMatched(), now)) return OkStatus();
-    return UnavailableError(me + ": the learner is gone: no writer of its weights on the bus for " +
-                            std::to_string(static_cast<int>(learner_watch.since(now))) +
-                            " s (runtime.peer_lost_s); exiting");
+    return AbortedError(me + ": the learner is gone: no writer of its weights on the bus for " +
+                        std::to_string(static_cast<int>(learner_watch.since(now))) +
+                        " s (runtime.peer_lost_s); exiting");
   }
 
   // 3. One horizon collected, packed and sent; false (with OK) when stopped meanwhile.

@@ -99,6 +99,8 @@ void RolloutWorker::Collect(Trajectory* out) {
     const Clock::time_point t_step = Clock::now();
     record_s_ += Elapsed(t_record, t_inference) + Elapsed(t_copy, t_step);
     env.Step(actions_);
+    if (options_.steps_done != nullptr)
+      options_.steps_done->fetch_add(E, std::memory_order_relaxed);
     const Clock::time_point t_rest = Clock::now();
     const env::StepResult& r = env.result();
     out->reward.segment(c0, E) = r.reward;

@@ -7,6 +7,7 @@
 #include <Eigen/Core>
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <random>
@@ -41,6 +42,8 @@ struct Trajectory {
 struct WorkerOptions {
   env::EnvOptions env;  // E, roles, seeds, the env config
   int horizon = 24;     // steps per trajectory
+  // When set, Collect adds the envs' count after each step (another thread may read it).
+  std::atomic<int64_t>* steps_done = nullptr;
 };
 
 class RolloutWorker {

@@ -91,15 +91,43 @@ struct LearnerService::Impl {
 
   bool Stopped() const { return options.stop != nullptr && options.stop->load(); }
 
-  // Each actor's last heartbeat and when it came (steady seconds), for the no-progress error.
-  std::map<int, std::pair<wire::Heartbeat, double>> last_heartbeats;
+  // Each actor's last heartbeat, when it came and when its step counter last moved (steady
+  // seconds), for the no-progress error and the stuck-rollout warning.
+  struct Heard {
+    wire::Heartbeat heartbeat;
+    double at = 0;
+    double steps_moved_at = 0;
+    bool warned_stuck = false;
+  };
+  std::map<int, Heard> last_heartbeats;
+
+  void TakeHeartbeat(const wire::Heartbeat& h, double now) {
+    if (h.state() != wire::Heartbeat::STOPPING) liveness.Seen(h.actor_id(), now);
+    auto [it, first] = last_heartbeats.try_emplace(h.actor_id());
+    Heard& heard = it->second;
+    if (first || h.steps() != heard.heartbeat.steps() || h.state() != wire::Heartbeat::COLLECTING) {
+      heard.steps_moved_at = now;
+      heard.warned_stuck = false;
+    }
+    heard.heartbeat = h;
+    heard.at = now;
+    // Collecting, heartbeating, and no env step for the straggler bound: the rollout itself
+    // is stuck (the heartbeat thread lives on). Said once per stall.
+    const double still = now - heard.steps_moved_at;
+    if (!heard.warned_stuck && still > options.config.runtime().sync_straggler_timeout_s()) {
+      heard.warned_stuck = true;
+      RGMT_LOG(WARNING)
+          << "learner: actor " << h.actor_id() << " heartbeats but took no env step for "
+          << Fmt("%.0f", still) << " s while COLLECTING (at " << h.steps()
+          << " steps; runtime.sync_straggler_timeout_s): its rollout is stuck; see its "
+             "log on "
+          << h.host() << " (pid " << h.pid() << ")";
+    }
+  }
 
   void PollSideChannels(double now) {
     wire::Heartbeat h;
-    while (heartbeats_in->Take(Seconds(0), &h)) {
-      if (h.state() != wire::Heartbeat::STOPPING) liveness.Seen(h.actor_id(), now);
-      last_heartbeats[h.actor_id()] = {h, now};
-    }
+    while (heartbeats_in->Take(Seconds(0), &h)) TakeHeartbeat(h, now);
     wire::SamplingTable t;
     while (tables_in->Take(Seconds(0), &t)) {
       tables[t.through_version()] = t;
@@ -153,12 +181,14 @@ struct LearnerService::Impl {
   std::string LastHeard(double now) const {
     if (last_heartbeats.empty()) return "no actor has sent a heartbeat";
     std::string out = "actors last heard:";
-    for (const auto& [id, seen] : last_heartbeats) {
-      const wire::Heartbeat& h = seen.first;
+    for (const auto& [id, heard] : last_heartbeats) {
+      const wire::Heartbeat& h = heard.heartbeat;
       out += (out.back() == ':' ? " actor " : "; actor ") + std::to_string(id) + " " +
              wire::Heartbeat::State_Name(h.state()) + " at version " +
              std::to_string(h.policy_version()) + ", " + std::to_string(h.chunks()) +
-             " chunks sent, " + Fmt("%.1f", now - seen.second) + " s ago (" + h.host() + " pid " +
+             " chunks sent, " + std::to_string(h.steps()) + " env steps (the last " +
+             Fmt("%.1f", now - heard.steps_moved_at) + " s ago), heard " +
+             Fmt("%.1f", now - heard.at) + " s ago (" + h.host() + " pid " +
              std::to_string(h.pid()) + ")";
     }
     return out;
