@@ -425,7 +425,7 @@ Status CoordinatorService::Run() {
     const double now = protocol::SteadySeconds();
     if (learner_watch.Lost(m.control_in->NumMatched(), now)) {
       RGMT_RETURN_IF_ERROR(m.WriteBins());
-      return UnavailableError(
+      return AbortedError(
           "coordinator: the learner is gone: no writer of its control topic on the bus for " +
           std::to_string(static_cast<int>(learner_watch.since(now))) +
           " s (runtime.peer_lost_s); exiting");

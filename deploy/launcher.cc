@@ -216,6 +216,15 @@ class ProgressLine {
   std::string last_eval_;  // the latest from-frame-0 evaluation seen (eval.every_updates)
 };
 
+// The restart policy of a machine's share. Where the learner does not run, an actor whose
+// learner is gone (exit 5, runtime.peer_lost_s) is not restarted: nothing here brings the
+// learner back, and the head restarts its learner well inside that bound.
+RestartPolicy PolicyFor(const NodeShare& share, const config::RuntimeConfig& runtime) {
+  RestartPolicy policy = RestartPolicy::FromConfig(runtime);
+  if (!share.head) policy.final_exit_codes.push_back(5);
+  return policy;
+}
+
 // One local run: the coordinator, the learner and the actors under a Supervisor, and what
 // each one's end means for the run (module comment of launcher.h).
 class LocalRun {
@@ -224,7 +233,7 @@ class LocalRun {
       : options_(options),
         plan_(std::move(plan)),
         rt_(plan_.cfg.runtime()),
-        supervisor_(RestartPolicy::FromConfig(rt_)),
+        supervisor_(PolicyFor(options.share, rt_)),
         progress_(plan_, options_) {}
 
   LaunchResult Run() {
@@ -359,13 +368,33 @@ class LocalRun {
   bool Restart(Child& c) { return !stopping_ && supervisor_.ScheduleRestart(c); }
 
   // Stops every child: SIGTERM, `grace_s` for them to exit, `then` to those left, 5 s more,
-  // SIGKILL.
+  // SIGKILL. The discovery server goes last (StopDiscoveryServer).
   void StopAll(double grace_s, int then) {
     stopping_ = true;
     supervisor_.CancelRestarts();
-    supervisor_.Signal(SIGTERM);
-    supervisor_.WaitAll(grace_s, then);
-    supervisor_.WaitAll(5, SIGKILL);
+    const auto peers = [](const Child& c) { return c.spec.role != ChildRole::kDiscovery; };
+    supervisor_.Signal(SIGTERM, peers);
+    supervisor_.WaitAll(grace_s, then, peers);
+    supervisor_.WaitAll(5, SIGKILL, peers);
+    StopDiscoveryServer();
+  }
+
+  // A run that failed keeps its discovery server up for two DDS leases more: the other nodes
+  // learn the loss of this node's processes from it alone (Fast DDS's discovery-server
+  // clients do not watch each other's leases), and only then do their actors count
+  // runtime.peer_lost_s towards an exit. Without it they resend to a dead learner forever.
+  void StopDiscoveryServer() {
+    if (!supervisor_.Running(ChildRole::kDiscovery)) return;
+    const auto server = [](const Child& c) { return c.spec.role == ChildRole::kDiscovery; };
+    if (failed_) {
+      const double linger = 2 * rt_.lease_duration_s() + 1;
+      RGMT_LOG(INFO) << "keeping the discovery server " << Fmt("%.0f", linger)
+                     << " s more, for the other nodes to see this node's processes gone";
+      supervisor_.WaitAll(linger, SIGTERM, server);
+    } else {
+      supervisor_.Signal(SIGTERM, server);
+    }
+    supervisor_.WaitAll(5, SIGKILL, server);
   }
 
   void NoteFailure(const Child& c, bool with_tail) {
@@ -437,6 +466,7 @@ class LocalRun {
     } else if (!stopping_ || !learner_running) {
       NoteFailure(c, true);
       TakeBadInputCode(c);
+      if (ExitCodeOf(c.status) == 3) result_.exit_code = 3;  // run.db's disk is full
       StopAll(60, SIGKILL);
     }
   }

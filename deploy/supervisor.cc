@@ -174,13 +174,17 @@ void Supervisor::Signal(int sig, ChildRole role) {
   Signal(sig, [role](const Child& c) { return c.spec.role == role; });
 }
 
-void Supervisor::WaitAll(double seconds, int sig) {
+void Supervisor::WaitAll(double seconds, int sig, const std::function<bool(const Child&)>& which) {
+  auto any = [&] {
+    return std::any_of(children_.begin(), children_.end(),
+                       [&](const Child& c) { return c.running && (!which || which(c)); });
+  };
   const double deadline = SteadySeconds() + seconds;
-  while (AnyRunning() && SteadySeconds() < deadline) {
+  while (any() && SteadySeconds() < deadline) {
     Reap();
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  if (AnyRunning()) Signal(sig);
+  if (any()) Signal(sig, which);
 }
 
 bool Supervisor::ScheduleRestart(Child& c) {

@@ -85,8 +85,9 @@ class Supervisor {
   // Sends sig to every running child for which `which` is true (all when null).
   void Signal(int sig, const std::function<bool(const Child&)>& which = nullptr);
   void Signal(int sig, ChildRole role);
-  // Waits up to `seconds` for every child to exit, reaping; then sends `sig` to those left.
-  void WaitAll(double seconds, int sig);
+  // Waits up to `seconds` for every child for which `which` is true (all when null) to exit,
+  // reaping all; then sends `sig` to those of them left.
+  void WaitAll(double seconds, int sig, const std::function<bool(const Child&)>& which = nullptr);
   // Asks for the child to be started again by the policy; false when it may not be (a final
   // exit code, or max_restarts used). Logs the decision.
   bool ScheduleRestart(Child& child);

@@ -45,6 +45,8 @@ int ExitCodeFor(const Status& s) {
       return 3;
     case StatusCode::kDeadlineExceeded:
       return 4;
+    case StatusCode::kAborted:
+      return 5;
     default:
       return 1;
   }

@@ -2,7 +2,7 @@
 // --config FILE and --set path=value (plus the process's own flags), RGMT_* environment
 // overrides for cluster scripts, the bus of the run, SIGINT / SIGTERM as a stop request,
 // and exit codes: 0 done, 1 runtime failure, 2 bad input (config, flags, files), 3 a full
-// disk. SIGXFSZ is ignored: a file size limit is a write error (kResourceExhausted), not a kill.
+// disk, 4 no progress, 5 a peer gone. SIGXFSZ is ignored: a file size limit is a write error (kResourceExhausted), not a kill.
 //
 // Environment (applied before --set, so flags win): RGMT_RUN_ID -> run_id,
 // RGMT_TRANSPORT -> runtime.transport (SHM | UDP), RGMT_DISCOVERY_SERVER ->
@@ -31,7 +31,9 @@ std::vector<std::string> EnvironmentOverrides();
 
 // 2 for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss), 3 for a
 // full disk (kResourceExhausted), 4 for a progress bound that ran out (kDeadlineExceeded:
-// runtime.no_progress_s), else 1. A supervisor retries none of 2, 3 and 4.
+// runtime.no_progress_s), 5 for a peer that is gone (kAborted: runtime.peer_lost_s), else 1.
+// A supervisor retries none of 2, 3 and 4, and 5 only where it can bring the peer back (the
+// node that runs the learner).
 int ExitCodeFor(const Status& status);
 
 using ProcessBody = std::function<Status(const config::RunConfig& config, bus::Bus* bus,

@@ -24,6 +24,8 @@ const char* StatusCodeName(StatusCode code) {
       return "cancelled";
     case StatusCode::kResourceExhausted:
       return "resource exhausted";
+    case StatusCode::kAborted:
+      return "aborted";
   }
   return "unknown";
 }

@@ -25,6 +25,7 @@ enum class StatusCode {
   kInternal,            // a library (MuJoCo, Fast DDS, SQLite) failed
   kCancelled,           // a stop was requested
   kResourceExhausted,   // no space left on a disk (ENOSPC, EDQUOT, EFBIG, SQLITE_FULL)
+  kAborted,             // a peer the work needs was there and is gone: it cannot go on
 };
 
 // Returns the lowercase name of `code` ("invalid argument").
@@ -66,6 +67,7 @@ inline Status CancelledError(std::string m) { return {StatusCode::kCancelled, st
 inline Status ResourceExhaustedError(std::string m) {
   return {StatusCode::kResourceExhausted, std::move(m)};
 }
+inline Status AbortedError(std::string m) { return {StatusCode::kAborted, std::move(m)}; }
 
 // A value or the Status saying why there is none. Accessing the value of an error aborts.
 template <typename T>

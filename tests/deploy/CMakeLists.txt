@@ -26,11 +26,20 @@ set_tests_properties(ClusterScript.LoopbackTwoNodes PROPERTIES RUN_SERIAL TRUE T
 add_test(NAME ClusterScript.LoopbackTwoNodesSecured
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_loopback_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin --secure)
 set_tests_properties(ClusterScript.LoopbackTwoNodesSecured PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
+# Kills on a cluster node (rgmt node): restarts that recover, and an end that names the cause.
+add_test(NAME ClusterScript.NodeFaultsRecoverOrEndNamingTheProcess
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_faults_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ClusterScript.NodeFaultsRecoverOrEndNamingTheProcess PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
+# A disk that fills during a run (a small tmpfs; root): exit 3 and a readable run.db.
+add_test(NAME FullDisk.ARunWhoseDiskFillsEndsWithExit3AndAReadableDatabase
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(FullDisk.ARunWhoseDiskFillsEndsWithExit3AndAReadableDatabase PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
 # A real Slurm 22.05 cluster on this machine (munged, slurmctld, three slurmd; root):
-# rgmt.sbatch on one node and on two (label slurm, about 30 s).
+# rgmt.sbatch on one node and on two, and kills inside a job (label slurm, about 90 s).
 add_test(NAME Slurm.SbatchOneAndTwoNodes
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(Slurm.SbatchOneAndTwoNodes PROPERTIES RUN_SERIAL TRUE TIMEOUT ${slurm_timeout} LABELS slurm)
+rgmt_test(node_test SOURCES node_test.cc LIBS rgmt::deploy)
 rgmt_test(reference_stream_test SOURCES reference_stream_test.cc LIBS rgmt::deploy)
 rgmt_test(policy_runner_test SOURCES policy_runner_test.cc LIBS rgmt::deploy)
 target_compile_definitions(policy_runner_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

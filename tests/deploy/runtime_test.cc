@@ -866,7 +866,7 @@ TEST_F(RuntimeTest, KilledActorIsLostRestartedActorRejoinsAndTheLearnerResumes) 
 }
 
 // An actor whose learner dies (SIGKILL, nothing restarts it) sees the weights topic lose its
-// last writer and exits 1 after runtime.peer_lost_s, naming the learner, instead of resending
+// last writer and exits 5 after runtime.peer_lost_s, naming the learner, instead of resending
 // its chunk forever (the sync wait) and holding its node's job until the time limit.
 TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
   testing::TempDir dir;
@@ -889,7 +889,7 @@ TEST_F(RuntimeTest, AnActorWhoseLearnerIsGoneExitsAfterPeerLost) {
   learner.Kill();
   const double killed_at = Now();
   // Lost after the DDS lease (runtime.lease_duration_s, 2 s) and then peer_lost_s (3 s).
-  EXPECT_EQ(actor.Wait(60), 1);
+  EXPECT_EQ(actor.Wait(60), 5);
   const double took = Now() - killed_at;
   EXPECT_GE(took, 3.0);
   EXPECT_LT(took, 30.0);
@@ -910,8 +910,9 @@ TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
   const std::string run = bus::testing::UniqueRunId("noprogress");
   testing::TempDir dir;
   SilentActor silent_actor(run);
-  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1", "--set",
-                                          "runtime.no_progress_s=3"};
+  const std::vector<std::string> extra = {"--set", "runtime.num_actors=1",
+                                          "--set", "runtime.no_progress_s=3",
+                                          "--set", "runtime.sync_straggler_timeout_s=1"};
   auto with = [&](std::vector<std::string> args) {
     args.insert(args.end(), extra.begin(), extra.end());
     return args;
@@ -939,6 +940,10 @@ TEST_F(RuntimeTest, ALearnerWithoutChunksEndsTheRunAfterNoProgress) {
   EXPECT_NE(text->find("actor 7 COLLECTING at version 0, 0 chunks sent"), std::string::npos)
       << *text;
   EXPECT_NE(text->find("(silent-host pid 0)"), std::string::npos) << *text;
+  // Its heartbeats carry no step progress: the learner said the rollout is stuck.
+  EXPECT_NE(text->find("learner: actor 7 heartbeats but took no env step for"), std::string::npos)
+      << *text;
+  EXPECT_NE(text->find("0 env steps (the last"), std::string::npos) << *text;
   EXPECT_TRUE(std::filesystem::exists(dir.File("checkpoints/latest.rgmtw")));
 }
 
@@ -961,7 +966,7 @@ TEST_F(RuntimeTest, TheLauncherEndsARunWhoseLearnerMadeNoProgress) {
   EXPECT_NE(text->find("(runtime.no_progress_s)"), std::string::npos) << *text << RunLogs(dir);
 }
 
-// A coordinator whose learner's control topic loses its last writer exits 1 after
+// A coordinator whose learner's control topic loses its last writer exits 5 after
 // runtime.peer_lost_s, naming the learner, instead of publishing tables forever.
 TEST_F(RuntimeTest, ACoordinatorWhoseLearnerIsGoneExitsAfterPeerLost) {
   testing::TempDir dir;
@@ -984,7 +989,7 @@ TEST_F(RuntimeTest, ACoordinatorWhoseLearnerIsGoneExitsAfterPeerLost) {
   })) << "no progress";
   learner.Kill();
   const double killed_at = Now();
-  EXPECT_EQ(coordinator.Wait(60), 1);
+  EXPECT_EQ(coordinator.Wait(60), 5);
   const double took = Now() - killed_at;
   EXPECT_GE(took, 3.0);
   EXPECT_LT(took, 30.0);
