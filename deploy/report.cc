@@ -150,6 +150,7 @@ StatusOr<std::vector<Curve>> LoadCurves(const std::vector<std::string>& runs,
     const std::string db_path = run + "/run.db";
     RGMT_ASSIGN_OR_RETURN(std::unique_ptr<store::RunDb> db,
                           store::RunDb::Open(db_path, store::Mode::kReadOnly));
+    RGMT_RETURN_IF_ERROR(db->CheckIntegrity());
     RGMT_ASSIGN_OR_RETURN(std::vector<store::IterationRow> rows, db->ListIterations());
     curves.push_back({std::filesystem::path(run).filename().string(), std::move(rows)});
     if (!sets_db->empty()) continue;

@@ -121,6 +121,11 @@ int StatsMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt stats: " << db.status().message() << "\n";
     return kExitBadInput;
   }
+  // A damaged file can answer a query with rows it never held (found by StatsCliTest).
+  if (Status s = (*db)->CheckIntegrity(); !s.ok()) {
+    std::cerr << "rgmt stats: " << s.message() << "\n";
+    return kExitBadInput;
+  }
   StatusOr<store::Table> table =
       InvalidArgumentError("unknown query '" + what[0] + "' (bins, clips, actors, iterations)");
   if (what[0] == "bins")

@@ -147,6 +147,22 @@ StatusOr<internal::Stmt> RunDb::Prepare(std::string_view label, const char* sql)
   return internal::Stmt(it->second.get(), &path_, label);
 }
 
+Status RunDb::CheckIntegrity() {
+  StatusOr<Table> check = Query("PRAGMA quick_check");
+  if (!check.ok()) {
+    return Status(StatusCode::kDataLoss, path_ + ": damaged: " + check.status().message());
+  }
+  if (check->rows.empty() || check->rows[0].empty()) {
+    return Status(StatusCode::kDataLoss, path_ + ": damaged: quick_check gave no answer");
+  }
+  if (check->rows[0][0] != "ok") {
+    std::string first = check->rows[0][0];
+    for (char& c : first) c = c == '\n' ? ' ' : c;
+    return Status(StatusCode::kDataLoss, path_ + ": damaged (SQLite quick_check): " + first);
+  }
+  return OkStatus();
+}
+
 StatusOr<Table> RunDb::Query(std::string_view sql, const std::vector<std::string>& params) {
   const std::string label = QueryLabel(sql);
   sqlite3_stmt* raw = nullptr;

@@ -110,6 +110,13 @@ class RunDb {
   // The highest iteration, or nullopt when there is none.
   StatusOr<std::optional<IterationRow>> LastIteration();
 
+  // SQLite's PRAGMA quick_check over the whole file (every page's b-tree structure, record
+  // bounds, CHECK and NOT NULL constraints; not the indexes' agreement with their tables):
+  // kDataLoss naming the file and the first problem when it fails. O(file size): for
+  // readers that answer a person (rgmt stats, rgmt report), before any query. A value
+  // changed inside an intact record is not found: SQLite keeps no checksums.
+  Status CheckIntegrity();
+
   // Runs one ad-hoc SQL statement with `params` bound to ?1, ?2, ... as text and returns
   // its result, NULL as "" (for `rgmt stats --sql` and inspection; not cached). A column
   // is kNumber when declared INTEGER/REAL/NUMERIC or when every non-NULL value is a number.

@@ -60,7 +60,9 @@ TEST(StatsCliTest, QueriesARunDatabase) {
   EXPECT_EQ(rc, 2);
 
   // A truncated copy of the database (a disk that filled, a copy cut short) and one with its
-  // pages overwritten: refused with exit 2 and a message, never a crash.
+  // pages overwritten: refused with exit 2 and a message naming the file, never a crash, and
+  // never exit 0 with rows other than the whole database's (a query that reads only intact
+  // pages may answer).
   const std::string whole = ReadFile(dir.File("run.db")).value();
   ASSERT_GT(whole.size(), 8192u);
   ASSERT_TRUE(WriteFileAtomic(dir.File("truncated.db"), whole.substr(0, whole.size() / 2)).ok());
@@ -68,21 +70,30 @@ TEST(StatsCliTest, QueriesARunDatabase) {
   for (size_t i = 4096; i < damaged.size(); i += 97)
     damaged[i] = static_cast<char>(damaged[i] ^ 0x5a);
   ASSERT_TRUE(WriteFileAtomic(dir.File("damaged.db"), damaged).ok());
+  int refused = 0;
   for (const char* name : {"truncated.db", "damaged.db"}) {
     for (const char* what : {"iterations", "bins", "clips", "actors"}) {
+      const std::string query = std::string(what) + " --format csv --db ";
+      int whole_rc = -1;
+      const std::string want = RunCommand(rgmt + query + db.substr(6), &whole_rc);
+      ASSERT_EQ(whole_rc, 0) << what;
       const int status = std::system(
-          (rgmt + what + " --db " + dir.File(name) + " >/dev/null 2>" + dir.File("err.txt"))
+          (rgmt + query + dir.File(name) + " >" + dir.File("out.txt") + " 2>" + dir.File("err.txt"))
               .c_str());
       ASSERT_TRUE(WIFEXITED(status)) << name << " " << what << ": killed by a signal";
       const int code = WEXITSTATUS(status);
       const std::string err = ReadFile(dir.File("err.txt")).value();
-      if (code != 0) {
-        EXPECT_EQ(code, 2) << name << " " << what << ": " << err;
-        EXPECT_NE(err.find(dir.File(name)), std::string::npos)
-            << name << " " << what << ": " << err;
+      if (code == 0) {
+        EXPECT_EQ(ReadFile(dir.File("out.txt")).value(), want)
+            << name << " " << what << ": exit 0 with rows the database does not hold";
+        continue;
       }
+      ++refused;
+      EXPECT_EQ(code, 2) << name << " " << what << ": " << err;
+      EXPECT_NE(err.find(dir.File(name)), std::string::npos) << name << " " << what << ": " << err;
     }
   }
+  EXPECT_GT(refused, 0) << "no damaged copy was refused";
 }
 
 }  // namespace
