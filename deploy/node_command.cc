@@ -201,6 +201,12 @@ int NodeMain(const std::vector<std::string>& args) {
   if (!lo->share.head) {
     std::cout << who << ": " << place->num_actors << " actors done, " << r.actors_died << " died, "
               << r.restarts << " restarted\n";
+    // The head decides the job (rgmt.sbatch: srun --kill-on-bad-exit=1): actors that could
+    // not be restarted leave the run with fewer, as in `rgmt train`; bad input ends the job.
+    if (r.exit_code != 0 && r.exit_code != kExitBadInput) {
+      std::cout << who << ": " << r.message << " (the run goes on without this node's actors)\n";
+      return kExitOk;
+    }
   }
   if (r.exit_code != 0) {
     std::cerr << who << ": " << r.message << "\n";

@@ -98,4 +98,6 @@ learner_note=""
 (( learner_nodes > 1 )) && learner_note=", learner ranks on $RGMT_LEARNER_NODELIST"
 echo "rgmt: head ${nodes[0]} ($discovery, run nonce $RGMT_RUN_NONCE), $RGMT_NUM_ACTORS actors: $RGMT_HEAD_ACTORS on the head," \
      "$RGMT_ACTORS_PER_NODE on each of $actor_nodes other nodes$learner_note; scripts $here, binaries $RGMT_BIN"
-srun --kill-on-bad-exit=0 "$here/node.sh" "$config" "$run_dir" "$@"
+# A node that exits non-zero ends the job: the head when the run failed (its line names the
+# process and its log), any node for bad input. Actor nodes exit 0 when their actors leave.
+srun --kill-on-bad-exit=1 "$here/node.sh" "$config" "$run_dir" "$@"

@@ -7,8 +7,9 @@
 #     exit 0, each counting its restart.
 #  2. give up: with runtime.max_restarts=0 a SIGKILL of the learner ends node 0 with exit 1
 #     and one line naming rgmt-learner, its signal and its log; node 1's actors find their
-#     learner gone (runtime.peer_lost_s=3) and node 1 exits 1 naming an actor. Both within
-#     60 s of the kill.
+#     learner gone (runtime.peer_lost_s=3) and node 1 ends, naming an actor. Both within
+#     60 s of the kill. (Node 1 exits 0 naming the actor: under Slurm the head's exit ends
+#     the job, srun --kill-on-bad-exit=1.)
 #   cluster_faults_test.sh SOURCE_DIR BIN_DIR
 set -euo pipefail
 src="$1"; bin="$2"
@@ -86,10 +87,10 @@ t0=$(( $(date +%s) - t ))
 wait "$actors" || s1=$?
 t1=$(( $(date +%s) - t ))
 [[ $s0 == 1 ]] || fail giveup "node 0 exited $s0, want 1"
-[[ $s1 == 1 ]] || fail giveup "node 1 exited $s1, want 1"
+[[ $s1 == 0 ]] || fail giveup "node 1 exited $s1, want 0 (its actors left the run)"
 grep -qE "^rgmt: node 0 \([^)]*\): rgmt-learner killed by Killed; $run/logs/learner.log" "$run/node0.out" ||
   fail giveup "node 0 does not name the learner, its signal and its log"
-grep -qE "^rgmt: node 1 \([^)]*\): rgmt-actor [01] exit 5; $run/logs/actor_[01]_.*\.log" "$run/node1.out" ||
+grep -qE "^rgmt: node 1 \([^)]*\): rgmt-actor [01] exit 5; $run/logs/actor_[01]_.*\.log \(the run goes on without this node's actors\)" "$run/node1.out" ||
   fail giveup "node 1 does not name an actor, its exit and its log"
 grep -q "(runtime.peer_lost_s)" "$run"/logs/actor_*.log || fail giveup "no actor said its learner was lost"
 (( t0 <= 60 && t1 <= 60 )) || fail giveup "the nodes took $t0 s and $t1 s to end, want <= 60"

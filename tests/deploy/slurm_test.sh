@@ -160,16 +160,16 @@ job() {
   if pgrep -f "$run" > /dev/null; then fail "rgmt processes outlived the job: $(pgrep -af "$run")"; fi
   echo "slurm_test: partition $partition, $nodes node(s): 2 updates, $actors_seen actor, checkpoint loads, $(( $(date +%s) - t )) s"
 }
-# fault_job NAME UPDATES KILLS FLAGS...: an sbatch on partition "one" (1 node) in the background,
+# fault_job NAME PARTITION NODES UPDATES KILLS FLAGS...: an sbatch in the background,
 # SIGKILLs during it (KILLS: "learner@3 actor@6" = the learner once run.db holds 3 updates,
 # then actor 0 at 6), then its result in $job_rc, $run and $out.
 fault_job() {
-  local name="$1" updates="$2" kills="$3"; shift 3
+  local name="$1" partition="$2" nodes="$3" updates="$4" kills="$5"; shift 5
   run="$tmp/run-faults-$name"; out="$tmp/job-faults-$name.out"
   unset RGMT_SECURITY_DIR RGMT_INITIAL_PEERS
   export RGMT_DISCOVERY_PORT="$(free_port)" RGMT_DDS_DOMAIN=$(( 200 + ($$ + 7) % 30 ))
   export RGMT_RUN_ID="slurm-$$-faults-$name"
-  (cd "$tmp" && timeout 420 sbatch --wait --partition=one --nodes=1 --time=10 --output="$out" \
+  (cd "$tmp" && timeout 420 sbatch --wait --partition="$partition" --nodes="$nodes" --time=10 --output="$out" \
     "$src/deploy/cluster/rgmt.sbatch" "$faults_config" "$run" --iterations "$updates" --quiet "$@") \
     > "$tmp/sbatch-faults.out" 2>&1 &
   local sbatch=$! what at pid
@@ -194,7 +194,7 @@ faults_config="$tmp/config-faults.textproto"
 faults_fail() { echo "slurm_test (faults): $1"; cat "$out"; tail -n 20 "$run"/logs/*.log; exit 1; }
 # The learner and then actor 0 killed in a job: both restarted, the job completes every update.
 t=$(date +%s)
-fault_job recover 16 "learner@3 actor@8"
+fault_job recover one 1 16 "learner@3 actor@8"
 [[ $job_rc == 0 ]] || faults_fail "the job exited $job_rc, want 0"
 its=$("$bin/rgmt" stats iterations --db "$run/run.db" --format csv | tail -n +2 | wc -l)
 [[ $its == 16 ]] || faults_fail "run.db has $its iterations, want 16"
@@ -202,15 +202,19 @@ grep -qE "learner: resumed from .* at update ([2-9]|1[0-9])" "$run/logs/learner.
 grep -q "recovered from 2 restart(s)" "$out" || faults_fail "the node does not count 2 restarts"
 echo "slurm_test: faults: learner and actor killed in a job, both restarted, 16 updates, $(( $(date +%s) - t )) s"
 # No restarts left: the job ends non-zero within a minute, naming the learner and its log.
-fault_job giveup 400 "learner@2" --set runtime.max_restarts=0
-took=$(( $(date +%s) - killed_at ))
-[[ $job_rc != 0 ]] || faults_fail "the job exited 0 after its learner was killed"
-grep -qE "rgmt: node 0 \([^)]*\): rgmt-learner killed by Killed; $run/logs/learner.log" "$out" ||
-  faults_fail "the job's output does not name the learner, its signal and its log"
-(( took <= 60 )) || faults_fail "the job took $took s to end after the kill, want <= 60"
-sleep 1
-if pgrep -f "$run" > /dev/null; then faults_fail "rgmt processes outlived the job: $(pgrep -af "$run")"; fi
-echo "slurm_test: faults: learner killed with no restarts left, the job ended (exit $job_rc) in $took s"
+# On one node, and on two (the actor node would wait for a learner that is gone: the head's
+# exit ends the job).
+for where in "one 1" "two 2"; do
+  fault_job "giveup-${where% *}" $where 400 "learner@2" --set runtime.max_restarts=0
+  took=$(( $(date +%s) - killed_at ))
+  [[ $job_rc != 0 ]] || faults_fail "the job exited 0 after its learner was killed"
+  grep -qE "rgmt: node 0 \([^)]*\): rgmt-learner killed by Killed; $run/logs/learner.log" "$out" ||
+    faults_fail "the job's output does not name the learner, its signal and its log"
+  (( took <= 60 )) || faults_fail "the job took $took s to end after the kill, want <= 60"
+  sleep 1
+  if pgrep -f "$run" > /dev/null; then faults_fail "rgmt processes outlived the job: $(pgrep -af "$run")"; fi
+  echo "slurm_test: faults: learner killed with no restarts left on ${where#* } node(s), the job ended (exit $job_rc) in $took s"
+done
 job one 1 solo "1 actors: 1 on the head"
 job two 2 n1 "1 actors: 0 on the head, 1 on each of 1 other nodes"
 job two 2 n1 "1 actors: 1 on the head, 1 on each of 0 other nodes, learner ranks on n1,n2" 2
