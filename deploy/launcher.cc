@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/bus/fastdds_workarounds.h"
 #include "common/bus/make_bus.h"
 #include "common/bus/security.h"
 #include "common/store/run_db.h"
@@ -84,6 +85,14 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
   // DDS domain) never meets it. A nonce given with --set is kept (to join a run on purpose).
   if (share.draw_nonce && cfg.runtime().run_nonce().empty())
     cfg.mutable_runtime()->set_run_nonce(bus::NewRunNonce());
+  // Shared memory on this host: a domain no other user's processes hold (fastdds_workarounds.h,
+  // ForeignShmOwner), fixed here for every child.
+  const config::Transport transport = cfg.runtime().transport();
+  if ((transport == config::SHM || transport == config::TRANSPORT_UNSET) &&
+      cfg.runtime().dds_domain_id() < 0) {
+    cfg.mutable_runtime()->set_dds_domain_id(bus::DomainOfThisUser(
+        bus::RunDomainId(bus::BusRunId(cfg.runtime(), cfg.run_id())), "/dev/shm", ::getuid()));
+  }
   std::vector<std::string> roles, exes;
   if (share.head) {
     roles = {"coordinator", "learner"};

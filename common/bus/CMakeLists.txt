@@ -4,6 +4,7 @@ add_library(rgmt_bus
   bus.cc
   bytes_type.cc
   dds_qos.cc
+  fastdds_workarounds.cc
   dds_bus.cc
   in_memory_bus.cc
   make_bus.cc

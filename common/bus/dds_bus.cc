@@ -206,6 +206,14 @@ class DdsBus::Participant {
           where + ", pid " + std::to_string(::getpid()), "", true);
     }
     if (options.transport == DdsTransport::kShm) {
+      if (const std::optional<ShmOwner> other =
+              ForeignShmOwner(options.domain_id, "/dev/shm", ::getuid())) {
+        return FailedPreconditionError(
+            where + ": its shared-memory files belong to " + other->user + " (" + other->file +
+            "), and Fast DDS 2.9.1 lets only their creator write them (eProsima/Fast-DDS#3557): "
+            "this process would discover nobody. Leave runtime.dds_domain_id at -1 (rgmt train "
+            "then takes a domain of this user's) or set another");
+      }
       StatusOr<std::unique_ptr<ShmDiscoveryLock>> lock =
           ShmDiscoveryLock::Acquire(options.domain_id, "/dev/shm");
       if (lock.ok()) {

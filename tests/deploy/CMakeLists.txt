@@ -30,6 +30,11 @@ set_tests_properties(ClusterScript.LoopbackTwoNodesSecured PROPERTIES RUN_SERIAL
 add_test(NAME ClusterScript.NodeFaultsRecoverOrEndNamingTheProcess
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_faults_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(ClusterScript.NodeFaultsRecoverOrEndNamingTheProcess PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
+# Two users' runs on one host at once (root creates the second user): both complete; on one
+# explicit domain the second is refused at start instead of hanging.
+add_test(NAME TwoUsers.RunsOfTwoUsersOnOneHostBothCompleteOrAreRefused
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/two_users_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(TwoUsers.RunsOfTwoUsersOnOneHostBothCompleteOrAreRefused PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
 # A disk that fills during a run (a small tmpfs; root): exit 3 and a readable run.db.
 add_test(NAME FullDisk.ARunWhoseDiskFillsEndsWithExit3AndAReadableDatabase
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/full_disk_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
