@@ -95,8 +95,9 @@ StatusOr<Cert> NewCertificate(const std::string& common_name, const std::string&
   Owned<BIGNUM, BN_free> bn(BN_bin2bn(serial, sizeof serial, nullptr));
   if (X509_set_version(cert.get(), 2) != 1 || !bn ||
       BN_to_ASN1_INTEGER(bn.get(), X509_get_serialNumber(cert.get())) == nullptr ||
-      X509_gmtime_adj(X509_getm_notBefore(cert.get()), -3600) == nullptr ||
-      X509_time_adj_ex(X509_getm_notAfter(cert.get()), o.valid_days, 0, nullptr) == nullptr ||
+      X509_time_adj_ex(X509_getm_notBefore(cert.get()), o.start_days, -3600, nullptr) == nullptr ||
+      X509_time_adj_ex(X509_getm_notAfter(cert.get()), o.start_days + o.valid_days, 0, nullptr) ==
+          nullptr ||
       X509_set_pubkey(cert.get(), key) != 1) {
     return SslError("certificate fields of '" + common_name + "'");
   }
@@ -206,8 +207,8 @@ struct Grant {
 
 std::string PermissionsXml(const std::vector<Grant>& grants, const SecurityInitOptions& o) {
   const std::time_t now = std::time(nullptr);
-  const std::string not_before = LocalTime(now - 86400);
-  const std::string not_after = LocalTime(now + std::time_t{86400} * o.valid_days);
+  const std::string not_before = LocalTime(now + std::time_t{86400} * (o.start_days - 1));
+  const std::string not_after = LocalTime(now + std::time_t{86400} * (o.start_days + o.valid_days));
   std::ostringstream x;
   x << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
     << "<!-- rgmt security init: what each role of the run may publish and subscribe -->\n"
@@ -415,6 +416,21 @@ Status VerifySecurityRole(const std::string& dir, const std::string& role) {
   if (X509_verify_cert(ctx.get()) != 1) {
     const int err = X509_STORE_CTX_get_error(ctx.get());
     ERR_clear_error();
+    // Out of its validity (a run folder kept past --valid-days): say which file and when.
+    if (err == X509_V_ERR_CERT_HAS_EXPIRED || err == X509_V_ERR_CERT_NOT_YET_VALID) {
+      X509* bad = X509_STORE_CTX_get_current_cert(ctx.get());
+      const bool is_ca = bad != nullptr && X509_cmp(bad, ca.get()) == 0;
+      const bool expired = err == X509_V_ERR_CERT_HAS_EXPIRED;
+      const ASN1_TIME* when = bad == nullptr ? nullptr
+                              : expired      ? X509_get0_notAfter(bad)
+                                             : X509_get0_notBefore(bad);
+      Bio out(BIO_new(BIO_s_mem()));
+      if (out && when != nullptr) ASN1_TIME_print(out.get(), when);
+      return InvalidArgumentError((is_ca ? f.identity_ca : f.certificate) +
+                                  (expired ? ": expired on " : ": not valid before ") +
+                                  (out ? BioText(out.get()) : std::string("?")) +
+                                  "; make a new folder with `rgmt security init DIR --force`");
+    }
     return InvalidArgumentError(f.certificate + ": does not verify against " + f.identity_ca +
                                 " (" + X509_verify_cert_error_string(err) + ")");
   }

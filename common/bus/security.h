@@ -26,7 +26,8 @@ namespace rgmt::bus {
 const std::vector<std::string>& SecurityRoles();
 
 struct SecurityInitOptions {
-  int valid_days = 365;               // certificates and permission grants, from now
+  int valid_days = 365;               // certificates and permission grants, from the start
+  int start_days = 0;                 // the start, in days from now (< 0: in the past)
   std::string organization = "rgmt";  // O= of every subject
   bool force = false;                 // replace a DIR that exists and is not empty
 };

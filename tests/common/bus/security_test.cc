@@ -121,6 +121,34 @@ TEST_F(SecurityTest, InitMakesAFolderThatVerifiesAndKeepsKeysPrivate) {
             StatusCode::kInvalidArgument);
 }
 
+// A folder kept past its validity: every process refuses it at start (the bus does not
+// come up; a process exits 2), naming the certificate and the day it expired, before Fast
+// DDS would refuse the handshakes without a word. Not yet valid is named the same way.
+TEST_F(SecurityTest, AnExpiredCertificateIsRefusedAtStartNamingTheDate) {
+  SecurityInitOptions past;
+  past.start_days = -3;
+  past.valid_days = 1;  // expired two days ago
+  const std::string expired = tmp_.File("expired");
+  ASSERT_TRUE(InitSecurityDir(expired, past).ok());
+  const Status v = VerifySecurityRole(expired, "actor");
+  ASSERT_EQ(v.code(), StatusCode::kInvalidArgument) << v.ToString();
+  EXPECT_NE(v.message().find("/ca.pem: expired on "), std::string::npos) << v.message();
+  EXPECT_NE(v.message().find("rgmt security init DIR --force"), std::string::npos) << v.message();
+  const StatusOr<std::unique_ptr<DdsBus>> bus = DdsBus::Create(
+      Options(testing::UniqueRunId("expired"), DdsTransport::kShm, expired, "actor"));
+  ASSERT_FALSE(bus.ok());
+  EXPECT_EQ(bus.status().code(), StatusCode::kInvalidArgument);  // exit 2 in a process main
+  EXPECT_NE(bus.status().message().find("expired on "), std::string::npos)
+      << bus.status().message();
+
+  SecurityInitOptions future;
+  future.start_days = 2;
+  const std::string early = tmp_.File("early");
+  ASSERT_TRUE(InitSecurityDir(early, future).ok());
+  const Status e = VerifySecurityRole(early, "learner");
+  EXPECT_NE(e.message().find(": not valid before "), std::string::npos) << e.message();
+}
+
 TEST_F(SecurityTest, VerifyNamesTheFileThatDoesNotVerify) {
   // Another CA's certificate for the actor.
   ASSERT_TRUE(
