@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <filesystem>
 #include <iostream>
 #include <thread>
 
@@ -128,6 +129,13 @@ StatusOr<LaunchOptions> NodeLaunch(const NodeFlags& f, const NodePlace& place,
         DiscoveryServerCommand(cfg.runtime().discovery_server(), f.listen);
     if (!server.ok()) return server.status();
     share.discovery_server = *server;
+  }
+  // A node without the head's roles is handed its actors' folder alone (security.h): its
+  // processes never open the learner's or the coordinator's key.
+  if (const std::string& sec = cfg.runtime().security_dir();
+      !share.head && !sec.empty() && std::filesystem::is_directory(sec + "/actor")) {
+    lo.config.mutable_runtime()->set_security_dir(
+        std::filesystem::absolute(sec + "/actor").lexically_normal().string());
   }
   if (share.head && f.learner_nodes > 1) {
     const std::string srun = FindInPath("srun");

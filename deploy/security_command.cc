@@ -16,7 +16,9 @@ void PrintHelp(std::ostream& out) {
          "              deploy), and the signed governance and permissions documents\n"
          "  verify DIR  check that every certificate and document verifies against DIR/ca.pem\n\n"
          "Then `--set runtime.security_dir=DIR` (or RGMT_SECURITY_DIR=DIR) secures every process\n"
-         "of the run, and rgmt deploy / stream. DIR/ca.key signs: keep it off the cluster.\n";
+         "of the run, and rgmt deploy / stream. DIR.ca.key (beside DIR) signs and no process\n"
+         "needs it: keep it off the cluster. DIR/<role>/ alone secures that role (hand a node\n"
+         "only the folders of the roles it runs).\n";
 }
 
 int Init(const std::vector<std::string>& args) {
@@ -26,11 +28,11 @@ int Init(const std::vector<std::string>& args) {
   std::string organization = "rgmt";
   FlagParser flags(
       "rgmt security init DIR [--days N] [--force]",
-      "Makes DIR: the run's CA (ca.pem, ca.key), DIR/<role>/cert.pem and key.pem for the roles\n"
-      "coordinator, learner, actor and deploy, governance.p7s and permissions.p7s (S/MIME signed "
-      "by\n"
-      "the CA; .xml beside them to read). Each role may publish only its own topics. Written\n"
-      "beside DIR and renamed into place: an error leaves nothing.");
+      "Makes DIR: the run's CA (ca.pem; its key as DIR.ca.key beside DIR, 0600), DIR/<role>/\n"
+      "with cert.pem and key.pem for the roles coordinator, learner, actor and deploy and\n"
+      "copies of ca.pem, governance.p7s and permissions.p7s (S/MIME signed by the CA; DIR/*.xml\n"
+      "to read), so that a role's folder alone secures it. Each role may publish only its own\n"
+      "topics. Written beside DIR and renamed into place: an error leaves nothing.");
   flags.SetPositionals("DIR", &dirs, "the folder to make", 1);
   flags.AddInt("days", &days, "validity of the certificates and permission grants, from now");
   flags.AddBool("force", &force, "replace DIR if it exists and is not empty");
@@ -61,6 +63,8 @@ int Init(const std::vector<std::string>& args) {
             << " role certificates (coordinator, learner, actor, deploy), governance and "
                "permissions, valid "
             << o.valid_days << " days\n"
+            << "  CA key (needed by no process; keep it off the cluster): "
+            << bus::CaKeyPath(dirs[0]) << "\n"
             << "  train with: --set runtime.security_dir=" << dirs[0] << "\n";
   return kExitOk;
 }

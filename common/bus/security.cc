@@ -51,6 +51,9 @@ Status SslError(const std::string& what) {
   return InternalError(what + (detail.empty() ? "" : ": " + detail));
 }
 
+// The CA key's name while the folder is built; InitSecurityDir moves it beside the folder.
+constexpr char kCaKeyStaged[] = "ca.key.staged";
+
 std::string BioText(BIO* bio) {
   char* data = nullptr;
   const long n = BIO_get_mem_data(bio, &data);
@@ -264,7 +267,7 @@ Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   RGMT_ASSIGN_OR_RETURN(std::string ca_pem, CertPem(ca.get()));
   RGMT_ASSIGN_OR_RETURN(std::string ca_key_pem, KeyPem(ca_key.get()));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "ca.pem", ca_pem, false));
-  RGMT_RETURN_IF_ERROR(WriteTo(dir / "ca.key", ca_key_pem, true));
+  RGMT_RETURN_IF_ERROR(WriteTo(dir / kCaKeyStaged, ca_key_pem, true));
   std::vector<Grant> grants;
   for (const std::string& role : SecurityRoles()) {
     RGMT_ASSIGN_OR_RETURN(Key key, NewKey());
@@ -288,6 +291,12 @@ Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "governance.p7s", governance_p7s, false));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "permissions.xml", permissions, false));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "permissions.p7s", permissions_p7s, false));
+  // Each role's folder holds the public material too: it is all a node of that role needs.
+  for (const std::string& role : SecurityRoles()) {
+    RGMT_RETURN_IF_ERROR(WriteTo(dir / role / "ca.pem", ca_pem, false));
+    RGMT_RETURN_IF_ERROR(WriteTo(dir / role / "governance.p7s", governance_p7s, false));
+    RGMT_RETURN_IF_ERROR(WriteTo(dir / role / "permissions.p7s", permissions_p7s, false));
+  }
   return OkStatus();
 }
 
@@ -374,6 +383,11 @@ Status InitSecurityDir(const std::string& dir_text, const SecurityInitOptions& o
     fs::remove_all(target, ec);
     if (ec) s = InternalError(target.string() + ": could not replace it: " + ec.message());
   }
+  const fs::path ca_key = CaKeyPath(target.string());
+  if (s.ok()) {
+    fs::rename(tmp / kCaKeyStaged, ca_key, ec);
+    if (ec) s = InternalError(ca_key.string() + ": rename: " + ec.message());
+  }
   if (s.ok()) {
     fs::rename(tmp, target, ec);
     if (ec) s = InternalError(target.string() + ": rename: " + ec.message());
@@ -382,16 +396,24 @@ Status InitSecurityDir(const std::string& dir_text, const SecurityInitOptions& o
   return s;
 }
 
+std::string CaKeyPath(const std::string& dir) {
+  const fs::path d = fs::absolute(fs::path(dir)).lexically_normal();
+  const fs::path target = d.has_filename() ? d : d.parent_path();
+  return (target.parent_path() / (target.filename().string() + ".ca.key")).string();
+}
+
 StatusOr<SecurityFiles> FindSecurityFiles(const std::string& dir_text, const std::string& role) {
   RGMT_RETURN_IF_ERROR(RolePublishTopics(role).status());
   std::error_code ec;
   const fs::path dir = fs::absolute(fs::path(dir_text), ec).lexically_normal();
+  // DIR of `rgmt security init`, or one role's folder of it handed out alone.
+  const fs::path own = fs::is_regular_file(dir / "cert.pem", ec) ? dir : dir / role;
   SecurityFiles f;
-  f.identity_ca = (dir / "ca.pem").string();
-  f.certificate = (dir / role / "cert.pem").string();
-  f.private_key = (dir / role / "key.pem").string();
-  f.governance = (dir / "governance.p7s").string();
-  f.permissions = (dir / "permissions.p7s").string();
+  f.identity_ca = (own / "ca.pem").string();
+  f.certificate = (own / "cert.pem").string();
+  f.private_key = (own / "key.pem").string();
+  f.governance = (own / "governance.p7s").string();
+  f.permissions = (own / "permissions.p7s").string();
   for (const std::string* p :
        {&f.identity_ca, &f.certificate, &f.private_key, &f.governance, &f.permissions}) {
     if (!fs::is_regular_file(*p, ec)) {
@@ -438,6 +460,12 @@ Status VerifySecurityRole(const std::string& dir, const std::string& role) {
     ERR_clear_error();
     return InvalidArgumentError(f.private_key + ": is not the key of " + f.certificate);
   }
+  char cn[64] = {};
+  X509_NAME_get_text_by_NID(X509_get_subject_name(cert.get()), NID_commonName, cn, sizeof cn);
+  if (role != cn) {
+    return InvalidArgumentError(f.certificate + ": is the '" + cn + "' role's certificate, not '" +
+                                role + "''s");
+  }
   RGMT_RETURN_IF_ERROR(VerifySmime(f.governance, store.get()));
   return VerifySmime(f.permissions, store.get());
 }
@@ -453,9 +481,26 @@ StatusOr<std::string> IdentityCaSubject(const std::string& dir) {
 }
 
 Status VerifySecurityDir(const std::string& dir) {
+  std::error_code ec;
+  const fs::path d = fs::absolute(fs::path(dir), ec).lexically_normal();
+  if (fs::is_regular_file(d / "cert.pem", ec)) {  // one role's folder
+    RGMT_ASSIGN_OR_RETURN(Cert cert, ReadCert((d / "cert.pem").string()));
+    char cn[64] = {};
+    X509_NAME_get_text_by_NID(X509_get_subject_name(cert.get()), NID_commonName, cn, sizeof cn);
+    if (!RolePublishTopics(cn).ok()) {
+      return InvalidArgumentError((d / "cert.pem").string() + ": names no role ('" + cn + "')");
+    }
+    return VerifySecurityRole(dir, cn);
+  }
   for (const std::string& role : SecurityRoles())
     RGMT_RETURN_IF_ERROR(VerifySecurityRole(dir, role));
-  return OkStatus();
+  // DIR's own copies of the documents, against DIR/ca.pem.
+  RGMT_ASSIGN_OR_RETURN(Cert ca, ReadCert((d / "ca.pem").string()));
+  Store store(X509_STORE_new());
+  if (!store || X509_STORE_add_cert(store.get(), ca.get()) != 1)
+    return SslError("certificate store");
+  RGMT_RETURN_IF_ERROR(VerifySmime((d / "governance.p7s").string(), store.get()));
+  return VerifySmime((d / "permissions.p7s").string(), store.get());
 }
 
 }  // namespace rgmt::bus

@@ -1,10 +1,13 @@
 // DDS-Security for a run's bus (docs/security.md): the files `rgmt security init DIR` makes,
 // and where a process of a role finds its own.
 //
-//   DIR/ca.pem, ca.key            the run's CA (identity and permissions CA), EC P-256
-//   DIR/<role>/cert.pem, key.pem  one certificate per role, signed by the CA
+//   DIR.ca.key (beside DIR, 0600) the CA's private key: it signs, no process needs it
+//   DIR/ca.pem                    the run's CA (identity and permissions CA), EC P-256
 //   DIR/governance.xml, .p7s      what is protected (S/MIME signed by the CA)
 //   DIR/permissions.xml, .p7s     what each role may publish and subscribe (signed)
+//   DIR/<role>/cert.pem, key.pem  one certificate per role, signed by the CA, and copies of
+//                                 ca.pem, governance.p7s, permissions.p7s: a role's folder
+//                                 alone is what a machine that runs only that role needs
 //
 // Roles: coordinator, learner, actor, deploy (rgmt deploy and rgmt stream). Governance (as
 // ROS 2's SROS2 default, less whole-message signing, see security.cc): unauthenticated
@@ -46,12 +49,17 @@ struct SecurityFiles {
   std::string permissions;  // DIR/permissions.p7s
 };
 
-// kInvalidArgument for an unknown role; kNotFound naming the first missing file ("run
-// `rgmt security init DIR`").
+// DIR's CA key: DIR.ca.key beside it.
+std::string CaKeyPath(const std::string& dir);
+
+// The files of `role` in DIR/<role>/, or in DIR itself when DIR is a role's folder (it holds
+// cert.pem). kInvalidArgument for an unknown role; kNotFound naming the first missing file
+// ("run `rgmt security init DIR`").
 StatusOr<SecurityFiles> FindSecurityFiles(const std::string& dir, const std::string& role);
 
 // Checks DIR as a participant would, without DDS: each role's certificate verifies against
-// DIR/ca.pem and matches its key, and governance.p7s / permissions.p7s verify against the CA.
+// its ca.pem, matches its key and names its role, and governance.p7s / permissions.p7s (the
+// role's and DIR's own) verify against the CA; a role's folder alone, that role.
 // kInvalidArgument naming the file that does not.
 Status VerifySecurityDir(const std::string& dir);
 // DIR/ca.pem's subject as Fast DDS's PKI-DH announces it ("/O=rgmt/CN=rgmt run CA 1a2b3c4d",

@@ -52,5 +52,8 @@ if pgrep -f "fast-discovery-server.*-p $port" > /dev/null; then echo "the discov
 if [[ "$secure" == --secure ]]; then
   [[ ! -e "$run/logs/discovery.log" ]] || { echo "a secured run started a discovery server"; exit 1; }
   grep -q "refused participant" "$run"/logs/*.log && { echo "a process of the run refused its own peer"; exit 1; }
+  # The actor node was handed the actor's folder alone.
+  grep -q "security_dir: \"$tmp/security/actor\"" "$run/logs/config.node1.textproto" ||
+    { echo "node 1 was not given the actor's folder alone"; grep security_dir "$run/logs/config.node1.textproto"; exit 1; }
 fi
 [[ $its == 3 && $actors_seen == 2 ]]

@@ -110,7 +110,15 @@ TEST_F(SecurityTest, InitMakesAFolderThatVerifiesAndKeepsKeysPrivate) {
   int entries = 0;
   for (const auto& e : std::filesystem::directory_iterator(tmp_.path()))
     entries += e.path().filename() != "" ? 1 : 0;
-  EXPECT_EQ(entries, 2) << "only sec/ and other/ in the parent folder";
+  EXPECT_EQ(entries, 4) << "only sec/, other/ and their CA keys in the parent folder";
+  // The CA key is beside the folder, private, and nowhere inside it.
+  struct stat key_st;
+  ASSERT_EQ(::stat(CaKeyPath(dir_).c_str(), &key_st), 0) << CaKeyPath(dir_);
+  EXPECT_EQ(key_st.st_mode & 0777, 0600u);
+  EXPECT_EQ(CaKeyPath(dir_), tmp_.File("sec.ca.key"));
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir_)) {
+    EXPECT_EQ(e.path().filename().string().find("ca.key"), std::string::npos) << e.path();
+  }
   EXPECT_EQ(InitSecurityDir(tmp_.File("bad"),
                             [] {
                               SecurityInitOptions o;
@@ -173,6 +181,9 @@ TEST_F(SecurityTest, VerifyNamesTheFileThatDoesNotVerify) {
   s = VerifySecurityDir(dir_);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_NE(s.message().find("permissions.p7s"), std::string::npos) << s.message();
+  ASSERT_TRUE(WriteFileAtomic(dir_ + "/actor/permissions.p7s", p7s).ok());
+  s = VerifySecurityRole(dir_, "actor");
+  EXPECT_NE(s.message().find("actor/permissions.p7s"), std::string::npos) << s.message();
   // A secured participant refuses the tampered document too (Fast DDS verifies it).
   const std::string run = testing::UniqueRunId("tampered");
   StatusOr<std::unique_ptr<DdsBus>> bus =
@@ -187,6 +198,38 @@ TEST_F(SecurityTest, VerifyNamesTheFileThatDoesNotVerify) {
   EXPECT_EQ(FindSecurityFiles(dir_, "root").status().code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(DdsBus::Create(Options(run, DdsTransport::kShm, dir_, "")).status().code(),
             StatusCode::kInvalidArgument);
+}
+
+// A role's folder alone (what a node that runs only actors is given): it holds one private
+// key, verifies as that role only, and its participant talks to the whole folder's learner.
+TEST_F(SecurityTest, ARoleFolderAloneHoldsOneKeyAndSecuresThatRole) {
+  const std::string node = tmp_.File("node/actor");
+  std::filesystem::create_directories(tmp_.File("node"));
+  std::filesystem::copy(dir_ + "/actor", node, std::filesystem::copy_options::recursive);
+  int keys = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(tmp_.File("node")))
+    keys += e.path().filename().string().find("key") != std::string::npos;
+  EXPECT_EQ(keys, 1) << "only the actor's key.pem";
+  EXPECT_TRUE(VerifySecurityDir(node).ok()) << VerifySecurityDir(node).ToString();
+  const Status wrong = VerifySecurityRole(node, "learner");
+  EXPECT_EQ(wrong.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(wrong.message().find("is the 'actor' role's certificate, not 'learner''s"),
+            std::string::npos)
+      << wrong.message();
+
+  const std::string run = testing::UniqueRunId("rolefolder");
+  auto learner = NewBus(Options(run, DdsTransport::kShm, dir_, "learner"));
+  auto actor = NewBus(Options(run, DdsTransport::kShm, node, "actor"));
+  ASSERT_TRUE(learner && actor);
+  auto sub = actor->CreateSubscriber("weights", QosKind::kLatestState, 4).value();
+  auto pub = learner->CreatePublisher("weights", QosKind::kLatestState).value();
+  ASSERT_TRUE(WaitUntil([&] { return pub->NumMatched() == 1 && sub->NumMatched() == 1; }, 30));
+  ASSERT_TRUE(pub->Publish(testing::PatternMessage(7, 256), Duration(10)).ok());
+  std::string m;
+  ASSERT_TRUE(sub->TakeInto(Duration(10), &m));
+  uint64_t seq = 0;
+  EXPECT_TRUE(testing::CheckPattern(m, &seq));
+  EXPECT_EQ(seq, 7u);
 }
 
 // The signed permissions grant each role exactly the rows of kRunTopics it publishes.
