@@ -81,6 +81,22 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
                                 " are not among the run's " + std::to_string(plan.num_actors) +
                                 " (runtime.num_actors)");
   }
+  // A security folder made for one run (rgmt security init --run-id) names the nonce.
+  if (const std::string& sec = cfg.runtime().security_dir(); !sec.empty()) {
+    StatusOr<std::string> bound = bus::SecurityRunOf(sec);
+    if (!bound.ok())
+      return InvalidArgumentError("runtime.security_dir: " + bound.status().message());
+    const size_t dot = bound->rfind('.');
+    if (!bound->empty() && cfg.runtime().run_nonce().empty() && dot != std::string::npos &&
+        bound->substr(0, dot) == cfg.run_id()) {
+      cfg.mutable_runtime()->set_run_nonce(bound->substr(dot + 1));
+    }
+    if (!bound->empty() && *bound != bus::BusRunId(cfg.runtime(), cfg.run_id())) {
+      return InvalidArgumentError("runtime.security_dir " + sec + " is for run '" + *bound +
+                                  "', this run is '" + bus::BusRunId(cfg.runtime(), cfg.run_id()) +
+                                  "' (set run_id to the folder's, or make a folder for this run)");
+    }
+  }
   // The run's own identity on the bus: another run of this config (on this machine or this
   // DDS domain) never meets it. A nonce given with --set is kept (to join a run on purpose).
   if (share.draw_nonce && cfg.runtime().run_nonce().empty())

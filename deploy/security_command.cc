@@ -2,6 +2,7 @@
 // DDS-Security (common/bus/security.h, docs/security.md).
 #include <iostream>
 
+#include "common/bus/make_bus.h"
 #include "common/bus/security.h"
 #include "common/util/flags.h"
 #include "deploy/commands.h"
@@ -37,6 +38,11 @@ int Init(const std::vector<std::string>& args) {
   flags.AddInt("days", &days, "validity of the certificates and permission grants, from now");
   flags.AddBool("force", &force, "replace DIR if it exists and is not empty");
   flags.AddString("organization", &organization, "O= of every certificate subject");
+  std::string run_id, run_nonce;
+  flags.AddString("run-id", &run_id,
+                  "grant only this run's topics (the config's run_id); default: any run");
+  flags.AddString("run-nonce", &run_nonce,
+                  "with --run-id: the run's runtime.run_nonce (default: drawn here)");
   if (auto rc = ParseOrExit(flags, args, "security init")) return *rc;
   if (dirs.size() != 1) {
     std::cerr << "rgmt security init: one DIR, got " << dirs.size() << "\n";
@@ -46,6 +52,19 @@ int Init(const std::vector<std::string>& args) {
   o.valid_days = days > 100000 ? 100000 : static_cast<int>(days);
   o.force = force;
   o.organization = organization;
+  if (run_id.empty() && !run_nonce.empty()) {
+    std::cerr << "rgmt security init: --run-nonce goes with --run-id\n";
+    return kExitBadInput;
+  }
+  if (!run_id.empty()) {
+    if (run_id.find_first_of("/* .") != std::string::npos ||
+        run_nonce.find_first_of("/* .") != std::string::npos) {
+      std::cerr << "rgmt security init: --run-id and --run-nonce may not hold '/', '*', ' ' or "
+                   "'.'\n";
+      return kExitBadInput;
+    }
+    o.bus_run_id = run_id + "." + (run_nonce.empty() ? bus::NewRunNonce() : run_nonce);
+  }
   if (organization.empty()) {
     std::cerr << "rgmt security init: --organization must not be empty\n";
     return kExitBadInput;
@@ -65,6 +84,9 @@ int Init(const std::vector<std::string>& args) {
             << o.valid_days << " days\n"
             << "  CA key (needed by no process; keep it off the cluster): "
             << bus::CaKeyPath(dirs[0]) << "\n"
+            << (o.bus_run_id.empty()
+                    ? std::string("  grants: any run of this CA (rgmt/*/...)\n")
+                    : "  grants: run " + o.bus_run_id + " only (rgmt train adopts its nonce)\n")
             << "  train with: --set runtime.security_dir=" << dirs[0] << "\n";
   return kExitOk;
 }

@@ -29,6 +29,7 @@
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/dds/topic/qos/TopicQos.hpp>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -196,6 +197,20 @@ class DdsBus::Participant {
       // Fast DDS says only "initialization error" for a bad file; this names it.
       if (Status s = VerifySecurityRole(options.security_dir, options.security_role); !s.ok()) {
         return s.WithPrefix(where + ": security folder");
+      }
+      // A folder made for one run grants only that run's topics: refused here, by name,
+      // rather than by Fast DDS's silence.
+      RGMT_ASSIGN_OR_RETURN(SecurityFiles files,
+                            FindSecurityFiles(options.security_dir, options.security_role));
+      RGMT_ASSIGN_OR_RETURN(
+          std::string bound,
+          SecurityRunOf(std::filesystem::path(files.certificate).parent_path().string()));
+      if (!bound.empty() && bound != options.run_id) {
+        return InvalidArgumentError(where + ": the security folder " + options.security_dir +
+                                    " is for run '" + bound + "', this process is of run '" +
+                                    options.run_id +
+                                    "' (give it run_id and runtime.run_nonce of the folder, or "
+                                    "make a folder for this run)");
       }
       RGMT_ASSIGN_OR_RETURN(std::string ca_subject, IdentityCaSubject(options.security_dir));
       p->refusals_ =

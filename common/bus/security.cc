@@ -226,14 +226,16 @@ std::string PermissionsXml(const std::vector<Grant>& grants, const SecurityInitO
       << "      <allow_rule>\n"
       << "        " << kDomains << "\n"
       << "        <publish><topics>";
-    for (const std::string& t : publish) x << "<topic>rgmt/*/" << t << "</topic>";
+    // The deploy role streams mocap into any run; the run's roles are granted only theirs.
+    const std::string run = g.role == "deploy" || o.bus_run_id.empty() ? "*" : o.bus_run_id;
+    for (const std::string& t : publish) x << "<topic>rgmt/" << run << "/" << t << "</topic>";
     x << "</topics></publish>\n"
       << "        <subscribe><topics>";
     // The run's roles read the run's topics; deploy / stream only the mocap stream.
     if (g.role == "deploy") {
       x << "<topic>rgmt/*/" << RunTopic("mocap").name << "</topic>";
     } else {
-      x << "<topic>rgmt/*</topic>";
+      x << "<topic>rgmt/" << run << "/*</topic>";
     }
     x << "</topics></subscribe>\n"
       << "      </allow_rule>\n"
@@ -291,8 +293,14 @@ Status WriteDir(const fs::path& dir, const SecurityInitOptions& o) {
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "governance.p7s", governance_p7s, false));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "permissions.xml", permissions, false));
   RGMT_RETURN_IF_ERROR(WriteTo(dir / "permissions.p7s", permissions_p7s, false));
+  if (!o.bus_run_id.empty()) {
+    RGMT_RETURN_IF_ERROR(WriteTo(dir / "run.txt", o.bus_run_id + "\n", false));
+  }
   // Each role's folder holds the public material too: it is all a node of that role needs.
   for (const std::string& role : SecurityRoles()) {
+    if (!o.bus_run_id.empty() && role != "deploy") {
+      RGMT_RETURN_IF_ERROR(WriteTo(dir / role / "run.txt", o.bus_run_id + "\n", false));
+    }
     RGMT_RETURN_IF_ERROR(WriteTo(dir / role / "ca.pem", ca_pem, false));
     RGMT_RETURN_IF_ERROR(WriteTo(dir / role / "governance.p7s", governance_p7s, false));
     RGMT_RETURN_IF_ERROR(WriteTo(dir / role / "permissions.p7s", permissions_p7s, false));
@@ -394,6 +402,18 @@ Status InitSecurityDir(const std::string& dir_text, const SecurityInitOptions& o
   }
   if (!s.ok()) fs::remove_all(tmp, ec);
   return s;
+}
+
+StatusOr<std::string> SecurityRunOf(const std::string& dir) {
+  std::error_code ec;
+  const fs::path file = fs::path(dir) / "run.txt";
+  if (!fs::exists(file, ec)) return std::string();
+  RGMT_ASSIGN_OR_RETURN(std::string text, ReadFile(file.string()));
+  if (!text.empty() && text.back() == '\n') text.pop_back();
+  if (text.empty() || text.find_first_of("\n/* ") != std::string::npos) {
+    return Status(StatusCode::kDataLoss, file.string() + ": not one run id (\"<run_id>.<nonce>\")");
+  }
+  return text;
 }
 
 std::string CaKeyPath(const std::string& dir) {

@@ -33,7 +33,15 @@ struct SecurityInitOptions {
   int start_days = 0;                 // the start, in days from now (< 0: in the past)
   std::string organization = "rgmt";  // O= of every subject
   bool force = false;                 // replace a DIR that exists and is not empty
+  // The run the grants name ("<run_id>.<nonce>", bus::BusRunId): each role may use only that
+  // run's topics (rgmt/<run>/...), and DIR/<role>/run.txt says which. Empty: grants for any
+  // run of this CA (rgmt/*/...). The deploy role's grant is always rgmt/*/mocap.
+  std::string bus_run_id;
 };
+
+// The run a folder (or a role's folder) is for: the contents of its run.txt, or "" when it
+// grants any run. kDataLoss when run.txt is unreadable or not one line.
+StatusOr<std::string> SecurityRunOf(const std::string& dir);
 
 // Makes DIR (see above) with a fresh CA. Written beside DIR and renamed into place: on any
 // error nothing is left. kAlreadyExists if DIR has files and !force; kInvalidArgument for

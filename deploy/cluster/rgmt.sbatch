@@ -73,6 +73,11 @@ else
   export RGMT_DISCOVERY_SERVER="$head_ip:${RGMT_DISCOVERY_PORT:-11811}"
   discovery="$RGMT_DISCOVERY_SERVER"
 fi
+# A security folder made for one run (rgmt security init --run-id) names its nonce.
+if [[ -n "$sec" && -f "$sec/run.txt" ]]; then
+  bound="$(cat "$sec/run.txt")"
+  export RGMT_RUN_NONCE="${RGMT_RUN_NONCE:-${bound##*.}}"
+fi
 export RGMT_RUN_NONCE="${RGMT_RUN_NONCE:-$(od -An -N6 -tx1 /dev/urandom | tr -d ' \n')}"
 if ! [[ "$learner_nodes" =~ ^[0-9]+$ ]] || (( learner_nodes < 1 || learner_nodes > ${#nodes[@]} )); then
   echo "rgmt.sbatch: --learner-nodes ($learner_nodes) must be 1 .. ${#nodes[@]} (the allocation's nodes)" >&2; exit 2

@@ -29,7 +29,7 @@ config="$tmp/config.textproto"
 run="$tmp/run"
 mkdir -p "$run/logs"
 if [[ "$secure" == --secure ]]; then
-  "$bin/rgmt" security init "$tmp/security" > /dev/null
+  "$bin/rgmt" security init "$tmp/security" --run-id "$RGMT_RUN_ID" > /dev/null
   export RGMT_SECURITY_DIR="$tmp/security"
   export RGMT_INITIAL_PEERS=127.0.0.1
   unset RGMT_DISCOVERY_SERVER

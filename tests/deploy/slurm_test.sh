@@ -114,8 +114,10 @@ job() {
   local partition="$1" nodes="$2" head="$3" plan="$4" learner_nodes="${5:-1}" secure="${6:-}"
   local run="$tmp/run-$partition-$learner_nodes$secure" out="$tmp/job-$partition-$learner_nodes$secure.out" rc=0 t=$(date +%s)
   local where="127\.0\.0\.1:[0-9]+" logs=(learner coordinator discovery "actor_0_$(hostname -s)")
+  export RGMT_RUN_ID="slurm-$$-$partition-$learner_nodes"
   if [[ "$secure" == secure ]]; then
-    [[ -d "$tmp/security" ]] || "$bin/rgmt" security init "$tmp/security" > /dev/null
+    # A folder for this run only: the job takes its nonce from it.
+    [[ -d "$tmp/security" ]] || "$bin/rgmt" security init "$tmp/security" --run-id "$RGMT_RUN_ID" > /dev/null
     export RGMT_SECURITY_DIR="$tmp/security" RGMT_INITIAL_PEERS=127.0.0.1
     where="secured, unicast discovery to 127\.0\.0\.1"
     logs=(learner coordinator "actor_0_$(hostname -s)")
@@ -124,7 +126,6 @@ job() {
   fi
   export RGMT_DISCOVERY_PORT="$(free_port)"
   export RGMT_DDS_DOMAIN=$(( 200 + ($$ + nodes) % 30 ))
-  export RGMT_RUN_ID="slurm-$$-$partition-$learner_nodes"
   (cd "$tmp" && timeout 420 sbatch --wait --partition="$partition" --nodes="$nodes" --time=10 --output="$out" \
     "$src/deploy/cluster/rgmt.sbatch" --learner-nodes "$learner_nodes" "$config" "$run" --iterations 2 --quiet) \
     > "$tmp/sbatch.out" 2>&1 || rc=$?
@@ -139,6 +140,10 @@ job() {
   # Each job draws its run's nonce (its identity on the bus), passed to every node.
   grep -qE "rgmt: head $head \($where, run nonce [0-9a-f]{12}\), $plan" "$out" ||
     fail "not the plan '$plan' (with a drawn run nonce)"
+  if [[ "$secure" == secure ]]; then
+    local bound; bound="$(cat "$tmp/security/run.txt")"
+    grep -q "run nonce ${bound##*.})" "$out" || fail "the job did not take the nonce of its security folder ($bound)"
+  fi
   # sbatch ran a spooled copy of rgmt.sbatch: it must still have found the checkout's node.sh.
   grep -q "scripts $src/deploy/cluster," "$out" || fail "rgmt.sbatch did not find deploy/cluster of the checkout"
   local its actors_seen

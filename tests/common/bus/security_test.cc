@@ -232,6 +232,44 @@ TEST_F(SecurityTest, ARoleFolderAloneHoldsOneKeyAndSecuresThatRole) {
   EXPECT_EQ(seq, 7u);
 }
 
+// A folder made for one run: its grants name that run's topics (deploy's mocap grant stays
+// open), each run role's folder says which run, its participants talk, and a process of
+// another run (another nonce) is refused at start naming both runs.
+TEST_F(SecurityTest, AFolderForOneRunGrantsOnlyThatRun) {
+  SecurityInitOptions o;
+  const std::string run = testing::UniqueRunId("bound") + ".c0ffee";
+  o.bus_run_id = run;
+  const std::string bound = tmp_.File("bound");
+  ASSERT_TRUE(InitSecurityDir(bound, o).ok());
+  const std::string permissions = ReadFile(bound + "/permissions.xml").value();
+  EXPECT_NE(permissions.find("<topic>rgmt/" + run + "/weights</topic>"), std::string::npos);
+  EXPECT_NE(permissions.find("<topic>rgmt/" + run + "/*</topic>"), std::string::npos);
+  EXPECT_EQ(permissions.find("<topic>rgmt/*/weights</topic>"), std::string::npos) << permissions;
+  EXPECT_NE(permissions.find("<topic>rgmt/*/mocap</topic>"), std::string::npos);
+  EXPECT_EQ(SecurityRunOf(bound).value(), run);
+  EXPECT_EQ(SecurityRunOf(bound + "/actor").value(), run);
+  EXPECT_EQ(SecurityRunOf(dir_).value(), "");  // a folder for any run
+
+  auto learner = NewBus(Options(run, DdsTransport::kShm, bound, "learner"));
+  auto actor = NewBus(Options(run, DdsTransport::kShm, bound + "/actor", "actor"));
+  ASSERT_TRUE(learner && actor);
+  auto sub = actor->CreateSubscriber("weights", QosKind::kLatestState, 4).value();
+  auto pub = learner->CreatePublisher("weights", QosKind::kLatestState).value();
+  ASSERT_TRUE(WaitUntil([&] { return pub->NumMatched() == 1 && sub->NumMatched() == 1; }, 30));
+
+  const std::string other = run.substr(0, run.rfind('.')) + ".beef";
+  const StatusOr<std::unique_ptr<DdsBus>> stranger =
+      DdsBus::Create(Options(other, DdsTransport::kShm, bound, "actor"));
+  ASSERT_FALSE(stranger.ok());
+  EXPECT_EQ(stranger.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(stranger.status().message().find("is for run '" + run + "', this process is of run '" +
+                                             other + "'"),
+            std::string::npos)
+      << stranger.status().message();
+  ASSERT_TRUE(WriteFileAtomic(bound + "/actor/run.txt", "two\nlines\n").ok());
+  EXPECT_EQ(SecurityRunOf(bound + "/actor").status().code(), StatusCode::kDataLoss);
+}
+
 // The signed permissions grant each role exactly the rows of kRunTopics it publishes.
 TEST_F(SecurityTest, ThePermissionsGrantEachRoleTheTopicsOfTheTable) {
   const std::string permissions = ReadFile(dir_ + "/permissions.xml").value();
