@@ -459,7 +459,7 @@ struct ActorService::Loop {
   // version. Then the table with the episodes of the version before. false when stopped.
   StatusOr<bool> NextInputsSync() {
     const int64_t used = weights.version();
-    const std::string used_sender = weights.header().sender();
+    std::string used_sender = weights.header().sender();
     wire::PolicyWeights next;
     bool got = false;
     const double sent_at = protocol::SteadySeconds();
@@ -468,6 +468,19 @@ struct ActorService::Loop {
       if (m.Stopped()) return false;
       RGMT_RETURN_IF_ERROR(LearnerGone());
       if (m.weights_in->Take(Seconds(0.05), &next)) {
+        if (next.version() == used && next.header().sender() != used_sender) {
+          // A learner restarted at this chunk's version (resumed from the checkpoint of
+          // it): the same weights, so the chunk stands. Sent to the new learner instead of
+          // collecting another, which would move the envs on and the run off the course an
+          // uninterrupted run takes (tests/deploy/resume_identity_test.sh).
+          used_sender = next.header().sender();
+          weights = next;
+          RGMT_LOG(INFO) << me << ": a restarted learner at version " << used
+                         << "; sending it the chunk of that version";
+          if (Status s = Send(); !s.ok())
+            return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
+          continue;
+        }
         got = next.version() != used || next.header().sender() != used_sender;
       }
       if (!got && protocol::SteadySeconds() > resend_at) {

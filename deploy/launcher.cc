@@ -449,9 +449,19 @@ class LocalRun {
     }
   }
 
-  // A clean exit is the end of the run: the others follow its STOP; then they are told.
+  // A clean exit is the end of the run: the others follow its STOP; then they are told. So is
+  // a death after the last update once the coordinator has followed the STOP (found by
+  // resume_identity_test: a restart would wait for a table from nobody).
   void OnLearnerExit(Child& c) {
-    if (ExitedCleanly(c.status)) {
+    Refresh(false);
+    const bool done = share().head && result_.last_iteration >= plan_.target &&
+                      !supervisor_.Running(ChildRole::kCoordinator) && coordinator_gone_at_ >= 0;
+    if (done && !ExitedCleanly(c.status)) {
+      RGMT_LOG(WARNING) << "the learner died (" << DescribeStatus(c.status)
+                        << ") after the run's last update (" << plan_.target
+                        << ") and its STOP: the run is complete";
+    }
+    if (ExitedCleanly(c.status) || done) {
       stopping_ = true;
       supervisor_.CancelRestarts();
       supervisor_.Signal(SIGTERM, ChildRole::kDiscovery);  // the peers have matched already

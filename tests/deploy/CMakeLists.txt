@@ -30,6 +30,10 @@ set_tests_properties(ClusterScript.LoopbackTwoNodesSecured PROPERTIES RUN_SERIAL
 add_test(NAME ClusterScript.NodeFaultsRecoverOrEndNamingTheProcess
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster_faults_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
 set_tests_properties(ClusterScript.NodeFaultsRecoverOrEndNamingTheProcess PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
+# A learner killed and resumed: the checkpoints of an uninterrupted run, byte for byte.
+add_test(NAME ResumeIdentity.AKilledAndResumedRunGivesTheUninterruptedCheckpoints
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/resume_identity_test.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/bin)
+set_tests_properties(ResumeIdentity.AKilledAndResumedRunGivesTheUninterruptedCheckpoints PROPERTIES RUN_SERIAL TRUE TIMEOUT ${cluster_timeout})
 # Two users' runs on one host at once (root creates the second user): both complete; on one
 # explicit domain the second is refused at start instead of hanging.
 add_test(NAME TwoUsers.RunsOfTwoUsersOnOneHostBothCompleteOrAreRefused
