@@ -20,15 +20,24 @@
 #include <mutex>
 #include <thread>
 
+#include "common/bus/bytes_type.h"
 #include "common/bus/dds_bus.h"
+#include "common/bus/dds_qos.h"
 #include "common/util/files.h"
 #include "tests/common/bus/bus_test_util.h"
 #include "tests/testing/testing.h"
 
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
 #include <filesystem>
 
 namespace rgmt::bus {
 namespace {
+
+namespace dds = eprosima::fastdds::dds;
 
 bool WaitUntil(const std::function<bool()>& done, double timeout_s) {
   const auto deadline =
@@ -268,6 +277,125 @@ TEST_F(SecurityTest, AFolderForOneRunGrantsOnlyThatRun) {
       << stranger.status().message();
   ASSERT_TRUE(WriteFileAtomic(bound + "/actor/run.txt", "two\nlines\n").ok());
   EXPECT_EQ(SecurityRunOf(bound + "/actor").status().code(), StatusCode::kDataLoss);
+}
+
+// Messages a rogue read into the run's actor, by who wrote them.
+struct RogueResult {
+  size_t learner = 0, rogue = 0;
+};
+
+// A rogue process that holds the actor's certificate and key (a compromised actor node)
+// and writes the weights topic with plain Fast DDS, none of rgmt's checks, under a
+// permissions document that lets the actor publish weights, signed (with the governance) by
+// the CA of `signer` (its ca.pem and CaKeyPath(signer)). The run's learner publishes 30
+// weights meanwhile; returns what the run's actor read.
+RogueResult RunRogue(const rgmt::testing::TempDir& tmp, const std::string& run_dir,
+                     const std::string& signer, const std::string& name) {
+  RogueResult result;
+  const std::string rogue = tmp.File(name);
+  std::filesystem::create_directories(rogue);
+  for (const char* f : {"cert.pem", "key.pem", "ca.pem"}) {
+    std::filesystem::copy_file(run_dir + "/actor/" + f, rogue + "/" + f);
+  }
+  std::filesystem::copy_file(signer + "/governance.p7s", rogue + "/governance.p7s");
+  const auto unit = [](const std::string& dir) {
+    const std::string subject = IdentityCaSubject(dir).value();
+    return subject.substr(subject.find("OU=") + 3, 12);
+  };
+  std::string xml = ReadFile(signer + "/permissions.xml").value();
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    const size_t at = xml.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) xml.replace(at, from.size(), to);
+  };
+  replace("CN=actor,OU=" + unit(signer), "CN=nobody,OU=" + unit(signer));
+  replace("CN=learner,OU=" + unit(signer), "CN=actor,OU=" + unit(run_dir));  // learner's grant
+  EXPECT_TRUE(WriteFileAtomic(rogue + "/permissions.xml", xml).ok());
+  const std::string sign = "openssl smime -sign -text -in " + rogue + "/permissions.xml -out " +
+                           rogue + "/permissions.p7s -signer " + signer + "/ca.pem -inkey " +
+                           CaKeyPath(signer) + " 2>&1";
+  EXPECT_EQ(std::system(sign.c_str()), 0) << sign;
+
+  const std::string run = testing::UniqueRunId(name);
+  auto learner = NewBus(Options(run, DdsTransport::kShm, run_dir, "learner"));
+  auto actor = NewBus(Options(run, DdsTransport::kShm, run_dir, "actor"));
+  if (!learner || !actor) return result;
+  auto sub = actor->CreateSubscriber("weights", QosKind::kStream, 64).value();
+  auto pub = learner->CreatePublisher("weights", QosKind::kStream).value();
+
+  // The rogue: DdsBus's participant QoS on the forged folder, the signer as permissions CA.
+  const DdsBusOptions ro = Options(run, DdsTransport::kShm, rogue, "actor");
+  dds::DomainParticipantQos pq;
+  EXPECT_TRUE(MakeParticipantQos(ro, &pq).ok());
+  for (auto& p : pq.properties().properties()) {
+    if (p.name() == "dds.sec.access.builtin.Access-Permissions.permissions_ca")
+      p.value() = "file://" + signer + "/ca.pem";
+  }
+  auto* factory = dds::DomainParticipantFactory::get_instance();
+  dds::DomainParticipant* participant = factory->create_participant(ro.domain_id, pq);
+  EXPECT_NE(participant, nullptr) << "the rogue's own Fast DDS refused its forged folder";
+  if (participant == nullptr) return result;
+  dds::TypeSupport type(new BytesType(ro.max_message_bytes));
+  EXPECT_EQ(type.register_type(participant), ReturnCode_t::RETCODE_OK);
+  dds::Topic* topic = participant->create_topic(FullTopicName(run, "weights"), type.get_type_name(),
+                                                dds::TopicQos());
+  dds::Publisher* publisher = participant->create_publisher(dds::PublisherQos());
+  dds::DataWriter* writer =
+      topic == nullptr || publisher == nullptr
+          ? nullptr
+          : publisher->create_datawriter(topic, MakeWriterQos(QosKind::kStream, ro));
+  EXPECT_NE(writer, nullptr) << "its forged permissions let the actor write weights locally";
+  if (writer != nullptr &&
+      WaitUntil([&] { return pub->NumMatched() >= 1 && sub->NumMatched() >= 1; }, 30)) {
+    std::atomic<bool> done{false};
+    std::thread writes([&] {
+      for (uint64_t seq = 1000; !done.load(); ++seq) {
+        const std::string m = testing::PatternMessage(seq, 256);
+        BytesSample sample;
+        sample.out = m;
+        (void)writer->write(&sample);
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    });
+    const auto take = [&] {
+      for (const std::string& m : sub->TakeAll()) {
+        uint64_t s = 0;
+        EXPECT_TRUE(testing::CheckPattern(m, &s));
+        ++(s < 1000 ? result.learner : result.rogue);
+      }
+    };
+    for (uint64_t seq = 1; seq <= 30; ++seq) {
+      EXPECT_TRUE(pub->Publish(testing::PatternMessage(seq, 256), Duration(10)).ok());
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      take();
+    }
+    WaitUntil(
+        [&] {
+          take();
+          return result.learner >= 30;
+        },
+        30);
+    done.store(true);
+    writes.join();
+    take();
+  }
+  participant->delete_contained_entities();
+  factory->delete_participant(participant);
+  return result;
+}
+
+// With a CA of its own (it has no key of the run's CA: `rgmt security init` keeps that
+// outside the folder) the rogue's own Fast DDS accepts its forged permissions and creates the
+// writer, but the run's participants verify permissions against the run's CA and read none
+// of it, while the learner's weights arrive. With the run CA's key (what a folder that held
+// ca.key gave every node) the same rogue's weights are read: the test sees a delivery.
+TEST_F(SecurityTest, ARogueHolderOfTheActorsCertificateCannotWriteWeights) {
+  const RogueResult own_ca = RunRogue(tmp_, dir_, other_ca_, "rogue");
+  EXPECT_EQ(own_ca.learner, 30u);
+  EXPECT_EQ(own_ca.rogue, 0u) << "a rogue message was read";
+  const RogueResult run_ca = RunRogue(tmp_, dir_, dir_, "rogue_with_ca_key");
+  EXPECT_EQ(run_ca.learner, 30u);
+  EXPECT_GT(run_ca.rogue, 0u) << "with the run CA's key the rogue is a legitimate writer";
 }
 
 // The signed permissions grant each role exactly the rows of kRunTopics it publishes.
