@@ -10,7 +10,6 @@ add_library(rgmt_deploy
   node_command.cc
   pipeline_commands.cc
   policy_runner.cc
-  reference_stream.cc
   render.cc
   render_command.cc
   report.cc
@@ -24,12 +23,16 @@ add_library(rgmt_deploy
   trainer.cc
 )
 add_library(rgmt::deploy ALIAS rgmt_deploy)
+# The deploy runner's reference buffer alone (the live mocap stream's fuzz target links it).
+add_library(rgmt_reference reference_stream.cc)
+add_library(rgmt::reference ALIAS rgmt_reference)
+target_link_libraries(rgmt_reference PUBLIC rgmt::sim rgmt::util)
 # rgmt render: MuJoCo's renderer in a software GL context (Debian's libosmesa6-dev).
 find_library(RGMT_OSMESA OSMesa REQUIRED)
 find_path(RGMT_OSMESA_INCLUDE GL/osmesa.h REQUIRED)
 target_include_directories(rgmt_deploy PRIVATE ${RGMT_OSMESA_INCLUDE})
 target_link_libraries(rgmt_deploy PRIVATE ${RGMT_OSMESA})
-target_link_libraries(rgmt_deploy PUBLIC rgmt::actor rgmt::bus rgmt::config rgmt::coordinator rgmt::env rgmt::eval rgmt::export rgmt::learner rgmt::metrics
+target_link_libraries(rgmt_deploy PUBLIC rgmt::reference rgmt::actor rgmt::bus rgmt::config rgmt::coordinator rgmt::env rgmt::eval rgmt::export rgmt::learner rgmt::metrics
                       rgmt::metrics_log rgmt::motion rgmt::protocol rgmt::nn rgmt::sim rgmt::store rgmt::util)
 
 add_executable(rgmt rgmt_main.cc)

@@ -154,6 +154,7 @@ bool ReferenceBuffer::finished() const {
 }
 
 void ReferenceBuffer::Step(double now) {
+  if (frames_.empty()) return;  // nothing to play yet (found by the reference_stream fuzz target)
   const double lookahead = options_.lookahead_frames * options_.dt;
   if (!started_) {
     started_ = true;

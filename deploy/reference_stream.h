@@ -79,7 +79,8 @@ class ReferenceBuffer {
   // True when playback can run: a fixed motion has >= 2 frames; a live stream has
   // `lookahead` of frames (or a stall / fade holds them).
   bool ready() const;
-  // Advances playback by one step at runner time `now` (the first call starts it).
+  // Advances playback by one step at runner time `now` (the first call starts it); nothing
+  // while the buffer holds no frame.
   void Step(double now);
   // True once a fixed motion's playback passed its last frame.
   bool finished() const;

@@ -17,6 +17,12 @@
 namespace rgmt::metrics_log {
 namespace {
 
+// A line without its CR of a CRLF ending (as Open reads a resumed header).
+std::string_view WithoutCr(std::string_view line) {
+  if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+  return line;
+}
+
 std::vector<std::string> Split(std::string_view line) {
   std::vector<std::string> cells;
   size_t start = 0;
@@ -171,7 +177,9 @@ StatusOr<MetricsColumn> ReadMetricsColumn(const std::string& run_dir, const std:
   const std::string_view all(text);
   size_t eol = all.find('\n');
   if (eol == std::string_view::npos) return NotFoundError(path + ": no complete header line");
-  const std::vector<std::string> header = Split(all.substr(0, eol));
+  // CRLF lines read as LF ones, as CsvLogger::Open reads them (found by the metrics_csv fuzz
+  // target: a resumed CRLF header was a column to the logger and none to this reader).
+  const std::vector<std::string> header = Split(WithoutCr(all.substr(0, eol)));
   const auto col_it = std::find(header.begin(), header.end(), tag);
   if (header.empty() || header.front() != "step" || col_it == header.end()) {
     return NotFoundError(path + ": no column '" + tag + "'");
@@ -186,7 +194,7 @@ StatusOr<MetricsColumn> ReadMetricsColumn(const std::string& run_dir, const std:
   for (size_t b = eol + 1; b < all.size(); b = eol + 1) {
     eol = all.find('\n', b);
     if (eol == std::string_view::npos) break;  // a torn last line
-    const std::vector<std::string> cells = Split(all.substr(b, eol - b));
+    const std::vector<std::string> cells = Split(WithoutCr(all.substr(b, eol - b)));
     if (cells.size() != header.size()) continue;
     out.steps.push_back(number(cells[0]));
     out.values.push_back(number(cells[col]));

@@ -42,7 +42,7 @@ rgmt_fuzz(config LIBS rgmt::config protobuf::libprotobuf)
 rgmt_fuzz(weights LIBS rgmt::nn)
 rgmt_fuzz(wire LIBS rgmt::protocol rgmt::bus)
 rgmt_fuzz(run_db LIBS rgmt::store)
-rgmt_fuzz(reference_stream LIBS rgmt::deploy)
+rgmt_fuzz(reference_stream LIBS rgmt::reference)
 rgmt_fuzz(metrics_csv LIBS rgmt::metrics_log rgmt::util)
 rgmt_fuzz(flags LIBS rgmt::protocol rgmt::config protobuf::libprotobuf)
 

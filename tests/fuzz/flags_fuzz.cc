@@ -62,10 +62,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!parsed.ok()) {
     fuzz::Require(!parsed.message().empty(), "a refused command line says why");
   } else {
+    // "--set" or "-set" (the parser takes one dash or two), alone or with "=value".
     size_t given = 0;
-    for (size_t i = 0; i < args.size(); ++i) {
-      if (args[i] == "--") break;
-      given += args[i] == "--set" || args[i].rfind("--set=", 0) == 0;
+    for (const std::string& a : args) {
+      if (a == "--") break;
+      const std::string name = a.substr(0, a.find('='));
+      given += name == "--set" || name == "-set";
     }
     fuzz::Require(sets.size() <= given, "no --set value appears from nowhere");
     fuzz::Require(!flags.Help().empty(), "the help prints");
