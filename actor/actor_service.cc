@@ -278,8 +278,16 @@ struct ActorService::Loop {
     const double wait_from = last_note;
     while (!(have_table && have_weights)) {
       if (m.Stopped()) return false;
-      if (const double waited = protocol::SteadySeconds() - wait_from;
-          waited > cfg.runtime().peer_wait_s()) {
+      const double waited = protocol::SteadySeconds() - wait_from;
+      if (m.options.rejoin && waited > cfg.runtime().peer_lost_s()) {
+        return AbortedError(
+            me + ": restarted into the run, but no " + (have_table ? "" : "sampling table ") +
+            (have_table || have_weights ? "" : "and no ") + (have_weights ? "" : "weights ") +
+            "in " + std::to_string(static_cast<int>(waited)) +
+            " s (runtime.peer_lost_s): the run's learner and coordinator are "
+            "gone; exiting");
+      }
+      if (waited > cfg.runtime().peer_wait_s()) {
         return UnavailableError(
             me + ": no " + (have_table ? "" : "sampling table from the coordinator ") +
             (have_table || have_weights ? "" : "and no ") +

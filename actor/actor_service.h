@@ -28,8 +28,12 @@
 namespace rgmt::actor {
 
 struct ActorOptions {
-  config::RunConfig config;                 // the run (validated)
-  int actor_id = 0;                         // unique in the run, >= 0
+  config::RunConfig config;  // the run (validated)
+  int actor_id = 0;          // unique in the run, >= 0
+  // Restarted into a running run (rgmt train and rgmt node pass --rejoin to a restart): a
+  // learner and a coordinator not found within runtime.peer_lost_s are gone (the run ended
+  // or failed meanwhile): exit 5 instead of waiting runtime.peer_wait_s for a fresh start.
+  bool rejoin = false;
   const std::atomic<bool>* stop = nullptr;  // checked between and inside waits
 };
 

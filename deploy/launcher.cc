@@ -59,29 +59,29 @@ struct RunPlan {
   std::vector<std::string> mpirun;  // the learner's wrapper; empty: it runs as one process
 };
 
-// The run's config made concrete (actors, nonce, absolute security folder) and written; an
-// error is bad input (exit 2).
-StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
-  RunPlan plan;
+// The actors of the run and of this machine's share.
+Status PlaceActors(const LaunchOptions& options, RunPlan& plan) {
   config::RunConfig& cfg = plan.cfg;
-  cfg = options.config;
-  if (cfg.runtime().transport() == config::INPROCESS) {
-    return InvalidArgumentError(
-        "runtime.transport is INPROCESS: use `rgmt train --in-process` for one process");
-  }
   if (options.num_actors > 0) cfg.mutable_runtime()->set_num_actors(options.num_actors);
   plan.num_actors = ResolveNumActors(cfg.runtime());
   cfg.mutable_runtime()->set_num_actors(plan.num_actors);
-  const NodeShare& share = options.share;
-  plan.first_actor = share.first_actor;
-  plan.local_actors = share.num_actors < 0 ? plan.num_actors : share.num_actors;
+  plan.first_actor = options.share.first_actor;
+  plan.local_actors = options.share.num_actors < 0 ? plan.num_actors : options.share.num_actors;
   if (plan.first_actor < 0 || plan.first_actor + plan.local_actors > plan.num_actors) {
     return InvalidArgumentError("actors " + std::to_string(plan.first_actor) + " .. " +
                                 std::to_string(plan.first_actor + plan.local_actors - 1) +
                                 " are not among the run's " + std::to_string(plan.num_actors) +
                                 " (runtime.num_actors)");
   }
-  // A security folder made for one run (rgmt security init --run-id) names the nonce.
+  return OkStatus();
+}
+
+// The run's identity on the bus and its DDS domain: the nonce of a security folder made for
+// one run (rgmt security init --run-id), else a fresh one unless given (another run of this
+// config, on this machine or this domain, never meets it; a nonce given with --set is kept, to
+// join a run on purpose); on shared memory, a domain no other user's processes hold
+// (fastdds_workarounds.h, ForeignShmOwner), fixed here for every child.
+Status SetBusIdentity(const NodeShare& share, config::RunConfig& cfg) {
   if (const std::string& sec = cfg.runtime().security_dir(); !sec.empty()) {
     StatusOr<std::string> bound = bus::SecurityRunOf(sec);
     if (!bound.ok())
@@ -97,20 +97,23 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
                                   "' (set run_id to the folder's, or make a folder for this run)");
     }
   }
-  // The run's own identity on the bus: another run of this config (on this machine or this
-  // DDS domain) never meets it. A nonce given with --set is kept (to join a run on purpose).
   if (share.draw_nonce && cfg.runtime().run_nonce().empty())
     cfg.mutable_runtime()->set_run_nonce(bus::NewRunNonce());
-  // Shared memory on this host: a domain no other user's processes hold (fastdds_workarounds.h,
-  // ForeignShmOwner), fixed here for every child.
   const config::Transport transport = cfg.runtime().transport();
   if ((transport == config::SHM || transport == config::TRANSPORT_UNSET) &&
       cfg.runtime().dds_domain_id() < 0) {
     cfg.mutable_runtime()->set_dds_domain_id(bus::DomainOfThisUser(
         bus::RunDomainId(bus::BusRunId(cfg.runtime(), cfg.run_id())), "/dev/shm", ::getuid()));
   }
+  return OkStatus();
+}
+
+// What this machine runs must be there: the security files of its roles (exit 2 at once, not
+// a child's failure; the children, another working folder under mpirun, get the folder as an
+// absolute path) and the process binaries.
+Status CheckLocalFiles(const LaunchOptions& options, RunPlan& plan) {
   std::vector<std::string> roles, exes;
-  if (share.head) {
+  if (options.share.head) {
     roles = {"coordinator", "learner"};
     exes = {"rgmt-coordinator", "rgmt-learner"};
   }
@@ -118,26 +121,15 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
     roles.push_back("actor");
     exes.push_back("rgmt-actor");
   }
-  // A secured run: the files of every role run here are there (exit 2 at once, not a child's
-  // failure), and the children (another working folder under mpirun) get the folder as an
-  // absolute path.
-  if (const std::string& sec = cfg.runtime().security_dir(); !sec.empty()) {
+  if (const std::string sec = plan.cfg.runtime().security_dir(); !sec.empty()) {
     for (const std::string& role : roles) {
       if (auto f = bus::FindSecurityFiles(sec, role); !f.ok()) {
         return InvalidArgumentError("runtime.security_dir: " + f.status().message());
       }
     }
-    cfg.mutable_runtime()->set_security_dir(
+    plan.cfg.mutable_runtime()->set_security_dir(
         std::filesystem::absolute(sec).lexically_normal().string());
   }
-  plan.dir = options.run_dir;
-  if (Status s = MakeDirs(plan.dir + "/logs"); !s.ok()) return InvalidArgumentError(s.message());
-  std::string text;
-  google::protobuf::TextFormat::PrintToString(cfg, &text);
-  plan.cfg_path = plan.dir + "/" + share.config_name;
-  if (Status s = WriteFileAtomic(plan.cfg_path, text); !s.ok())
-    return InvalidArgumentError(s.message());
-
   plan.bin = options.bin_dir.empty() ? SelfDir() : options.bin_dir;
   for (const std::string& exe : exes) {
     if (::access((plan.bin + "/" + exe).c_str(), X_OK) != 0) {
@@ -146,8 +138,53 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
           " is missing or not executable (build the project, or pass --bin-dir)");
     }
   }
+  return OkStatus();
+}
+
+// The learner's wrapper: the node's own (srun), or mpirun from PATH (or $RGMT_MPIRUN) for
+// --learner-ranks.
+Status PlanLearnerRanks(const LaunchOptions& options, RunPlan& plan) {
+  if (!options.share.learner_wrapper.empty()) {
+    plan.mpirun = options.share.learner_wrapper;
+    return OkStatus();
+  }
+  if (options.learner_ranks <= 1) return OkStatus();
+  if (!learner::LearnerRanks::Available()) {
+    return InvalidArgumentError("--learner-ranks " + std::to_string(options.learner_ranks) +
+                                ": this build has no MPI (install libopenmpi-dev and rebuild; "
+                                "deploy/install-deps.sh does)");
+  }
+  plan.mpirun = learner::LocalMpirunCommand(options.learner_ranks);
+  const std::string found = FindInPath(plan.mpirun.front());
+  if (found.empty()) {
+    return InvalidArgumentError("--learner-ranks: '" + plan.mpirun.front() +
+                                "' is not on PATH (Debian: openmpi-bin)");
+  }
+  plan.mpirun.front() = found;
+  return OkStatus();
+}
+
+// The run's config made concrete (actors, nonce, domain, absolute security folder) and
+// written, the updates it starts from and ends at; an error is bad input (exit 2).
+StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
+  RunPlan plan;
+  plan.cfg = options.config;
+  if (plan.cfg.runtime().transport() == config::INPROCESS) {
+    return InvalidArgumentError(
+        "runtime.transport is INPROCESS: use `rgmt train --in-process` for one process");
+  }
+  RGMT_RETURN_IF_ERROR(PlaceActors(options, plan));
+  RGMT_RETURN_IF_ERROR(SetBusIdentity(options.share, plan.cfg));
+  RGMT_RETURN_IF_ERROR(CheckLocalFiles(options, plan));
+  plan.dir = options.run_dir;
+  if (Status s = MakeDirs(plan.dir + "/logs"); !s.ok()) return InvalidArgumentError(s.message());
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(plan.cfg, &text);
+  plan.cfg_path = plan.dir + "/" + options.share.config_name;
+  if (Status s = WriteFileAtomic(plan.cfg_path, text); !s.ok())
+    return InvalidArgumentError(s.message());
   // The iteration the run starts from, for "update i/target".
-  if (share.head && options.resume && std::filesystem::exists(plan.dir + "/run.db")) {
+  if (options.share.head && options.resume && std::filesystem::exists(plan.dir + "/run.db")) {
     if (auto db = store::RunDb::Open(plan.dir + "/run.db", store::Mode::kReadOnly); db.ok()) {
       if (auto last = (*db)->LastIteration(); last.ok() && last->has_value()) {
         plan.start_iteration = (*last)->iteration;
@@ -155,26 +192,8 @@ StatusOr<RunPlan> PlanRun(const LaunchOptions& options) {
     }
   }
   plan.target = options.iterations >= 0 ? plan.start_iteration + options.iterations
-                                        : cfg.ppo().max_iterations();
-
-  // The learner's MPI ranks: mpirun from PATH (or $RGMT_MPIRUN) starts them, or the node's
-  // own wrapper.
-  if (!share.learner_wrapper.empty()) {
-    plan.mpirun = share.learner_wrapper;
-  } else if (options.learner_ranks > 1) {
-    if (!learner::LearnerRanks::Available()) {
-      return InvalidArgumentError("--learner-ranks " + std::to_string(options.learner_ranks) +
-                                  ": this build has no MPI (install libopenmpi-dev and rebuild; "
-                                  "deploy/install-deps.sh does)");
-    }
-    plan.mpirun = learner::LocalMpirunCommand(options.learner_ranks);
-    const std::string found = FindInPath(plan.mpirun.front());
-    if (found.empty()) {
-      return InvalidArgumentError("--learner-ranks: '" + plan.mpirun.front() +
-                                  "' is not on PATH (Debian: openmpi-bin)");
-    }
-    plan.mpirun.front() = found;
-  }
+                                        : plan.cfg.ppo().max_iterations();
+  RGMT_RETURN_IF_ERROR(PlanLearnerRanks(options, plan));
   return plan;
 }
 
@@ -356,10 +375,14 @@ class LocalRun {
       RGMT_RETURN_IF_ERROR(supervisor_.Start(LearnerSpec()));
     }
     for (int a = plan_.first_actor; a < plan_.first_actor + plan_.local_actors; ++a) {
-      const std::string id = std::to_string(a);
-      RGMT_RETURN_IF_ERROR(
-          supervisor_.Start(Spec("actor " + id, ChildRole::kActor, "rgmt-actor", {"--actor-id", id},
-                                 "actor_" + id + share().actor_log_suffix)));
+      const std::string id = std::to_string(a), log = "actor_" + id + share().actor_log_suffix;
+      ChildSpec spec =
+          Spec("actor " + id, ChildRole::kActor, "rgmt-actor", {"--actor-id", id}, log);
+      // A restart joins a running run: if its learner is gone by then, it ends (exit 5).
+      spec.restart_args =
+          Spec("actor " + id, ChildRole::kActor, "rgmt-actor", {"--actor-id", id, "--rejoin"}, log)
+              .args;
+      RGMT_RETURN_IF_ERROR(supervisor_.Start(std::move(spec)));
     }
     const config::RunConfig& cfg = plan_.cfg;
     const std::string ranks =

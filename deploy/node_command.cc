@@ -151,6 +151,37 @@ StatusOr<LaunchOptions> NodeLaunch(const NodeFlags& f, const NodePlace& place,
 
 void ShowProgress(const std::string& line, bool) { std::cout << line << "\n" << std::flush; }
 
+NodeLayout LayoutOf(const NodeFlags& f, const config::RunConfig& cfg) {
+  NodeLayout layout;
+  layout.node = static_cast<int>(f.node);
+  layout.num_nodes = static_cast<int>(f.num_nodes);
+  layout.num_actors = ResolveNumActors(cfg.runtime());
+  layout.head_actors = static_cast<int>(f.head_actors);
+  layout.actors_per_node = static_cast<int>(f.actors_per_node);
+  layout.learner_nodes = static_cast<int>(f.learner_nodes);
+  return layout;
+}
+
+// The node's last lines and exit code. The head decides the job (rgmt.sbatch: srun
+// --kill-on-bad-exit=1): an actor node's actors that could not be restarted leave the run
+// with fewer, as in `rgmt train` (exit 0); bad input ends the job.
+int ReportEnd(const std::string& who, const NodePlace& place, bool head, const LaunchResult& r) {
+  if (!head) {
+    std::cout << who << ": " << place.num_actors << " actors done, " << r.actors_died << " died, "
+              << r.restarts << " restarted\n";
+    if (r.exit_code != 0 && r.exit_code != kExitBadInput) {
+      std::cout << who << ": " << r.message << " (the run goes on without this node's actors)\n";
+      return kExitOk;
+    }
+  }
+  if (r.exit_code != 0) {
+    std::cerr << who << ": " << r.message << "\n";
+    return r.exit_code;
+  }
+  if (r.restarts > 0) std::cout << who << ": recovered from " << r.restarts << " restart(s)\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 int NodeMain(const std::vector<std::string>& args) {
@@ -167,8 +198,8 @@ int NodeMain(const std::vector<std::string>& args) {
       "(the head's srun step runs their learner ranks); later nodes --actors-per-node actors.\n"
       "Each process is supervised as by `rgmt train`: restarted after a death up to\n"
       "runtime.max_restarts times (an actor with its id, the learner with --resume, the\n"
-      "coordinator from run.db). Defaults come from the variables rgmt.sbatch exports, shown\n"
-      "in brackets; RGMT_* config variables apply as for every process. Exit 0 when this\n"
+      "coordinator from run.db). Defaults come from the variables rgmt.sbatch exports (\"from\n"
+      "$VAR\" below); RGMT_* config variables apply as for every process. Exit 0 when this\n"
       "node's processes ended with the run; else 1 (3 a full disk, 4 no progress) and one\n"
       "line naming the process, its exit and its log; 2 bad input.");
   AddFlags(flags, f);
@@ -184,13 +215,7 @@ int NodeMain(const std::vector<std::string>& args) {
     std::cerr << "rgmt node: --node is not given and SLURM_NODEID is not set (run under srun)\n";
     return kExitBadInput;
   }
-  NodeLayout layout;
-  layout.node = static_cast<int>(f.node);
-  layout.num_nodes = static_cast<int>(f.num_nodes);
-  layout.num_actors = ResolveNumActors(cfg->runtime());
-  layout.head_actors = static_cast<int>(f.head_actors);
-  layout.actors_per_node = static_cast<int>(f.actors_per_node);
-  layout.learner_nodes = static_cast<int>(f.learner_nodes);
+  const NodeLayout layout = LayoutOf(f, *cfg);
   const std::string who = "rgmt: node " + std::to_string(f.node) + " (" + HostName() + ")";
   StatusOr<NodePlace> place = PlaceNode(layout);
   StatusOr<LaunchOptions> lo =
@@ -205,23 +230,7 @@ int NodeMain(const std::vector<std::string>& args) {
   }
   lo->stop = InstallStopSignals();
   if (!f.quiet && lo->share.head) lo->progress = ShowProgress;
-  const LaunchResult r = LaunchLocal(*lo);
-  if (!lo->share.head) {
-    std::cout << who << ": " << place->num_actors << " actors done, " << r.actors_died << " died, "
-              << r.restarts << " restarted\n";
-    // The head decides the job (rgmt.sbatch: srun --kill-on-bad-exit=1): actors that could
-    // not be restarted leave the run with fewer, as in `rgmt train`; bad input ends the job.
-    if (r.exit_code != 0 && r.exit_code != kExitBadInput) {
-      std::cout << who << ": " << r.message << " (the run goes on without this node's actors)\n";
-      return kExitOk;
-    }
-  }
-  if (r.exit_code != 0) {
-    std::cerr << who << ": " << r.message << "\n";
-    return r.exit_code;
-  }
-  if (r.restarts > 0) std::cout << who << ": recovered from " << r.restarts << " restart(s)\n";
-  return kExitOk;
+  return ReportEnd(who, *place, lo->share.head, LaunchLocal(*lo));
 }
 
 }  // namespace rgmt::deploy

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Faults on a cluster node, on loopback: deploy/cluster/node.sh (rgmt node) as Slurm would run
 # it, "node 0" (discovery server, coordinator, learner) and "node 1" (2 actors) over UDP.
-#  1. recover: SIGKILL the learner after its checkpoint at update 2, then an actor: node 0
+#  1. recover: SIGKILL the learner after update 3 (checkpoints every 2), then an actor: node 0
 #     restarts the learner with --resume (it says "resumed from ... at update N", N >= 2),
 #     node 1 restarts the actor with its id; the run ends with every update and both nodes
 #     exit 0, each counting its restart.
@@ -10,6 +10,8 @@
 #     learner gone (runtime.peer_lost_s=3) and node 1 ends, naming an actor. Both within
 #     60 s of the kill. (Node 1 exits 0 naming the actor: under Slurm the head's exit ends
 #     the job, srun --kill-on-bad-exit=1.)
+#  3. rejoin: an actor restarted (--rejoin) into a run that has ended exits 5 after
+#     runtime.peer_lost_s instead of waiting runtime.peer_wait_s.
 #   cluster_faults_test.sh SOURCE_DIR BIN_DIR
 set -euo pipefail
 src="$1"; bin="$2"
@@ -57,7 +59,7 @@ start_nodes() {
 run="$tmp/recover"
 export RGMT_RUN_ID="faults-$$-recover"
 t=$(date +%s)
-start_nodes "$run" --iterations 12 --quiet
+start_nodes "$run" --iterations 40 --quiet
 wait_for_iteration "$run" 3
 kill_one "rgmt-learner .*--run-dir $run"
 wait_for_iteration "$run" 6
@@ -67,12 +69,12 @@ wait "$head" || s0=$?
 wait "$actors" || s1=$?
 [[ $s0 == 0 && $s1 == 0 ]] || fail recover "node exits $s0, $s1, want 0, 0"
 its=$(iterations "$run")
-[[ $its == 12 ]] || fail recover "run.db holds $its updates, want 12"
+[[ $its == 40 ]] || fail recover "run.db holds $its updates, want 40"
 resumed="$(grep -oE "learner: resumed from .* at update [0-9]+" "$run/logs/learner.log" | grep -oE "[0-9]+$" || true)"
 [[ -n "$resumed" && "$resumed" -ge 2 ]] || fail recover "the restarted learner did not resume from a checkpoint ('$resumed')"
 grep -q "recovered from 1 restart(s)" "$run/node0.out" || fail recover "node 0 does not count its learner's restart"
 grep -q "2 actors done, 1 died, 1 restarted" "$run/node1.out" || fail recover "node 1 does not count its actor's restart"
-echo "cluster_faults_test: recover: learner resumed at update $resumed, actor 1 restarted, 12 updates, $(( $(date +%s) - t )) s"
+echo "cluster_faults_test: recover: learner resumed at update $resumed, actor 1 restarted, 40 updates, $(( $(date +%s) - t )) s"
 
 # 2. give up
 run="$tmp/giveup"
@@ -96,3 +98,16 @@ grep -q "(runtime.peer_lost_s)" "$run"/logs/actor_*.log || fail giveup "no actor
 (( t0 <= 60 && t1 <= 60 )) || fail giveup "the nodes took $t0 s and $t1 s to end, want <= 60"
 if pgrep -f "$tmp/" > /dev/null; then fail giveup "processes outlived the nodes: $(pgrep -af "$tmp/")"; fi
 echo "cluster_faults_test: give up: node 0 ended $t0 s after the kill, node 1 $t1 s"
+
+# 3. A restart into a run that has ended (what a node does with an actor killed at the end):
+# with --rejoin, no learner within runtime.peer_lost_s (3 s) is exit 5, not a 300 s wait.
+t=$(date +%s)
+rc=0
+RGMT_RUN_ID="faults-$$-ended" timeout 120 "$bin/rgmt-actor" --config "$config" --actor-id 0 --rejoin \
+  > "$tmp/rejoin.out" 2>&1 || rc=$?
+took=$(( $(date +%s) - t ))
+[[ $rc == 5 ]] || { echo "cluster_faults_test (rejoin): exit $rc, want 5"; cat "$tmp/rejoin.out"; exit 1; }
+grep -q "restarted into the run, but no sampling table and no weights in" "$tmp/rejoin.out" ||
+  { echo "cluster_faults_test (rejoin): no reason given"; cat "$tmp/rejoin.out"; exit 1; }
+(( took < 60 )) || { echo "cluster_faults_test (rejoin): took $took s"; exit 1; }
+echo "cluster_faults_test: rejoin into an ended run: exit 5 in $took s"

@@ -16,7 +16,8 @@ claim_test_domain
 updates=40
 common=(--config "$src/deploy/configs/small.textproto" --actors 1 --iterations "$updates" --quiet
         --set runtime.checkpoint_every=1 --set runtime.envs_per_actor=8 --set ppo.horizon=8
-        --set runtime.threads=1 --set runtime.sync_resend_s=2 --set runtime.restart_backoff_s=0.2)
+        --set runtime.threads=1 --set runtime.sync_resend_s=2 --set runtime.restart_backoff_s=0.2
+        --set runtime.actor_timeout_s=120)
 fail() { echo "resume_identity_test: $1"; cat "$tmp"/*.out; tail -n 8 "$tmp"/b/logs/*.log; exit 1; }
 timeout 300 "$bin/rgmt" train "${common[@]}" --run-dir "$tmp/a" > "$tmp/a.out" 2>&1 || fail "the uninterrupted run failed"
 timeout 300 "$bin/rgmt" train "${common[@]}" --run-dir "$tmp/b" > "$tmp/b.out" 2>&1 &
@@ -37,6 +38,9 @@ wait "$train" || rc=$?
 [[ $rc == 0 ]] || fail "the interrupted run exited $rc"
 resumed="$(grep -oE "learner: resumed from .* at update [0-9]+" "$tmp/b/logs/learner.log" | grep -oE "[0-9]+$")"
 [[ "$resumed" == "$frozen" ]] || fail "resumed at update '$resumed', frozen at $frozen"
+# A timed fallback (the actor going on with an older sampling table after
+# runtime.actor_timeout_s) is a different run by design; raised to 120 s above, it must not fire.
+if grep -h "going on with version" "$tmp"/b/logs/actor_*.log; then fail "an actor waited 120 s for a table"; fi
 for ((u = 1; u <= updates; ++u)); do
   f="$(printf "ckpt_%06d.rgmtw" "$u")"
   cmp -s "$tmp/a/checkpoints/$f" "$tmp/b/checkpoints/$f" || fail "update $u's checkpoint differs from the uninterrupted run's"

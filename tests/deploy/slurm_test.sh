@@ -199,13 +199,13 @@ faults_config="$tmp/config-faults.textproto"
 faults_fail() { echo "slurm_test (faults): $1"; cat "$out"; tail -n 20 "$run"/logs/*.log; exit 1; }
 # The learner and then actor 0 killed in a job: both restarted, the job completes every update.
 t=$(date +%s)
-fault_job recover one 1 16 "learner@3 actor@8"
+fault_job recover one 1 40 "learner@3 actor@8"
 [[ $job_rc == 0 ]] || faults_fail "the job exited $job_rc, want 0"
 its=$("$bin/rgmt" stats iterations --db "$run/run.db" --format csv | tail -n +2 | wc -l)
-[[ $its == 16 ]] || faults_fail "run.db has $its iterations, want 16"
+[[ $its == 40 ]] || faults_fail "run.db has $its iterations, want 40"
 grep -qE "learner: resumed from .* at update ([2-9]|1[0-9])" "$run/logs/learner.log" || faults_fail "the learner did not resume"
 grep -q "recovered from 2 restart(s)" "$out" || faults_fail "the node does not count 2 restarts"
-echo "slurm_test: faults: learner and actor killed in a job, both restarted, 16 updates, $(( $(date +%s) - t )) s"
+echo "slurm_test: faults: learner and actor killed in a job, both restarted, 40 updates, $(( $(date +%s) - t )) s"
 # No restarts left: the job ends non-zero within a minute, naming the learner and its log.
 # On one node, and on two (the actor node would wait for a learner that is gone: the head's
 # exit ends the job).
