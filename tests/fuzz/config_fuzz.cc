@@ -2,13 +2,11 @@
 // "path=value" overrides, separated by NUL bytes. ParseRunConfig refuses what is wrong with
 // a Status; a config it accepts prints (as `rgmt train` writes RUN/config.textproto for its
 // children) to text that parses back to the same config.
-#include <google/protobuf/text_format.h>
-#include <google/protobuf/util/message_differencer.h>
-
 #include <string>
 #include <vector>
 
 #include "common/config/config.h"
+#include "tests/fuzz/config_roundtrip.h"
 #include "tests/fuzz/fuzz_util.h"
 
 using namespace rgmt;
@@ -25,17 +23,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   const std::string text = parts.front();
   const std::vector<std::string> overrides(parts.begin() + 1, parts.end());
-  const StatusOr<config::RunConfig> cfg = config::ParseRunConfig(text, "fuzz.textproto", overrides);
-  if (!cfg.ok()) {
-    fuzz::Require(!cfg.status().message().empty(), "a refused config says why");
-    return 0;
-  }
-  std::string printed;
-  fuzz::Require(google::protobuf::TextFormat::PrintToString(*cfg, &printed),
-                "an accepted config prints");
-  const StatusOr<config::RunConfig> back = config::ParseRunConfig(printed, "printed.textproto");
-  fuzz::Require(back.ok(), "the printed config parses again");
-  fuzz::Require(google::protobuf::util::MessageDifferencer::Equals(*cfg, *back),
-                "print / parse keeps the config");
+  fuzz::RequireRefusedOrRoundTrips(config::ParseRunConfig(text, "fuzz.textproto", overrides));
   return 0;
 }

@@ -6,9 +6,6 @@
 // Properties: a parse is refused with a message that names the word, or accepted, and
 // then a repeated flag holds each of its values in order; a config overlay is refused with a
 // message or gives a config that prints and parses back the same.
-#include <google/protobuf/text_format.h>
-#include <google/protobuf/util/message_differencer.h>
-
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -16,6 +13,7 @@
 #include "common/config/config.h"
 #include "common/protocol/process.h"
 #include "common/util/flags.h"
+#include "tests/fuzz/config_roundtrip.h"
 #include "tests/fuzz/fuzz_util.h"
 
 using namespace rgmt;
@@ -74,17 +72,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   std::vector<std::string> overrides = protocol::EnvironmentOverrides();
   if (parsed.ok()) overrides.insert(overrides.end(), sets.begin(), sets.end());
-  const StatusOr<config::RunConfig> cfg = config::ParseRunConfig("", "embedded", overrides);
-  if (!cfg.ok()) {
-    fuzz::Require(!cfg.status().message().empty(), "a refused overlay says why");
-    return 0;
-  }
-  std::string printed;
-  fuzz::Require(google::protobuf::TextFormat::PrintToString(*cfg, &printed),
-                "an accepted config prints");
-  const StatusOr<config::RunConfig> back = config::ParseRunConfig(printed, "printed.textproto");
-  fuzz::Require(back.ok(), "the printed config parses again");
-  fuzz::Require(google::protobuf::util::MessageDifferencer::Equals(*cfg, *back),
-                "print / parse keeps the config");
+  fuzz::RequireRefusedOrRoundTrips(config::ParseRunConfig("", "embedded", overrides));
   return 0;
 }
