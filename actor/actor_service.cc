@@ -513,16 +513,29 @@ struct ActorService::Loop {
   }
 
   // The table whose episodes reach the version before the installed weights, or (with a
-  // warning) the one there is after runtime.actor_timeout_s; false when stopped.
+  // warning) the one there is after runtime.actor_timeout_s; false when stopped. Without it
+  // after runtime.sync_resend_s, the last report is sent again: a report written on writers
+  // made anew (a resend) before they matched the coordinator is lost without an error, and
+  // the coordinator then waits for it as this actor waits for the table (found by
+  // tests/deploy/resume_identity_test.sh).
   bool AwaitFreshTable() {
     const double table_wait_s = cfg.runtime().actor_timeout_s();
-    const double deadline = protocol::SteadySeconds() + table_wait_s;
+    const double start = protocol::SteadySeconds(), deadline = start + table_wait_s;
+    const double resend_every = std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+    double resend_at = start + resend_every;
     wire::SamplingTable t;
     bool fresh = table.through_version() >= weights.version() - 1;
     while (!fresh) {
       if (m.Stopped()) return false;
       if (m.table_in->Take(Seconds(0.02), &t) && InstallTable(t)) {
         fresh = table.through_version() >= weights.version() - 1;
+      }
+      if (!fresh && protocol::SteadySeconds() > resend_at) {
+        RGMT_LOG(WARNING) << me << ": no sampling table with the episodes of version "
+                          << weights.version() - 1 << " after " << protocol::SteadySeconds() - start
+                          << " s; sending the report again";
+        (void)m.report_out->Publish(report, Seconds(1.0));
+        resend_at = protocol::SteadySeconds() + resend_every;
       }
       if (!fresh && protocol::SteadySeconds() > deadline) {
         RGMT_LOG(WARNING) << me << ": no sampling table with the episodes of version "

@@ -13,6 +13,49 @@
 #include "deploy/trainer.h"
 
 namespace rgmt::deploy {
+namespace {
+
+// The in-process options as the launcher's (the fields they share).
+LaunchOptions LaunchOptionsOf(const TrainOptions& o) {
+  LaunchOptions lo;
+  lo.config = o.config;
+  lo.run_dir = o.run_dir;
+  lo.iterations = o.iterations;
+  lo.from_checkpoint = o.from_checkpoint;
+  lo.resume = o.resume;
+  lo.inspect_update = o.inspect_update;
+  lo.stop = o.stop;
+  return lo;
+}
+
+// The progress line: redrawn in place on a terminal, one line per change otherwise.
+std::function<void(const std::string&, bool)> TerminalProgress(bool tty) {
+  return [tty, last = std::string()](const std::string& line, bool final) mutable {
+    if (tty) {
+      std::cout << "\r\033[K" << line << (final ? "\n" : "") << std::flush;
+    } else if (line != last) {
+      std::cout << line << "\n" << std::flush;
+    }
+    last = line;
+  };
+}
+
+// `rgmt train` as processes; the exit code.
+int Launch(const LaunchOptions& lo) {
+  const LaunchResult r = LaunchLocal(lo);
+  if (r.exit_code != 0) {
+    std::cerr << "rgmt train: " << r.message << "\n";
+    return r.exit_code;
+  }
+  if (r.restarts > 0) {
+    std::cout << "recovered from " << r.restarts << " process restart(s) (see " << lo.run_dir
+              << "/logs)\n";
+  }
+  std::cout << "run folder: " << lo.run_dir << "\n";
+  return kExitOk;
+}
+
+}  // namespace
 
 int TrainMain(const std::vector<std::string>& args) {
   std::string config_path, run_dir, from;
@@ -81,42 +124,14 @@ int TrainMain(const std::vector<std::string>& args) {
   o.resume = resume;
   o.inspect_update = inspect;
   if (!quiet) o.progress = [](const std::string& line) { RGMT_LOG(INFO) << line; };
-  const std::atomic<bool>* stop = InstallStopSignals();
-  o.stop = stop;
+  o.stop = InstallStopSignals();
   if (!in_process) {
-    LaunchOptions lo;
-    lo.config = o.config;
-    lo.run_dir = o.run_dir;
+    LaunchOptions lo = LaunchOptionsOf(o);
     lo.num_actors = actors > 0 ? static_cast<int>(actors) : 0;
-    lo.iterations = iterations;
-    lo.from_checkpoint = from;
-    lo.resume = resume;
-    lo.inspect_update = inspect;
     lo.learner_ranks = static_cast<int>(learner_ranks);
     lo.bin_dir = bin_dir;
-    lo.stop = stop;
-    const bool tty = ::isatty(STDOUT_FILENO);
-    if (!quiet) {
-      lo.progress = [tty, last = std::string()](const std::string& line, bool final) mutable {
-        if (tty) {
-          std::cout << "\r\033[K" << line << (final ? "\n" : "") << std::flush;
-        } else if (line != last) {
-          std::cout << line << "\n" << std::flush;
-        }
-        last = line;
-      };
-    }
-    const LaunchResult r = LaunchLocal(lo);
-    if (r.exit_code != 0) {
-      std::cerr << "rgmt train: " << r.message << "\n";
-      return r.exit_code;
-    }
-    if (r.restarts > 0) {
-      std::cout << "recovered from " << r.restarts << " process restart(s) (see " << o.run_dir
-                << "/logs)\n";
-    }
-    std::cout << "run folder: " << o.run_dir << "\n";
-    return kExitOk;
+    if (!quiet) lo.progress = TerminalProgress(::isatty(STDOUT_FILENO));
+    return Launch(lo);
   }
   const Status s = TrainInProcess(o);
   if (!s.ok()) {
