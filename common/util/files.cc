@@ -105,7 +105,9 @@ Status MakeDirs(const std::string& path) {
 std::string AssetsDir() {
   if (const char* env = std::getenv("RGMT_ASSETS_DIR"); env && *env) return env;
 #ifdef RGMT_SOURCE_ASSETS_DIR
-  if (std::filesystem::exists(RGMT_SOURCE_ASSETS_DIR)) return RGMT_SOURCE_ASSETS_DIR;
+  // Non-throwing: a checkout this user may not read (another user's) is no source tree.
+  std::error_code ec;
+  if (std::filesystem::exists(RGMT_SOURCE_ASSETS_DIR, ec)) return RGMT_SOURCE_ASSETS_DIR;
 #endif
 #ifdef RGMT_INSTALL_ASSETS_DIR
   return RGMT_INSTALL_ASSETS_DIR;

@@ -18,8 +18,17 @@ chmod 755 "$tmp"
 mkdir -p "$tmp/root" "$tmp/second"
 chown "$user" "$tmp/second"
 trap 'pkill -KILL -f "$tmp/" 2>/dev/null || true; rm -rf "$tmp"' EXIT
+# The second user may not read the checkout (CI's may sit in a private folder): both runs use
+# copies of the binaries and of the config in the shared temp folder.
+mkdir -p "$tmp/bin"
+cp "$bin/rgmt" "$bin/rgmt-actor" "$bin/rgmt-coordinator" "$bin/rgmt-learner" "$tmp/bin/"
+"$bin/rgmt" config show --config "$src/deploy/configs/small.textproto" > "$tmp/config.textproto"
+cp -r "$src/common/assets" "$tmp/assets"
+chmod -R a+rX "$tmp/bin" "$tmp/config.textproto" "$tmp/assets"
+export RGMT_ASSETS_DIR="$tmp/assets"
+bin="$tmp/bin"
 updates=40
-args=(train --config "$src/deploy/configs/small.textproto" --actors 1 --iterations "$updates" --quiet
+args=(train --config "$tmp/config.textproto" --actors 1 --iterations "$updates" --quiet
       --set runtime.envs_per_actor=8 --set ppo.horizon=8 --set runtime.threads=1)
 t=$(date +%s)
 timeout 300 "$bin/rgmt" "${args[@]}" --run-dir "$tmp/root/run" > "$tmp/root.out" 2>&1 &
