@@ -1,6 +1,5 @@
 // `rgmt node`: one cluster node's share of a run (deploy/node.h), supervised as `rgmt train`
 // supervises a local run. deploy/cluster/node.sh execs it on each node of an rgmt.sbatch job.
-#include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -10,6 +9,7 @@
 
 #include "common/config/config.h"
 #include "common/protocol/process.h"
+#include "common/protocol/protocol.h"
 #include "common/util/flags.h"
 #include "common/util/log.h"
 #include "deploy/commands.h"
@@ -38,10 +38,9 @@ StatusOr<int64_t> EnvInt(const char* name, int64_t fallback) {
   return static_cast<int64_t>(n);
 }
 
-std::string HostName() {
-  char buf[256] = {};
-  if (::gethostname(buf, sizeof(buf) - 1) != 0) return "localhost";
-  std::string h = buf;
+// This host's short name (as `hostname -s`: log names and messages).
+std::string ShortHostName() {
+  const std::string h = protocol::HostName();
   return h.substr(0, h.find('.'));
 }
 
@@ -119,7 +118,7 @@ StatusOr<LaunchOptions> NodeLaunch(const NodeFlags& f, const NodePlace& place,
   share.head = place.kind == NodeKind::kHead;
   share.first_actor = place.first_actor;
   share.num_actors = place.num_actors;
-  share.actor_log_suffix = "_" + HostName();
+  share.actor_log_suffix = "_" + ShortHostName();
   share.draw_nonce = false;
   share.config_name =
       share.head ? "config.textproto" : "logs/config.node" + std::to_string(f.node) + ".textproto";
@@ -216,7 +215,7 @@ int NodeMain(const std::vector<std::string>& args) {
     return kExitBadInput;
   }
   const NodeLayout layout = LayoutOf(f, *cfg);
-  const std::string who = "rgmt: node " + std::to_string(f.node) + " (" + HostName() + ")";
+  const std::string who = "rgmt: node " + std::to_string(f.node) + " (" + ShortHostName() + ")";
   StatusOr<NodePlace> place = PlaceNode(layout);
   StatusOr<LaunchOptions> lo =
       place.ok() ? NodeLaunch(f, *place, *cfg) : StatusOr<LaunchOptions>(place.status());
