@@ -138,7 +138,7 @@ struct ActorService::Impl {
   }
 
   void HeartbeatLoop() {
-    const double period = options.config.runtime().heartbeat_period_s();
+    const double period = options.config.runtime().timing().heartbeat_period_s();
     // One heartbeat per period, and a last one when Run ends (state STOPPING, final counts),
     // so that a short run still reports what it refused and that it stopped cleanly.
     std::unique_lock<std::mutex> lock(mu);
@@ -250,7 +250,7 @@ struct ActorService::Loop {
         cfg(impl.options.config),
         id(impl.options.actor_id),
         me("actor " + std::to_string(impl.options.actor_id)),
-        learner_watch(impl.options.config.runtime().peer_lost_s()) {}
+        learner_watch(impl.options.config.runtime().timing().peer_lost_s()) {}
 
   Impl& m;
   const config::RunConfig& cfg;
@@ -279,22 +279,23 @@ struct ActorService::Loop {
     while (!(have_table && have_weights)) {
       if (m.Stopped()) return false;
       const double waited = protocol::SteadySeconds() - wait_from;
-      if (m.options.rejoin && waited > cfg.runtime().peer_lost_s()) {
+      if (m.options.rejoin && waited > cfg.runtime().timing().peer_lost_s()) {
         return AbortedError(
             me + ": restarted into the run, but no " + (have_table ? "" : "sampling table ") +
             (have_table || have_weights ? "" : "and no ") + (have_weights ? "" : "weights ") +
             "in " + std::to_string(static_cast<int>(waited)) +
-            " s (runtime.peer_lost_s): the run's learner and coordinator are "
+            " s (runtime.timing.peer_lost_s): the run's learner and coordinator are "
             "gone; exiting");
       }
-      if (waited > cfg.runtime().peer_wait_s()) {
-        return UnavailableError(
-            me + ": no " + (have_table ? "" : "sampling table from the coordinator ") +
-            (have_table || have_weights ? "" : "and no ") +
-            (have_weights ? "" : "weights from the learner ") + "in " +
-            std::to_string(static_cast<int>(waited)) +
-            " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
-            "a fresh participant");
+      if (waited > cfg.runtime().timing().peer_wait_s()) {
+        return UnavailableError(me + ": no " +
+                                (have_table ? "" : "sampling table from the coordinator ") +
+                                (have_table || have_weights ? "" : "and no ") +
+                                (have_weights ? "" : "weights from the learner ") + "in " +
+                                std::to_string(static_cast<int>(waited)) +
+                                " s (runtime.timing.peer_wait_s): discovery or authentication "
+                                "never completed; exiting for "
+                                "a fresh participant");
       }
       if (!have_table) have_table = m.table_in->Take(Seconds(0.02), &table);
       if (!have_weights) have_weights = m.weights_in->Take(Seconds(0.02), &weights);
@@ -400,7 +401,7 @@ struct ActorService::Loop {
   }
 
   // Publishes the chunk, then the report. Back-pressure: a full learner queue makes Publish
-  // wait; it is retried until there is room, on new writers after runtime.sync_resend_s.
+  // wait; it is retried until there is room, on new writers after runtime.timing.sync_resend_s.
   // kCancelled when the actor is stopped meanwhile.
   Status Send() {
     auto publish = [&](auto* out, const auto& msg, const char* what) -> Status {
@@ -412,9 +413,10 @@ struct ActorService::Loop {
           return InternalError(me + ": publishing " + what + ": " + s.message());
         }
         if (m.Stopped()) return CancelledError("stopped");
-        if (protocol::SteadySeconds() - since > cfg.runtime().sync_resend_s()) {
+        if (protocol::SteadySeconds() - since > cfg.runtime().timing().sync_resend_s()) {
           RGMT_LOG(WARNING) << me << ": " << what << " not taken for "
-                            << cfg.runtime().sync_resend_s() << " s; sending on new writers";
+                            << cfg.runtime().timing().sync_resend_s()
+                            << " s; sending on new writers";
           RGMT_RETURN_IF_ERROR(RenewWriters());
           since = protocol::SteadySeconds();
         }
@@ -429,7 +431,7 @@ struct ActorService::Loop {
     if (!learner_watch.Lost(m.weights_in->NumMatched(), now)) return OkStatus();
     return AbortedError(me + ": the learner is gone: no writer of its weights on the bus for " +
                         std::to_string(static_cast<int>(learner_watch.since(now))) +
-                        " s (runtime.peer_lost_s); exiting");
+                        " s (runtime.timing.peer_lost_s); exiting");
   }
 
   // 3. One horizon collected, packed and sent; false (with OK) when stopped meanwhile.
@@ -462,7 +464,7 @@ struct ActorService::Loop {
   // 4 (sync). New weights are the learner's receipt for the chunk. A chunk (or report) can be
   // lost without an error: a peer that was paused or cut off longer than its DDS lease drops
   // this writer, and data sent before it rediscovers it goes nowhere; sync PPO would then
-  // wait forever. So without new weights after runtime.sync_resend_s (or 4 round trips, if
+  // wait forever. So without new weights after runtime.timing.sync_resend_s (or 4 round trips, if
   // longer), the chunk and the report are sent again; receivers keep one per actor and
   // version. Then the table with the episodes of the version before. false when stopped.
   StatusOr<bool> NextInputsSync() {
@@ -471,7 +473,7 @@ struct ActorService::Loop {
     wire::PolicyWeights next;
     bool got = false;
     const double sent_at = protocol::SteadySeconds();
-    double resend_at = sent_at + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+    double resend_at = sent_at + std::max(cfg.runtime().timing().sync_resend_s(), 4 * round_trip_s);
     while (!got) {
       if (m.Stopped()) return false;
       RGMT_RETURN_IF_ERROR(LearnerGone());
@@ -480,7 +482,7 @@ struct ActorService::Loop {
           // A learner restarted at this chunk's version (resumed from the checkpoint of
           // it): the same weights, so the chunk stands. Sent to the new learner instead of
           // collecting another, which would move the envs on and the run off the course an
-          // uninterrupted run takes (tests/deploy/resume_identity_test.sh).
+          // uninterrupted run takes (tests/deploy/cluster/resume_identity_test.sh).
           used_sender = next.header().sender();
           weights = next;
           RGMT_LOG(INFO) << me << ": a restarted learner at version " << used
@@ -499,8 +501,8 @@ struct ActorService::Loop {
         RGMT_RETURN_IF_ERROR(RenewWriters());
         if (Status s = Send(); !s.ok())
           return s.code() == StatusCode::kCancelled ? StatusOr<bool>(false) : s;
-        resend_at =
-            protocol::SteadySeconds() + std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+        resend_at = protocol::SteadySeconds() +
+                    std::max(cfg.runtime().timing().sync_resend_s(), 4 * round_trip_s);
       }
     }
     round_trip_s = protocol::SteadySeconds() - sent_at;
@@ -513,15 +515,15 @@ struct ActorService::Loop {
   }
 
   // The table whose episodes reach the version before the installed weights, or (with a
-  // warning) the one there is after runtime.actor_timeout_s; false when stopped. Without it
-  // after runtime.sync_resend_s, the last report is sent again: a report written on writers
+  // warning) the one there is after runtime.timing.actor_timeout_s; false when stopped. Without it
+  // after runtime.timing.sync_resend_s, the last report is sent again: a report written on writers
   // made anew (a resend) before they matched the coordinator is lost without an error, and
   // the coordinator then waits for it as this actor waits for the table (found by
-  // tests/deploy/resume_identity_test.sh).
+  // tests/deploy/cluster/resume_identity_test.sh).
   bool AwaitFreshTable() {
-    const double table_wait_s = cfg.runtime().actor_timeout_s();
+    const double table_wait_s = cfg.runtime().timing().actor_timeout_s();
     const double start = protocol::SteadySeconds(), deadline = start + table_wait_s;
-    const double resend_every = std::max(cfg.runtime().sync_resend_s(), 4 * round_trip_s);
+    const double resend_every = std::max(cfg.runtime().timing().sync_resend_s(), 4 * round_trip_s);
     double resend_at = start + resend_every;
     wire::SamplingTable t;
     bool fresh = table.through_version() >= weights.version() - 1;

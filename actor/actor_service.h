@@ -6,7 +6,7 @@
 // Policy lag: sync mode (runtime.sync) collects every horizon with new weights: after a
 // chunk it waits for the learner's next PolicyWeights (another version, or the same version
 // from a restarted learner), and, when it has acquisition envs, for the SamplingTable that
-// folds in the previous version's episodes (up to runtime.actor_timeout_s, then it goes on
+// folds in the previous version's episodes (up to runtime.timing.actor_timeout_s, then it goes on
 // with the newest table and says so). Async mode takes whatever weights and table are newest
 // and never waits; the learner drops chunks older than max_policy_lag.
 //
@@ -31,8 +31,8 @@ struct ActorOptions {
   config::RunConfig config;  // the run (validated)
   int actor_id = 0;          // unique in the run, >= 0
   // Restarted into a running run (rgmt train and rgmt node pass --rejoin to a restart): a
-  // learner and a coordinator not found within runtime.peer_lost_s are gone (the run ended
-  // or failed meanwhile): exit 5 instead of waiting runtime.peer_wait_s for a fresh start.
+  // learner and a coordinator not found within runtime.timing.peer_lost_s are gone (the run ended
+  // or failed meanwhile): exit 5 instead of waiting runtime.timing.peer_wait_s for a fresh start.
   bool rejoin = false;
   const std::atomic<bool>* stop = nullptr;  // checked between and inside waits
 };

@@ -12,8 +12,9 @@ int main(int argc, char** argv) {
       "Exits when the learner ends the run, or on SIGINT / SIGTERM.");
   flags.AddInt("actor-id", &actor_id,
                "this actor's id, unique in the run (>= 0): its envs' RNG streams");
-  flags.AddBool("rejoin", &rejoin,
-                "restarted into a running run: no learner within runtime.peer_lost_s is exit 5");
+  flags.AddBool(
+      "rejoin", &rejoin,
+      "restarted into a running run: no learner within runtime.timing.peer_lost_s is exit 5");
   return rgmt::protocol::ProcessMain("rgmt-actor", argc, argv, flags,
                                      [&](const rgmt::config::RunConfig& cfg, rgmt::bus::Bus* bus,
                                          const std::atomic<bool>* stop) -> rgmt::Status {

@@ -239,7 +239,7 @@ StatusOr<std::unique_ptr<CoordinatorService>> CoordinatorService::Create(
   Impl& m = *impl;
   m.options = options;
   const config::RunConfig& cfg = options.config;
-  m.liveness = protocol::LivenessTracker(cfg.runtime().actor_timeout_s());
+  m.liveness = protocol::LivenessTracker(cfg.runtime().timing().actor_timeout_s());
   m.stamper = std::make_unique<protocol::HeaderStamper>(bus->run_id(),
                                                         protocol::MakeSenderId("coordinator"));
   RGMT_RETURN_IF_ERROR(MakeDirs(options.run_dir));
@@ -377,13 +377,13 @@ struct CoordinatorService::Loop {
     return changed;
   }
 
-  // Actors silent for runtime.actor_timeout_s are marked lost (once).
+  // Actors silent for runtime.timing.actor_timeout_s are marked lost (once).
   void MarkLost(double now) {
     for (int id : m.liveness.Update(now)) {
       Impl::ActorInfo& a = m.Actor(id);
       if (a.row.state == store::ActorState::kStopped) continue;
       RGMT_LOG(WARNING) << "coordinator: actor " << id << " lost (silent for "
-                        << rt.actor_timeout_s() << " s)";
+                        << rt.timing().actor_timeout_s() << " s)";
       a.row.state = store::ActorState::kLost;
       a.dirty = true;
       std::lock_guard<std::mutex> lock(m.mu);
@@ -417,7 +417,7 @@ Status CoordinatorService::Run() {
   RGMT_RETURN_IF_ERROR(m.PublishTable());
   double last_publish = protocol::SteadySeconds(), last_write = 0;
   bool stop = false;
-  protocol::PeerWatch learner_watch(rt.peer_lost_s());
+  protocol::PeerWatch learner_watch(rt.timing().peer_lost_s());
   while (!stop) {
     if (m.options.stop != nullptr && m.options.stop->load()) break;
     wire::RunControl c;
@@ -428,17 +428,17 @@ Status CoordinatorService::Run() {
       return AbortedError(
           "coordinator: the learner is gone: no writer of its control topic on the bus for " +
           std::to_string(static_cast<int>(learner_watch.since(now))) +
-          " s (runtime.peer_lost_s); exiting");
+          " s (runtime.timing.peer_lost_s); exiting");
     }
     loop.TakeHeartbeats(now);
     bool changed = loop.TakeReports(now);
     loop.MarkLost(now);
     if (loop.sync && m.FoldComplete()) changed = true;
-    if (changed || now - last_publish >= rt.sampling_publish_period_s()) {
+    if (changed || now - last_publish >= rt.timing().sampling_publish_period_s()) {
       RGMT_RETURN_IF_ERROR(m.PublishTable());
       last_publish = now;
     }
-    if (now - last_write >= rt.sampling_publish_period_s()) {
+    if (now - last_write >= rt.timing().sampling_publish_period_s()) {
       RGMT_RETURN_IF_ERROR(m.WriteBins());
       RGMT_RETURN_IF_ERROR(m.WriteActors());
       last_write = now;

@@ -3,13 +3,13 @@
 // role's clip set from the variant and the stored stratification. It folds the actors'
 // episode reports into the acquisition bins' failure EMAs (Sec. "Adaptive Motion Sampling"),
 // publishes SamplingTables, writes bins (EMA, probability, visits, failures) and actors
-// (liveness) to the database, and marks an actor silent for runtime.actor_timeout_s lost.
+// (liveness) to the database, and marks an actor silent for runtime.timing.actor_timeout_s lost.
 //
 // Sync mode: the reports of one policy version are folded in together, in actor order, once
 // every live actor that was running at that version has reported it; the table then says
 // through_version = that version, and actors of the next version start from it. So one
 // actor gives the same tables as the in-process trainer's sampler. Async mode folds reports
-// as they come. Tables are also republished every runtime.sampling_publish_period_s.
+// as they come. Tables are also republished every runtime.timing.sampling_publish_period_s.
 //
 // A restarted coordinator takes the EMAs back from the database's bins.
 #ifndef RGMT_COORDINATOR_COORDINATOR_H_

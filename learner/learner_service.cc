@@ -114,12 +114,13 @@ struct LearnerService::Impl {
     // Collecting, heartbeating, and no env step for the straggler bound: the rollout itself
     // is stuck (the heartbeat thread lives on). Said once per stall.
     const double still = now - heard.steps_moved_at;
-    if (!heard.warned_stuck && still > options.config.runtime().sync_straggler_timeout_s()) {
+    if (!heard.warned_stuck &&
+        still > options.config.runtime().timing().sync_straggler_timeout_s()) {
       heard.warned_stuck = true;
       RGMT_LOG(WARNING)
           << "learner: actor " << h.actor_id() << " heartbeats but took no env step for "
           << Fmt("%.0f", still) << " s while COLLECTING (at " << h.steps()
-          << " steps; runtime.sync_straggler_timeout_s): its rollout is stuck; see its "
+          << " steps; runtime.timing.sync_straggler_timeout_s): its rollout is stuck; see its "
              "log on "
           << h.host() << " (pid " << h.pid() << ")";
     }
@@ -136,7 +137,7 @@ struct LearnerService::Impl {
     }
     for (int id : liveness.Update(now)) {
       RGMT_LOG(WARNING) << "learner: actor " << id << " lost (silent for "
-                        << options.config.runtime().actor_timeout_s()
+                        << options.config.runtime().timing().actor_timeout_s()
                         << " s); batches go on without it";
     }
   }
@@ -206,7 +207,7 @@ struct LearnerService::Impl {
   };
 
   // Gathers one batch (see the header); false if stopped first; kDeadlineExceeded when no
-  // chunk was taken for runtime.no_progress_s.
+  // chunk was taken for runtime.timing.no_progress_s.
   StatusOr<bool> GatherBatch(std::vector<wire::TrajectoryChunk>* batch, bool first) {
     const config::RuntimeConfig& rt = options.config.runtime();
     BatchWait w;
@@ -219,11 +220,11 @@ struct LearnerService::Impl {
       if (Stopped()) return false;
       const double now = protocol::SteadySeconds();
       PollSideChannels(now);
-      if (!options.ingest_only && now - w.last_taken > rt.no_progress_s()) {
+      if (!options.ingest_only && now - w.last_taken > rt.timing().no_progress_s()) {
         return DeadlineExceededError("learner: no chunk from any actor for " +
                                      std::to_string(static_cast<int>(now - w.last_taken)) +
                                      " s while waiting for version " + std::to_string(w.version) +
-                                     " (runtime.no_progress_s); " + LastHeard(now));
+                                     " (runtime.timing.no_progress_s); " + LastHeard(now));
       }
       if (chunks_in->Take(Seconds(0.02), &c)) Offer(&c, now, &w);
       if (options.ingest_only) {
@@ -308,11 +309,11 @@ struct LearnerService::Impl {
       ready = w->count >= std::max<int64_t>(1, static_cast<int64_t>(alive.size()));
     }
     if (ready && first && rt.num_actors() > 0 && static_cast<int>(alive.size()) < rt.num_actors() &&
-        protocol::SteadySeconds() - w->start < 3 * rt.actor_timeout_s()) {
+        protocol::SteadySeconds() - w->start < 3 * rt.timing().actor_timeout_s()) {
       ready = false;  // start-up: let every launched actor join the first batch
     }
     if (!ready && sync && w->first_chunk_at >= 0 &&
-        protocol::SteadySeconds() - w->first_chunk_at > rt.sync_straggler_timeout_s()) {
+        protocol::SteadySeconds() - w->first_chunk_at > rt.timing().sync_straggler_timeout_s()) {
       // Live (heartbeats) but no chunk: the batch goes on without them.
       std::string missing;
       for (int id : alive) {
@@ -320,8 +321,9 @@ struct LearnerService::Impl {
       }
       ++straggler_batches;
       RGMT_LOG(WARNING) << "learner: version " << w->version << " goes on without actor(s) "
-                        << missing << ": alive but no chunk " << rt.sync_straggler_timeout_s()
-                        << " s after the first (runtime.sync_straggler_timeout_s; "
+                        << missing << ": alive but no chunk "
+                        << rt.timing().sync_straggler_timeout_s()
+                        << " s after the first (runtime.timing.sync_straggler_timeout_s; "
                         << straggler_batches << " such batch(es) so far)";
       return true;
     }
@@ -347,7 +349,7 @@ StatusOr<std::unique_ptr<LearnerService>> LearnerService::Create(
     return InvalidArgumentError(std::string("variant ") + config::Variant_Name(cfg.variant()) +
                                 " starts from pi_base: give --from CKPT (a Stage I checkpoint)");
   }
-  m.liveness = protocol::LivenessTracker(cfg.runtime().actor_timeout_s());
+  m.liveness = protocol::LivenessTracker(cfg.runtime().timing().actor_timeout_s());
   m.stamper =
       std::make_unique<protocol::HeaderStamper>(bus->run_id(), protocol::MakeSenderId("learner"));
   RGMT_RETURN_IF_ERROR(MakeDirs(dir + "/checkpoints"));
@@ -434,12 +436,12 @@ struct LearnerService::Phases {
     while (m.latest_table.header().sequence() == 0) {
       if (m.Stopped()) return false;
       if (const double waited = protocol::SteadySeconds() - wait_from;
-          waited > cfg.runtime().peer_wait_s()) {
-        return UnavailableError(
-            "learner: no sampling table from the coordinator in " +
-            std::to_string(static_cast<int>(waited)) +
-            " s (runtime.peer_wait_s): discovery or authentication never completed; exiting for "
-            "a fresh participant");
+          waited > cfg.runtime().timing().peer_wait_s()) {
+        return UnavailableError("learner: no sampling table from the coordinator in " +
+                                std::to_string(static_cast<int>(waited)) +
+                                " s (runtime.timing.peer_wait_s): discovery or authentication "
+                                "never completed; exiting for "
+                                "a fresh participant");
       }
       m.PollSideChannels(protocol::SteadySeconds());
       std::this_thread::sleep_for(std::chrono::milliseconds(10));

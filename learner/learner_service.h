@@ -5,9 +5,9 @@
 // checkpoints. At the end, or on a stop, it checkpoints and publishes RunControl STOP.
 //
 // A batch, sync mode: one chunk of the current version from every live actor (an actor is
-// live from its heartbeats and chunks, lost after runtime.actor_timeout_s of silence); before
+// live from its heartbeats and chunks, lost after runtime.timing.actor_timeout_s of silence); before
 // the first update it also waits, up to 3 x actor_timeout_s, for runtime.num_actors actors.
-// A live actor whose chunk has not come runtime.sync_straggler_timeout_s after the batch's
+// A live actor whose chunk has not come runtime.timing.sync_straggler_timeout_s after the batch's
 // first is left out of that batch (a warning names it): heartbeats alone never hold a run.
 // Async mode: as many chunks as live actors, each at most max_policy_lag versions old;
 // older ones are dropped and counted. Chunks enter the storage in actor order.

@@ -53,6 +53,9 @@ endfunction()
 # The tree's C++ follows .clang-format (Google, 100 columns).
 add_test(NAME Format.ClangFormat COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/format_check.sh ${CMAKE_SOURCE_DIR})
 set_tests_properties(Format.ClangFormat PROPERTIES TIMEOUT 300 LABELS format)
+# The layout's include rules (README "Layout").
+add_test(NAME Layering.IncludesFollowTheLayout COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_check.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(Layering.IncludesFollowTheLayout PROPERTIES TIMEOUT 120 LABELS format)
 
 add_subdirectory(testing)
 add_subdirectory(common)

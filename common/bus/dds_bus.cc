@@ -226,7 +226,7 @@ class DdsBus::Participant {
         return FailedPreconditionError(
             where + ": its shared-memory files belong to " + other->user + " (" + other->file +
             "), and Fast DDS 2.9.1 lets only their creator write them (eProsima/Fast-DDS#3557): "
-            "this process would discover nobody. Leave runtime.dds_domain_id at -1 (rgmt train "
+            "this process would discover nobody. Leave runtime.bus.dds_domain_id at -1 (rgmt train "
             "then takes a domain of this user's) or set another");
       }
       StatusOr<std::unique_ptr<ShmDiscoveryLock>> lock =
@@ -665,7 +665,7 @@ Status DdsBusOptions::Validate() const {
         return bad(
             "discovery_server", discovery_server,
             "cannot be used on a secured bus: Fast DDS 2.9.1's Discovery Server is not secured "
-            "(that came in 2.10); give the hosts as runtime.initial_peers instead");
+            "(that came in 2.10); give the hosts as runtime.bus.initial_peers instead");
       }
     }
     for (const std::string& peer : initial_peers) {

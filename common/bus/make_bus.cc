@@ -61,40 +61,41 @@ StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& run
   RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
   DdsBusOptions o;
   o.run_id = BusRunId(runtime, run_id);
-  o.domain_id = runtime.dds_domain_id() >= 0 ? runtime.dds_domain_id() : RunDomainId(o.run_id);
-  switch (runtime.transport()) {
+  o.domain_id =
+      runtime.bus().dds_domain_id() >= 0 ? runtime.bus().dds_domain_id() : RunDomainId(o.run_id);
+  switch (runtime.bus().transport()) {
     case config::TRANSPORT_UNSET:
     case config::SHM:
       o.transport = DdsTransport::kShm;
       break;
     case config::UDP:
       o.transport = DdsTransport::kUdp;
-      o.discovery_server = runtime.discovery_server();
-      for (size_t at = 0; at < runtime.initial_peers().size();) {
-        size_t comma = runtime.initial_peers().find(',', at);
-        if (comma == std::string::npos) comma = runtime.initial_peers().size();
-        std::string host = runtime.initial_peers().substr(at, comma - at);
+      o.discovery_server = runtime.bus().discovery_server();
+      for (size_t at = 0; at < runtime.bus().initial_peers().size();) {
+        size_t comma = runtime.bus().initial_peers().find(',', at);
+        if (comma == std::string::npos) comma = runtime.bus().initial_peers().size();
+        std::string host = runtime.bus().initial_peers().substr(at, comma - at);
         host.erase(0, host.find_first_not_of(' '));
         host.erase(host.find_last_not_of(' ') + 1);
         if (!host.empty()) o.initial_peers.push_back(host);
         at = comma + 1;
       }
-      o.initial_peers_range = runtime.initial_peers_range();
+      o.initial_peers_range = runtime.bus().initial_peers_range();
       break;
     default:
-      return InvalidArgumentError("runtime.transport (" +
-                                  config::Transport_Name(runtime.transport()) +
+      return InvalidArgumentError("runtime.bus.transport (" +
+                                  config::Transport_Name(runtime.bus().transport()) +
                                   ") is not a DDS transport");
   }
-  o.shm_segment_bytes = static_cast<size_t>(runtime.shm_segment_mb()) << 20;
-  o.lease_duration_s = runtime.lease_duration_s();
+  o.shm_segment_bytes = static_cast<size_t>(runtime.bus().shm_segment_mb()) << 20;
+  o.lease_duration_s = runtime.bus().lease_duration_s();
   if (const char* env = std::getenv("RGMT_DDS_LOCALHOST_ONLY"); env && std::string(env) == "1") {
     o.localhost_only = true;
   }
-  o.security_dir = runtime.security_dir();
+  o.security_dir = runtime.security().dir();
   o.security_role = role;
   if (!o.security_dir.empty() && role.empty()) {
-    return InvalidArgumentError("runtime.security_dir (" + o.security_dir +
+    return InvalidArgumentError("runtime.security.dir (" + o.security_dir +
                                 ") is set, but this bus has no security role");
   }
   if (Status s = o.Validate(); !s.ok()) return s.WithPrefix("runtime");
@@ -104,10 +105,10 @@ StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& run
 StatusOr<std::unique_ptr<Bus>> MakeBus(const config::RuntimeConfig& runtime,
                                        const std::string& run_id, const std::string& role) {
   RGMT_RETURN_IF_ERROR(CheckNonce(runtime));
-  if (runtime.transport() == config::INPROCESS) {
-    if (!runtime.security_dir().empty()) {
+  if (runtime.bus().transport() == config::INPROCESS) {
+    if (!runtime.security().dir().empty()) {
       return InvalidArgumentError(
-          "runtime.security_dir secures the DDS bus; transport INPROCESS has none");
+          "runtime.security.dir secures the DDS bus; transport INPROCESS has none");
     }
     InMemoryBusOptions o;
     o.run_id = BusRunId(runtime, run_id);

@@ -16,7 +16,7 @@ namespace rgmt::bus {
 // is empty. Every bus of MakeBus / DdsBusOptionsFromConfig has it as its run_id().
 std::string BusRunId(const config::RuntimeConfig& runtime, const std::string& run_id);
 
-// The DDS domain of a run whose runtime.dds_domain_id is -1: 1 + (FNV-1a of `bus_run_id`)
+// The DDS domain of a run whose runtime.bus.dds_domain_id is -1: 1 + (FNV-1a of `bus_run_id`)
 // mod 99. Every process of the run (and a tool given its run id and nonce) derives the same.
 int RunDomainId(const std::string& bus_run_id);
 
@@ -29,7 +29,7 @@ std::string NewRunNonce();
 // is SHM), discovery_server (UDP), shm_segment_mb, lease_duration_s. The environment can
 // narrow it for tests: RGMT_DDS_LOCALHOST_ONLY=1 pins UDP to 127.0.0.1.
 // kInvalidArgument for INPROCESS (no DDS) or options that do not validate.
-// With runtime.security_dir set, the bus is secured as `role` (coordinator, learner, actor,
+// With runtime.security.dir set, the bus is secured as `role` (coordinator, learner, actor,
 // deploy; common/bus/security.h); kInvalidArgument without a role, kNotFound for a missing file.
 StatusOr<DdsBusOptions> DdsBusOptionsFromConfig(const config::RuntimeConfig& runtime,
                                                 const std::string& run_id,

@@ -11,12 +11,51 @@
 #include <sstream>
 
 #include "common/util/files.h"
+#include "common/util/log.h"
 #include "proto/options.pb.h"
 
 namespace rgmt::config {
 namespace {
 
 namespace pb = google::protobuf;
+
+// Sets `tf` of `to` to the value of `ff` of `from` (singular scalar fields of one type).
+void CopyScalar(const pb::Message& from, const pb::FieldDescriptor* ff, pb::Message* to,
+                const pb::FieldDescriptor* tf) {
+  const pb::Reflection* r = from.GetReflection();
+  const pb::Reflection* w = to->GetReflection();
+  switch (ff->cpp_type()) {
+    case pb::FieldDescriptor::CPPTYPE_INT32:
+      w->SetInt32(to, tf, r->GetInt32(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_INT64:
+      w->SetInt64(to, tf, r->GetInt64(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_UINT32:
+      w->SetUInt32(to, tf, r->GetUInt32(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_UINT64:
+      w->SetUInt64(to, tf, r->GetUInt64(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_FLOAT:
+      w->SetFloat(to, tf, r->GetFloat(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+      w->SetDouble(to, tf, r->GetDouble(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_BOOL:
+      w->SetBool(to, tf, r->GetBool(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_ENUM:
+      w->SetEnum(to, tf, r->GetEnum(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_STRING:
+      w->SetString(to, tf, r->GetString(from, ff));
+      break;
+    case pb::FieldDescriptor::CPPTYPE_MESSAGE:
+      break;
+  }
+}
 
 std::string Trim(const std::string& s) {
   const size_t b = s.find_first_not_of(" \t\r\n");
@@ -305,20 +344,20 @@ void CrossChecks(const RunConfig& c, Checker* ck) {
   if (c.runtime().learner_precision() == BF16 && c.runtime().gemm_backend() != GEMM_ONEDNN) {
     ck->Fail("runtime.learner_precision", "BF16", "needs runtime.gemm_backend GEMM_ONEDNN");
   }
-  if (c.runtime().transport() == UDP && c.runtime().discovery_server().empty() &&
-      c.runtime().initial_peers().empty()) {
-    ck->Fail("runtime.discovery_server", "",
-             "or runtime.initial_peers must be set with runtime.transport UDP");
+  if (c.runtime().bus().transport() == UDP && c.runtime().bus().discovery_server().empty() &&
+      c.runtime().bus().initial_peers().empty()) {
+    ck->Fail("runtime.bus.discovery_server", "",
+             "or runtime.bus.initial_peers must be set with runtime.bus.transport UDP");
   }
-  if (!c.runtime().discovery_server().empty() && !c.runtime().initial_peers().empty()) {
-    ck->Fail("runtime.initial_peers", c.runtime().initial_peers(),
-             "and runtime.discovery_server exclude each other");
+  if (!c.runtime().bus().discovery_server().empty() && !c.runtime().bus().initial_peers().empty()) {
+    ck->Fail("runtime.bus.initial_peers", c.runtime().bus().initial_peers(),
+             "and runtime.bus.discovery_server exclude each other");
   }
-  if (!c.runtime().security_dir().empty() && !c.runtime().discovery_server().empty()) {
-    ck->Fail("runtime.discovery_server", c.runtime().discovery_server(),
-             "cannot be used with runtime.security_dir: Fast DDS 2.9.1 cannot secure its Discovery "
+  if (!c.runtime().security().dir().empty() && !c.runtime().bus().discovery_server().empty()) {
+    ck->Fail("runtime.bus.discovery_server", c.runtime().bus().discovery_server(),
+             "cannot be used with runtime.security.dir: Fast DDS 2.9.1 cannot secure its Discovery "
              "Server "
-             "(2.10 can); give the hosts as runtime.initial_peers");
+             "(2.10 can); give the hosts as runtime.bus.initial_peers");
   }
 }
 
@@ -464,42 +503,55 @@ void Overlay(const pb::Message& layer, pb::Message* base) {
       continue;
     }
     if (!r->HasField(layer, f)) continue;
-    switch (f->cpp_type()) {
-      case pb::FieldDescriptor::CPPTYPE_INT32:
-        br->SetInt32(base, f, r->GetInt32(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_INT64:
-        br->SetInt64(base, f, r->GetInt64(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_UINT32:
-        br->SetUInt32(base, f, r->GetUInt32(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_UINT64:
-        br->SetUInt64(base, f, r->GetUInt64(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_FLOAT:
-        br->SetFloat(base, f, r->GetFloat(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_DOUBLE:
-        br->SetDouble(base, f, r->GetDouble(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_BOOL:
-        br->SetBool(base, f, r->GetBool(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_ENUM:
-        br->SetEnum(base, f, r->GetEnum(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_STRING:
-        br->SetString(base, f, r->GetString(layer, f));
-        break;
-      case pb::FieldDescriptor::CPPTYPE_MESSAGE:
-        Overlay(r->GetMessage(layer, f), br->MutableMessage(base, f));
-        break;
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      Overlay(r->GetMessage(layer, f), br->MutableMessage(base, f));
+    } else {
+      CopyScalar(layer, f, base, f);
     }
   }
 }
 
 }  // namespace
+
+// Where both places of a field are set, the old one wins (it was named on purpose).
+Status MigrateMovedFields(pb::Message* msg, const std::string& prefix, FieldSources* sources) {
+  const pb::Descriptor* d = msg->GetDescriptor();
+  const pb::Reflection* r = msg->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    if (f->is_repeated()) continue;
+    const std::string path = prefix + f->name();
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (r->HasField(*msg, f))
+        RGMT_RETURN_IF_ERROR(MigrateMovedFields(r->MutableMessage(msg, f), path + ".", sources));
+      continue;
+    }
+    if (!f->options().HasExtension(moved_to) || !r->HasField(*msg, f)) continue;
+    // Walk to the new place: "a.b" is field b of the sub-message field a of `msg`.
+    const std::string to = f->options().GetExtension(moved_to);
+    pb::Message* target = msg;
+    const pb::FieldDescriptor* tf = nullptr;
+    for (size_t start = 0;;) {
+      const size_t dot = to.find('.', start);
+      tf = target->GetDescriptor()->FindFieldByName(to.substr(start, dot - start));
+      if (tf == nullptr || dot == std::string::npos) break;
+      target = target->GetReflection()->MutableMessage(target, tf);
+      start = dot + 1;
+    }
+    if (tf == nullptr || tf->cpp_type() != f->cpp_type() || tf->is_repeated())
+      return InternalError(path + ": moved_to (" + to + ") names no field of its type");
+    CopyScalar(*msg, f, target, tf);
+    r->ClearField(msg, f);
+    const std::string new_path = prefix + to;
+    if (auto it = sources->find(path); it != sources->end()) {
+      RGMT_LOG(WARNING) << it->second << ": " << path << " is now " << new_path
+                        << " (read as that; the old name will go)";
+      (*sources)[new_path] = it->second;
+      sources->erase(it);
+    }
+  }
+  return OkStatus();
+}
 
 StatusOr<RunConfig> ParseRunConfigLayers(
     const std::vector<std::pair<std::string, std::string>>& layers,
@@ -524,6 +576,7 @@ StatusOr<RunConfig> ParseRunConfigLayers(
     last = filename;
   }
   for (const std::string& o : overrides) RGMT_RETURN_IF_ERROR(ApplyOverride(o, &config, &sources));
+  RGMT_RETURN_IF_ERROR(MigrateMovedFields(&config, "", &sources));
   ApplyDefaults(&config);
   RGMT_RETURN_IF_ERROR(ValidateRunConfig(config, sources, last));
   return config;
@@ -581,38 +634,9 @@ std::string ToText(const RunConfig& config) {
         touch(r->MutableMessage(m, f));
         continue;
       }
-      if (r->HasField(*m, f)) continue;
-      switch (f->cpp_type()) {
-        case pb::FieldDescriptor::CPPTYPE_INT32:
-          r->SetInt32(m, f, r->GetInt32(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_INT64:
-          r->SetInt64(m, f, r->GetInt64(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_UINT32:
-          r->SetUInt32(m, f, r->GetUInt32(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_UINT64:
-          r->SetUInt64(m, f, r->GetUInt64(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_FLOAT:
-          r->SetFloat(m, f, r->GetFloat(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_DOUBLE:
-          r->SetDouble(m, f, r->GetDouble(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_BOOL:
-          r->SetBool(m, f, r->GetBool(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_ENUM:
-          r->SetEnum(m, f, r->GetEnum(*m, f));
-          break;
-        case pb::FieldDescriptor::CPPTYPE_STRING:
-          r->SetString(m, f, r->GetString(*m, f));
-          break;
-        default:
-          break;
-      }
+      // A moved field's old place stays unset: the text shows the new place only.
+      if (r->HasField(*m, f) || f->options().HasExtension(moved_to)) continue;
+      CopyScalar(*m, f, m, f);
     }
   };
   touch(&full);

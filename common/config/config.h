@@ -10,6 +10,8 @@
 #include <utility>
 #include <vector>
 
+#include <google/protobuf/message.h>
+
 #include "common/util/status.h"
 #include "proto/config.pb.h"
 
@@ -40,6 +42,13 @@ StatusOr<RunConfig> LoadRunConfig(const std::string& path,
 
 // Applies one "a.b.c=value" override. Repeated fields take "[1, 2]" or "1,2" and are replaced.
 Status ApplyOverride(const std::string& assignment, RunConfig* config, FieldSources* sources);
+
+// Moves every set field that carries a (moved_to) option (a field's old place, kept so that
+// older configs, run folders and --set lines still read) to its new place, and its source
+// with it, warning once per field with where it was set. ParseRunConfigLayers runs it after
+// the overrides. kInternal when an option names no field of the same type.
+Status MigrateMovedFields(google::protobuf::Message* msg, const std::string& prefix,
+                          FieldSources* sources);
 
 // Fills empty repeated fields with their documented defaults (the paper's network sizes).
 void ApplyDefaults(RunConfig* config);

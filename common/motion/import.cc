@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "common/motion/library.h"
 #include "common/motion/quat.h"
 
 namespace rgmt::motion {
@@ -304,6 +305,16 @@ void Importer::FillBodyKinematics(const std::vector<double>& qpos, double fps, M
       AppendFloats(w, 3, body_ang);
     }
   });
+}
+
+StatusOr<MotionLibrary> ReadLibraryOrCsv(const std::string& path,
+                                         const ImportOptions& csv_options) {
+  if (!path.ends_with(".csv")) return ReadLibrary(path);
+  RGMT_ASSIGN_OR_RETURN(std::unique_ptr<Importer> importer, Importer::Create());
+  RGMT_ASSIGN_OR_RETURN(Motion m, importer->ImportCsvFile(path, csv_options));
+  MotionLibrary one;
+  *one.add_motions() = std::move(m);
+  return one;
 }
 
 }  // namespace rgmt::motion

@@ -101,6 +101,10 @@ class Importer {
   std::array<bool, sim::kNumJoints> joint_limited_{};
 };
 
+// A motion library file, or (a path ending in ".csv") a G1 CSV imported with `csv_options` as
+// a library of that one motion. Errors name the file.
+StatusOr<MotionLibrary> ReadLibraryOrCsv(const std::string& path, const ImportOptions& csv_options);
+
 }  // namespace rgmt::motion
 
 #endif  // RGMT_COMMON_MOTION_IMPORT_H_

@@ -20,12 +20,12 @@ std::vector<std::string> EnvironmentOverrides() {
   std::vector<std::string> sets;
   const std::pair<const char*, const char*> vars[] = {
       {"RGMT_RUN_ID", "run_id"},
-      {"RGMT_TRANSPORT", "runtime.transport"},
-      {"RGMT_DISCOVERY_SERVER", "runtime.discovery_server"},
-      {"RGMT_DDS_DOMAIN", "runtime.dds_domain_id"},
+      {"RGMT_TRANSPORT", "runtime.bus.transport"},
+      {"RGMT_DISCOVERY_SERVER", "runtime.bus.discovery_server"},
+      {"RGMT_DDS_DOMAIN", "runtime.bus.dds_domain_id"},
       {"RGMT_RUN_NONCE", "runtime.run_nonce"},
-      {"RGMT_SECURITY_DIR", "runtime.security_dir"},
-      {"RGMT_INITIAL_PEERS", "runtime.initial_peers"}};
+      {"RGMT_SECURITY_DIR", "runtime.security.dir"},
+      {"RGMT_INITIAL_PEERS", "runtime.bus.initial_peers"}};
   for (const auto& [var, path] : vars) {
     const char* v = std::getenv(var);
     if (v != nullptr && *v != '\0') sets.push_back(std::string(path) + "=" + v);
@@ -77,7 +77,7 @@ int ProcessMain(const std::string& name, int argc, char** argv, FlagParser& flag
     std::cerr << name << ": " << cfg.status().message() << "\n";
     return 2;
   }
-  // The security role is the process's name: rgmt-actor -> actor (runtime.security_dir).
+  // The security role is the process's name: rgmt-actor -> actor (runtime.security.dir).
   const std::string role = name.rfind("rgmt-", 0) == 0 ? name.substr(5) : name;
   StatusOr<std::unique_ptr<bus::Bus>> bus = bus::MakeBus(cfg->runtime(), cfg->run_id(), role);
   if (!bus.ok()) {

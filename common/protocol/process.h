@@ -5,11 +5,11 @@
 // disk, 4 no progress, 5 a peer gone. SIGXFSZ is ignored: a file size limit is a write error (kResourceExhausted), not a kill.
 //
 // Environment (applied before --set, so flags win): RGMT_RUN_ID -> run_id,
-// RGMT_TRANSPORT -> runtime.transport (SHM | UDP), RGMT_DISCOVERY_SERVER ->
-// runtime.discovery_server (host:port), RGMT_DDS_DOMAIN -> runtime.dds_domain_id,
+// RGMT_TRANSPORT -> runtime.bus.transport (SHM | UDP), RGMT_DISCOVERY_SERVER ->
+// runtime.bus.discovery_server (host:port), RGMT_DDS_DOMAIN -> runtime.bus.dds_domain_id,
 // RGMT_RUN_NONCE -> runtime.run_nonce (the run's identity on the bus; rgmt.sbatch draws it),
-// RGMT_SECURITY_DIR -> runtime.security_dir (the run's certificates; the bus role is the
-// process name without "rgmt-"), RGMT_INITIAL_PEERS -> runtime.initial_peers (UDP discovery
+// RGMT_SECURITY_DIR -> runtime.security.dir (the run's certificates; the bus role is the
+// process name without "rgmt-"), RGMT_INITIAL_PEERS -> runtime.bus.initial_peers (UDP discovery
 // by unicast to these hosts).
 #ifndef RGMT_COMMON_PROTOCOL_PROCESS_H_
 #define RGMT_COMMON_PROTOCOL_PROCESS_H_
@@ -31,7 +31,7 @@ std::vector<std::string> EnvironmentOverrides();
 
 // 2 for bad input (kInvalidArgument, kNotFound, kFailedPrecondition, kDataLoss), 3 for a
 // full disk (kResourceExhausted), 4 for a progress bound that ran out (kDeadlineExceeded:
-// runtime.no_progress_s), 5 for a peer that is gone (kAborted: runtime.peer_lost_s), else 1.
+// runtime.timing.no_progress_s), 5 for a peer that is gone (kAborted: runtime.timing.peer_lost_s), else 1.
 // A supervisor retries none of 2, 3 and 4, and 5 only where it can bring the peer back (the
 // node that runs the learner).
 int ExitCodeFor(const Status& status);

@@ -277,7 +277,7 @@ class LivenessTracker {
 double SteadySeconds();
 
 // Whether a peer is gone: its topic has had no matched writer for longer than `limit_s`
-// (runtime.peer_lost_s), counted from the last poll that saw one (or from construction).
+// (runtime.timing.peer_lost_s), counted from the last poll that saw one (or from construction).
 class PeerWatch {
  public:
   explicit PeerWatch(double limit_s) : limit_s_(limit_s), last_seen_(SteadySeconds()) {}

@@ -4,7 +4,7 @@
 # RGMT_LEARNER_NODES, ...; `rgmt node --help`) and supervises this node's processes as
 # `rgmt train` does: node 0 the discovery server, coordinator, learner (or its MPI ranks as a
 # step of their own) and RGMT_HEAD_ACTORS actors; later nodes their actors. A dead process is
-# restarted (runtime.max_restarts); when it cannot be, the node exits non-zero with one line
+# restarted (runtime.supervision.max_restarts); when it cannot be, the node exits non-zero with one line
 # naming the process, its exit and its log.
 #   node.sh CONFIG RUN_DIR [--iterations N] [--from CKPT] [--resume] [--quiet]
 set -euo pipefail

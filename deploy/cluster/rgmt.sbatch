@@ -54,10 +54,10 @@ export RGMT_BIN="${RGMT_BIN:-$(cd "$here/../.." && pwd)/build/bin}"
 mapfile -t nodes < <(scontrol show hostnames "$SLURM_JOB_NODELIST")
 head_ip="${RGMT_HEAD_ADDRESS:-$(getent ahostsv4 "${nodes[0]}" | awk 'NR==1 {print $1}')}"
 export RGMT_TRANSPORT=UDP
-# A secured job (RGMT_SECURITY_DIR, or the config's runtime.security_dir): every process on an
+# A secured job (RGMT_SECURITY_DIR, or the config's runtime.security.dir): every process on an
 # authenticated, encrypted bus. Fast DDS 2.9.1's Discovery Server cannot be secured (2.10 can),
 # so such a job discovers by unicast to the allocation's nodes (RGMT_INITIAL_PEERS) instead.
-sec="${RGMT_SECURITY_DIR:-$("$RGMT_BIN/rgmt" config show --config "$config" | sed -n 's/^ *security_dir: "\(.*\)"$/\1/p')}"
+sec="${RGMT_SECURITY_DIR:-$("$RGMT_BIN/rgmt" config show --config "$config" | sed -n 's/^ *dir: "\(.*\)"$/\1/p')}"
 if [[ -n "$sec" ]]; then
   "$RGMT_BIN/rgmt" security verify "$sec" > /dev/null || exit 2
   export RGMT_SECURITY_DIR="$(cd "$sec" && pwd)"

@@ -39,7 +39,7 @@ rm -rf "$out"
 mkdir -p "$out"
 RANDOM=$seed
 "$rgmt" train --config "$config" --actors 2 --iterations "$updates" --run-dir "$out" --quiet \
-  --set "run_id=chaos_$seed" --set runtime.max_restarts=1000 "${extra[@]}" >"$out/train.out" 2>"$out/train.err" &
+  --set "run_id=chaos_$seed" --set runtime.supervision.max_restarts=1000 "${extra[@]}" >"$out/train.out" 2>"$out/train.err" &
 launcher=$!
 db="$out/run.db"
 last_update() { sqlite3 -readonly "$db" "SELECT COALESCE(MAX(iteration), 0) FROM iterations" 2>/dev/null || echo 0; }

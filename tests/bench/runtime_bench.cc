@@ -93,7 +93,7 @@ double Train(const std::vector<std::string>& extra, const std::string& dir, int 
       std::to_string(actors),
       "--quiet",
       "--set",
-      "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
+      "runtime.bus.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
       "--set",
       "run_id=" + bus::testing::UniqueRunId("bench")};
   argv.insert(argv.end(), extra.begin(), extra.end());
@@ -124,7 +124,7 @@ void Ingest(const std::vector<int>& actor_counts, double seconds) {
     const std::string run = bus::testing::UniqueRunId("ingest");
     const std::vector<std::string> sets = {
         "run_id=" + run,
-        "runtime.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
+        "runtime.bus.dds_domain_id=" + std::to_string(bus::testing::TestDomainId()),
         "runtime.sync=false",
         "runtime.max_policy_lag=1000000",
         "runtime.envs_per_actor=64",

@@ -18,8 +18,8 @@ using bus::Duration;
 using bus::QosKind;
 
 config::RunConfig SmallConfig(const std::vector<std::string>& extra = {}) {
-  std::vector<std::string> sets = {"runtime.actor_timeout_s=1.5",
-                                   "runtime.sampling_publish_period_s=0.1",
+  std::vector<std::string> sets = {"runtime.timing.actor_timeout_s=1.5",
+                                   "runtime.timing.sampling_publish_period_s=0.1",
                                    "sampling.ema_alpha=0.5"};
   sets.insert(sets.end(), extra.begin(), extra.end());
   return config::LoadRunConfig(std::string(RGMT_SOURCE_DIR) + "/deploy/configs/small.textproto",

@@ -1,4 +1,4 @@
-// The live mocap buffer of `rgmt deploy` (deploy/reference_stream.h) under any stream: the
+// The live mocap buffer of `rgmt deploy` (deploy/robot/reference_stream.h) under any stream: the
 // input is a list of operations, one opcode byte each, then its operands' bytes:
 //   0: Add a frame: t, root_pos[3], root_quat[4] and the first 4 joints as doubles (the raw
 //      bytes: NaN, infinities and denormals included), a 64-bit frame number, a sender
@@ -12,7 +12,7 @@
 #include <cstring>
 #include <string>
 
-#include "deploy/reference_stream.h"
+#include "deploy/robot/reference_stream.h"
 #include "tests/fuzz/fuzz_util.h"
 
 using namespace rgmt;

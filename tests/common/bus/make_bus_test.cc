@@ -19,7 +19,7 @@ namespace {
 // 1..99 (never the tests' 100..199), and runs with other nonces spread over the range.
 TEST(MakeBusTest, AnUnsetDomainIsDerivedFromTheBusRunId) {
   config::RuntimeConfig rt;
-  EXPECT_EQ(rt.dds_domain_id(), -1);
+  EXPECT_EQ(rt.bus().dds_domain_id(), -1);
   rt.set_run_nonce("a1b2c3");
   StatusOr<DdsBusOptions> o = DdsBusOptionsFromConfig(rt, "small");
   ASSERT_TRUE(o.ok()) << o.status().ToString();
@@ -33,15 +33,15 @@ TEST(MakeBusTest, AnUnsetDomainIsDerivedFromTheBusRunId) {
     seen.insert(d);
   }
   EXPECT_GT(seen.size(), 60u);  // 200 draws over 99 values: ~86 distinct
-  rt.set_dds_domain_id(0);
+  rt.mutable_bus()->set_dds_domain_id(0);
   EXPECT_EQ(DdsBusOptionsFromConfig(rt, "small")->domain_id, 0);
 }
 
 TEST(MakeBusTest, OptionsFollowTheRuntimeConfig) {
   config::RuntimeConfig rt;
-  rt.set_dds_domain_id(17);
-  rt.set_shm_segment_mb(128);
-  rt.set_lease_duration_s(3.0);
+  rt.mutable_bus()->set_dds_domain_id(17);
+  rt.mutable_bus()->set_shm_segment_mb(128);
+  rt.mutable_bus()->set_lease_duration_s(3.0);
   StatusOr<DdsBusOptions> shm = DdsBusOptionsFromConfig(rt, "run1");
   ASSERT_TRUE(shm.ok()) << shm.status().ToString();
   EXPECT_EQ(shm->domain_id, 17);
@@ -49,19 +49,19 @@ TEST(MakeBusTest, OptionsFollowTheRuntimeConfig) {
   EXPECT_EQ(shm->shm_segment_bytes, size_t{128} << 20);
   EXPECT_EQ(shm->lease_duration_s, 3.0);
   EXPECT_EQ(shm->run_id, "run1");
-  rt.set_transport(config::UDP);
-  rt.set_discovery_server("10.0.0.5:11811");
+  rt.mutable_bus()->set_transport(config::UDP);
+  rt.mutable_bus()->set_discovery_server("10.0.0.5:11811");
   StatusOr<DdsBusOptions> udp = DdsBusOptionsFromConfig(rt, "run1");
   ASSERT_TRUE(udp.ok()) << udp.status().ToString();
   EXPECT_EQ(udp->transport, DdsTransport::kUdp);
   EXPECT_EQ(udp->discovery_server, "10.0.0.5:11811");
-  rt.set_discovery_server("nowhere");
+  rt.mutable_bus()->set_discovery_server("nowhere");
   const StatusOr<DdsBusOptions> bad = DdsBusOptionsFromConfig(rt, "run1");
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("runtime: discovery server 'nowhere' must be host:port"),
             std::string::npos)
       << bad.status().message();
-  rt.set_transport(config::INPROCESS);
+  rt.mutable_bus()->set_transport(config::INPROCESS);
   EXPECT_EQ(DdsBusOptionsFromConfig(rt, "run1").status().code(), StatusCode::kInvalidArgument);
 }
 
@@ -69,45 +69,45 @@ TEST(MakeBusTest, OptionsFollowTheRuntimeConfig) {
 // 2.9.1 cannot secure one), and a security folder that exists.
 TEST(MakeBusTest, InitialPeersAndSecurityOptions) {
   config::RuntimeConfig rt;
-  rt.set_transport(config::UDP);
-  rt.set_initial_peers("10.0.0.1, 10.0.0.2,");
-  rt.set_initial_peers_range(48);
+  rt.mutable_bus()->set_transport(config::UDP);
+  rt.mutable_bus()->set_initial_peers("10.0.0.1, 10.0.0.2,");
+  rt.mutable_bus()->set_initial_peers_range(48);
   StatusOr<DdsBusOptions> o = DdsBusOptionsFromConfig(rt, "run1");
   ASSERT_TRUE(o.ok()) << o.status().ToString();
   EXPECT_EQ(o->initial_peers, (std::vector<std::string>{"10.0.0.1", "10.0.0.2"}));
   EXPECT_EQ(o->initial_peers_range, 48);
-  rt.set_initial_peers("node-3");
+  rt.mutable_bus()->set_initial_peers("node-3");
   StatusOr<DdsBusOptions> name = DdsBusOptionsFromConfig(rt, "run1");
   EXPECT_EQ(name.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(name.status().message().find("initial_peers (node-3) must be IPv4 addresses"),
             std::string::npos)
       << name.status().message();
-  rt.set_initial_peers("10.0.0.1");
-  rt.set_discovery_server("10.0.0.5:11811");
+  rt.mutable_bus()->set_initial_peers("10.0.0.1");
+  rt.mutable_bus()->set_discovery_server("10.0.0.5:11811");
   EXPECT_EQ(DdsBusOptionsFromConfig(rt, "run1").status().code(), StatusCode::kInvalidArgument);
-  rt.clear_initial_peers();
+  rt.mutable_bus()->clear_initial_peers();
   rgmt::testing::TempDir dir;
   ASSERT_TRUE(InitSecurityDir(dir.File("sec"), {}).ok());
-  rt.set_security_dir(dir.File("sec"));
+  rt.mutable_security()->set_dir(dir.File("sec"));
   StatusOr<DdsBusOptions> no_role = DdsBusOptionsFromConfig(rt, "run1");
   EXPECT_NE(no_role.status().message().find("no security role"), std::string::npos)
       << no_role.status().message();
   StatusOr<DdsBusOptions> server = DdsBusOptionsFromConfig(rt, "run1", "actor");
   EXPECT_EQ(server.status().code(), StatusCode::kInvalidArgument);
   EXPECT_NE(server.status().message().find("2.10"), std::string::npos) << server.status().message();
-  rt.clear_discovery_server();
+  rt.mutable_bus()->clear_discovery_server();
   StatusOr<DdsBusOptions> secured = DdsBusOptionsFromConfig(rt, "run1", "actor");
   ASSERT_TRUE(secured.ok()) << secured.status().ToString();
   EXPECT_EQ(secured->security_role, "actor");
-  rt.set_security_dir(dir.File("missing"));
+  rt.mutable_security()->set_dir(dir.File("missing"));
   EXPECT_EQ(DdsBusOptionsFromConfig(rt, "run1", "actor").status().code(), StatusCode::kNotFound);
-  rt.set_transport(config::INPROCESS);
+  rt.mutable_bus()->set_transport(config::INPROCESS);
   EXPECT_EQ(MakeBus(rt, "run1", "actor").status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST(MakeBusTest, InProcessBusesOfOneProcessMeet) {
   config::RuntimeConfig rt;
-  rt.set_transport(config::INPROCESS);
+  rt.mutable_bus()->set_transport(config::INPROCESS);
   const std::string run = testing::UniqueRunId("inproc");
   auto a = MakeBus(rt, run).value();
   auto b = MakeBus(rt, run).value();
@@ -121,7 +121,7 @@ TEST(MakeBusTest, InProcessBusesOfOneProcessMeet) {
 // never meet (two runs of one config); an empty nonce is the run id alone.
 TEST(MakeBusTest, TheRunNonceSeparatesRunsOfOneRunId) {
   config::RuntimeConfig rt;
-  rt.set_transport(config::INPROCESS);
+  rt.mutable_bus()->set_transport(config::INPROCESS);
   const std::string run = testing::UniqueRunId("nonce");
   EXPECT_EQ(BusRunId(rt, run), run);
   config::RuntimeConfig first = rt, second = rt;
@@ -146,13 +146,13 @@ TEST(MakeBusTest, TheRunNonceSeparatesRunsOfOneRunId) {
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(refused.status().message().find("runtime.run_nonce 'a.b' has '.'"), std::string::npos)
       << refused.status().message();
-  bad.set_transport(config::SHM);
+  bad.mutable_bus()->set_transport(config::SHM);
   EXPECT_EQ(DdsBusOptionsFromConfig(bad, run).status().code(), StatusCode::kInvalidArgument);
 }
 
 TEST(MakeBusTest, ShmBusFromDefaults) {
   config::RuntimeConfig rt;
-  rt.set_dds_domain_id(testing::TestDomainId());
+  rt.mutable_bus()->set_dds_domain_id(testing::TestDomainId());
   const std::string run = testing::UniqueRunId("shm");
   StatusOr<std::unique_ptr<Bus>> bus = MakeBus(rt, run);
   ASSERT_TRUE(bus.ok()) << bus.status().ToString();

@@ -2,8 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <google/protobuf/text_format.h>
+
 #include <filesystem>
 
+#include "proto/options.pb.h"
 #include "tests/testing/testing.h"
 
 namespace rgmt::config {
@@ -136,13 +139,13 @@ TEST(ConfigTest, SetOverrides) {
   StatusOr<RunConfig> c =
       ParseRunConfig("ppo { gamma: 0.9 }", "f",
                      {"ppo.gamma=0.98", "policy.actor_hidden_dims=[256,128]",
-                      "runtime.transport=UDP", "runtime.discovery_server=127.0.0.1:11811",
+                      "runtime.bus.transport=UDP", "runtime.bus.discovery_server=127.0.0.1:11811",
                       "run_id=abc", "motions.library=a.motionlib,dir/b.motionlib"});
   ASSERT_TRUE(c.ok()) << c.status().message();
   EXPECT_DOUBLE_EQ(c->ppo().gamma(), 0.98);
   ASSERT_EQ(c->policy().actor_hidden_dims_size(), 2);
   EXPECT_EQ(c->policy().actor_hidden_dims(1), 128);
-  EXPECT_EQ(c->runtime().transport(), UDP);
+  EXPECT_EQ(c->runtime().bus().transport(), UDP);
   EXPECT_EQ(c->run_id(), "abc");
   ASSERT_EQ(c->motions().library_size(), 2);
   EXPECT_EQ(c->motions().library(1), "dir/b.motionlib");
@@ -166,6 +169,65 @@ TEST(ConfigTest, ToTextRoundTrips) {
   EXPECT_EQ(again->SerializeAsString(), ParseRunConfig(ToText(*again), "p2")->SerializeAsString());
   EXPECT_DOUBLE_EQ(again->ppo().gamma(), 0.97);
   EXPECT_EQ(again->seed(), 7u);
+}
+
+// A config written before RuntimeConfig's sub-messages (an old run folder, a script's --set)
+// reads as the new places, and prints only those.
+TEST(ConfigTest, MovedRuntimeFieldsReadAsTheirNewPlaces) {
+  StatusOr<RunConfig> c = ParseRunConfig(
+      "runtime {\n  num_actors: 3\n  peer_lost_s: 7\n  security_dir: \"keys/actor\"\n"
+      "  transport: UDP\n  initial_peers: \"10.0.0.1\"\n}\n",
+      "old_run/config.textproto", {"runtime.max_restarts=9"});
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  EXPECT_EQ(c->runtime().num_actors(), 3);
+  EXPECT_DOUBLE_EQ(c->runtime().timing().peer_lost_s(), 7);
+  EXPECT_EQ(c->runtime().security().dir(), "keys/actor");
+  EXPECT_EQ(c->runtime().bus().transport(), UDP);
+  EXPECT_EQ(c->runtime().supervision().max_restarts(), 9);
+  // The old places are left unset, and the printed config names the new ones alone.
+  const std::string text = ToText(*c);
+  EXPECT_NE(text.find("timing {"), std::string::npos) << text;
+  EXPECT_EQ(text.find("security_dir"), std::string::npos) << text;
+  StatusOr<RunConfig> again = ParseRunConfig(text, "printed");
+  ASSERT_TRUE(again.ok()) << again.status().message();
+  EXPECT_DOUBLE_EQ(again->runtime().timing().peer_lost_s(), 7);
+  EXPECT_EQ(again->runtime().security().dir(), "keys/actor");
+  EXPECT_EQ(again->SerializeAsString(), ParseRunConfig(ToText(*again), "p2")->SerializeAsString());
+  // A bad value at the old place is refused naming the new path and the line it came from.
+  const std::string e = Error("runtime {\n  peer_lost_s: -1\n}\n");
+  EXPECT_NE(e.find("run.textproto:2"), std::string::npos) << e;
+  EXPECT_NE(e.find("runtime.timing.peer_lost_s (-1) must be > 0"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, EveryMovedFieldNamesAFieldOfItsType) {
+  // Each moved field, set at its old place to its new place's default, reads back there
+  // (MigrateMovedFields fails with kInternal on a path that names no field of the same type).
+  namespace pb = google::protobuf;
+  const RuntimeConfig defaults;
+  const pb::Descriptor* d = RuntimeConfig::descriptor();
+  int moved = 0;
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    if (!f->options().HasExtension(moved_to)) continue;
+    ++moved;
+    EXPECT_TRUE(f->options().deprecated()) << f->name();
+    const std::string to = f->options().GetExtension(moved_to);
+    const size_t dot = to.find('.');
+    ASSERT_NE(dot, std::string::npos) << to;
+    const pb::FieldDescriptor* group = d->FindFieldByName(to.substr(0, dot));
+    ASSERT_NE(group, nullptr) << to;
+    const pb::Message& sub = defaults.GetReflection()->GetMessage(defaults, group);
+    const pb::FieldDescriptor* target = sub.GetDescriptor()->FindFieldByName(to.substr(dot + 1));
+    ASSERT_NE(target, nullptr) << to;
+    std::string value;
+    pb::TextFormat::PrintFieldValueToString(sub, target, -1, &value);
+    StatusOr<RunConfig> c = ParseRunConfig("runtime { " + f->name() + ": " + value + " }", "f");
+    ASSERT_TRUE(c.ok()) << f->name() << ": " << c.status().message();
+    const pb::Message& got = c->runtime().GetReflection()->GetMessage(c->runtime(), group);
+    EXPECT_TRUE(got.GetReflection()->HasField(got, target)) << to;
+    EXPECT_FALSE(c->runtime().GetReflection()->HasField(c->runtime(), f)) << f->name();
+  }
+  EXPECT_EQ(moved, 20);
 }
 
 TEST(ConfigTest, ShippedConfigsAreValid) {

@@ -1,0 +1,8 @@
+rgmt_test(eval_table_test SOURCES eval_table_test.cc LIBS rgmt::analysis)
+rgmt_test(svg_test SOURCES svg_test.cc LIBS rgmt::analysis)
+rgmt_test(render_test SOURCES render_test.cc LIBS rgmt::analysis LABELS render)
+target_compile_definitions(render_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(render_test rgmt)
+rgmt_test(report_test SOURCES report_test.cc LIBS rgmt::analysis rgmt::launch)
+target_compile_definitions(report_test PRIVATE RGMT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(report_test rgmt)
