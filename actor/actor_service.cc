@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -118,6 +119,7 @@ struct ActorService::Impl {
   std::atomic<int64_t> chunks{0};
   std::atomic<int64_t> steps{0};  // env steps, counted by the rollout worker
   std::atomic<double> steps_per_s{0};
+  std::unique_ptr<protocol::FreezeWatch> freeze;  // ticked by the heartbeat thread
   std::mutex mu;
   std::condition_variable cv;
   bool heartbeat_done = false;
@@ -145,6 +147,7 @@ struct ActorService::Impl {
     for (;;) {
       const bool last = heartbeat_done;
       lock.unlock();
+      freeze->Tick(protocol::SteadySeconds());
       wire::Heartbeat h;
       stamper->Stamp(protocol::kHeartbeats, h.mutable_header());
       h.set_actor_id(options.actor_id);
@@ -202,6 +205,8 @@ StatusOr<std::unique_ptr<ActorService>> ActorService::Create(const ActorOptions&
   m.options = options;
   m.bus = bus;
   const config::RunConfig& cfg = options.config;
+  m.freeze = std::make_unique<protocol::FreezeWatch>(std::max(
+      cfg.runtime().bus().lease_duration_s(), 2 * cfg.runtime().timing().heartbeat_period_s()));
   m.stamper = std::make_unique<protocol::HeaderStamper>(
       bus->run_id(), protocol::MakeSenderId("actor" + std::to_string(options.actor_id)));
   RGMT_ASSIGN_OR_RETURN(motion::MotionLibrary lib, motion::LoadConfiguredLibrary(cfg.motions()));
@@ -392,6 +397,24 @@ struct ActorService::Loop {
     return true;
   }
 
+  // kUnavailable (exit 1: the launcher restarts this actor with --rejoin, as a new DDS
+  // participant) once this process froze for longer than its DDS lease and `resends` resends
+  // of its chunk on new writers brought no weights: the learner dropped this participant and
+  // Fast DDS 2.9.1 has not matched it again (fastdds_workarounds.h). OK otherwise.
+  Status RejoinAfterAFreeze(int64_t resends) const {
+    constexpr int64_t kResendsBeforeRejoin = 2;
+    const double froze_s = m.freeze->froze_s();
+    if (froze_s <= 0 || resends < kResendsBeforeRejoin) return OkStatus();
+    char silence[96];
+    std::snprintf(silence, sizeof(silence), "%.1f s, longer than the DDS lease (%.1f s", froze_s,
+                  cfg.runtime().bus().lease_duration_s());
+    return UnavailableError(
+        me + ": silent for " + silence + ", runtime.bus.lease_duration_s), and " +
+        std::to_string(resends) +
+        " resends of its chunk brought no weights: the learner no longer hears this "
+        "participant; exiting to rejoin the run as a new one");
+  }
+
   // Writers made anew: a reader that dropped this actor's writers (a pause or a cut longer
   // than the DDS lease) may never match or ack the old ones again.
   Status RenewWriters() {
@@ -473,6 +496,7 @@ struct ActorService::Loop {
     wire::PolicyWeights next;
     bool got = false;
     const double sent_at = protocol::SteadySeconds();
+    const int64_t resent_before = resent;
     double resend_at = sent_at + std::max(cfg.runtime().timing().sync_resend_s(), 4 * round_trip_s);
     while (!got) {
       if (m.Stopped()) return false;
@@ -494,6 +518,7 @@ struct ActorService::Loop {
         got = next.version() != used || next.header().sender() != used_sender;
       }
       if (!got && protocol::SteadySeconds() > resend_at) {
+        RGMT_RETURN_IF_ERROR(RejoinAfterAFreeze(resent - resent_before));
         ++resent;
         RGMT_LOG(WARNING) << me << ": no new weights " << protocol::SteadySeconds() - sent_at
                           << " s after the chunk of version " << used
@@ -506,6 +531,7 @@ struct ActorService::Loop {
       }
     }
     round_trip_s = protocol::SteadySeconds() - sent_at;
+    m.freeze->ClearIfEndedBefore(sent_at);
     weights = next;
     InstallWeights(weights);
     if (num_bins > 0 && !AwaitFreshTable()) return false;

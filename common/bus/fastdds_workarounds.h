@@ -18,6 +18,14 @@
 
 namespace rgmt::bus {
 
+// Not in this module, as it needs the run protocol: a participant that was silent for longer
+// than its lease (SIGSTOP) may, once it speaks again, not be matched again by a peer that
+// dropped it. Seen once (2026-12-25, the full suite under load) in RuntimeTest.ARunWithout
+// UpdatesIsReportedAndGoesOnWhenItsActorThaws: the coordinator heard the thawed actor again,
+// the learner heard nothing of it, old writers or new, for 2 minutes. The actor then exits to
+// rejoin as a new participant (ActorService, RejoinAfterAFreeze). Upstream: unconfirmed which
+// release fixes it; check with that test after an upgrade.
+
 // RTPS well-known ports: PB 7400 + DG 250 per domain; then d1 10 (metatraffic unicast) and
 // d3 11 (user unicast) + PG 2 per participant id. SHM names its port files after them.
 int DomainPortBase(int domain_id);

@@ -10,6 +10,7 @@
 #ifndef RGMT_COMMON_PROTOCOL_PROTOCOL_H_
 #define RGMT_COMMON_PROTOCOL_PROTOCOL_H_
 
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <cstring>
@@ -291,6 +292,42 @@ class PeerWatch {
  private:
   double limit_s_;
   double last_seen_;
+};
+
+// Whether this process went silent for longer than its DDS lease (SIGSTOP, swapping, a
+// starved host): polled by a thread that wakes every period, it records a wake that came more
+// than `limit_s` (runtime.bus.lease_duration_s) after the one before. Its peers may then have
+// dropped this participant, and Fast DDS 2.9.1 does not always match it again (see
+// fastdds_workarounds.h). Thread-safe.
+class FreezeWatch {
+ public:
+  explicit FreezeWatch(double limit_s) : limit_s_(limit_s) {}
+  // A wake of the polling thread at `now` (steady seconds).
+  void Tick(double now) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (last_ > 0 && now - last_ > limit_s_) {
+      froze_s_ = std::max(froze_s_, now - last_);
+      ended_at_ = now;
+    }
+    last_ = now;
+  }
+  // The longest silence over the limit since the last clear, or 0.
+  double froze_s() const {
+    std::lock_guard<std::mutex> lock(mu_);
+    return froze_s_;
+  }
+  // Forgets the silences that ended before `t` (a peer answered what was sent after them).
+  void ClearIfEndedBefore(double t) {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (ended_at_ < t) froze_s_ = 0;
+  }
+
+ private:
+  const double limit_s_;
+  mutable std::mutex mu_;
+  double last_ = 0;
+  double froze_s_ = 0;
+  double ended_at_ = 0;
 };
 
 }  // namespace rgmt::protocol

@@ -220,6 +220,27 @@ TEST(ProtocolTest, InboxRefusesAndCountsWithoutCrashing) {
   EXPECT_EQ(r.total(), 4u);
 }
 
+TEST(ProtocolTest, FreezeWatchKeepsTheLongestSilenceOverItsLimitUntilAnsweredAfterIt) {
+  FreezeWatch w(2.0);
+  w.Tick(10.0);
+  w.Tick(11.0);
+  w.Tick(13.0);  // 2.0 s: not over the limit
+  EXPECT_EQ(w.froze_s(), 0.0);
+  w.Tick(16.5);
+  w.Tick(17.0);
+  EXPECT_DOUBLE_EQ(w.froze_s(), 3.5);
+  w.ClearIfEndedBefore(16.0);  // an answer to what was sent during the freeze: kept
+  EXPECT_DOUBLE_EQ(w.froze_s(), 3.5);
+  w.Tick(19.5);  // a shorter freeze does not replace the longest, but ends later
+  EXPECT_DOUBLE_EQ(w.froze_s(), 3.5);
+  w.ClearIfEndedBefore(19.0);
+  EXPECT_DOUBLE_EQ(w.froze_s(), 3.5);
+  w.ClearIfEndedBefore(19.6);
+  EXPECT_EQ(w.froze_s(), 0.0);
+  w.Tick(20.0);
+  EXPECT_EQ(w.froze_s(), 0.0);
+}
+
 TEST(ProtocolTest, LivenessMarksSilentActorsLostOnceAndRevives) {
   LivenessTracker t(2.0);
   t.Seen(3, 10.0);

@@ -582,6 +582,57 @@ TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
   }
 }
 
+// An actor frozen for longer than its DDS lease whose chunk then gets no answer (here: the
+// learner frozen too, for less than its lease) exits to rejoin as a new participant after two
+// resends, and the launcher restarts it: Fast DDS 2.9.1 does not always match a participant
+// again that a peer dropped (fastdds_workarounds.h). Thawed, the run goes on.
+TEST_F(RuntimeTest, AnActorUnheardAfterAFreezeLongerThanItsLeaseRejoinsAsANewProcess) {
+  testing::TempDir dir;
+  const std::string run = bus::testing::UniqueRunId("rejoin");
+  std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir",
+                                   dir.path(), "--quiet", "--set",
+                                   "runtime.bus.lease_duration_s=6", "--set",
+                                   "runtime.timing.sync_resend_s=1", "--set",
+                                   "runtime.timing.peer_lost_s=60"};
+  ChildProcess train;
+  ASSERT_TRUE(train.Start(Command("rgmt", run, args), dir.File("launcher_stderr.log")));
+  std::optional<store::ActorRow> actor;
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) {
+    actor = ActorRow(db, 0);
+    return LastIteration(db) >= 2 && actor.has_value() && actor->pid > 0;
+  })) << "no progress";
+  pid_t learner = -1;
+  for (const auto& [pid, name] : ChildrenOf(train.pid())) {
+    if (name == "rgmt-learner") learner = pid;
+  }
+  ASSERT_GT(learner, 0);
+  const pid_t frozen = static_cast<pid_t>(actor->pid);
+  ASSERT_EQ(::kill(frozen, SIGSTOP), 0);
+  std::this_thread::sleep_for(std::chrono::seconds(8));  // > the lease
+  ASSERT_EQ(::kill(learner, SIGSTOP), 0);
+  ASSERT_EQ(::kill(frozen, SIGCONT), 0);
+  const std::string actor_log = dir.File("logs/actor_0.log");
+  bool exited = false;
+  for (const double deadline = Now() + 30; !exited && Now() < deadline;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    exited = ::kill(frozen, 0) != 0;
+  }
+  ::kill(learner, SIGCONT);
+  const StatusOr<std::string> log = ReadFile(actor_log);
+  ASSERT_TRUE(log.ok());
+  EXPECT_TRUE(exited) << "the unheard actor did not exit; its log:\n" << *log;
+  EXPECT_NE(log->find("exiting to rejoin the run as a new one"), std::string::npos) << *log;
+  int64_t at_thaw = 0;
+  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 1,
+                        [&](store::RunDb& db) { return (at_thaw = LastIteration(db)) > 0; }));
+  EXPECT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) {
+    actor = ActorRow(db, 0);
+    return LastIteration(db) > at_thaw + 1 && actor.has_value() && actor->pid != frozen;
+  })) << "no progress after the rejoin; " << RunLogs(dir);
+  ::kill(train.pid(), SIGINT);
+  EXPECT_EQ(train.Wait(120), 0) << RunLogs(dir);
+}
+
 // Chaos at small scale: while `rgmt train` runs N updates, SIGKILL hits an actor, the
 // learner, the coordinator, an actor, the learner and the coordinator again, each once the run
 // has made progress since the last. The launcher restarts each (the learner with --resume):
