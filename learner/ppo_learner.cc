@@ -17,9 +17,16 @@
 namespace rgmt::learner {
 namespace {
 
-void Gather(const Eigen::MatrixXf& src, const std::vector<int32_t>& idx, Eigen::MatrixXf* dst) {
-  dst->resize(src.rows(), static_cast<Eigen::Index>(idx.size()));
-  for (size_t k = 0; k < idx.size(); ++k) dst->col(static_cast<Eigen::Index>(k)) = src.col(idx[k]);
+// dst = the columns idx of src, copied on `threads` threads (a copy: the same bits on any).
+void Gather(const Eigen::MatrixXf& src, const std::vector<int32_t>& idx, Eigen::MatrixXf* dst,
+            int threads) {
+  const auto n = static_cast<Eigen::Index>(idx.size());
+  dst->resize(src.rows(), n);
+  constexpr Eigen::Index kFloatsPerThread = 1 << 16;  // below, one thread copies it all
+  threads = static_cast<int>(
+      std::clamp<Eigen::Index>(src.rows() * n / kFloatsPerThread, 1, std::max(1, threads)));
+#pragma omp parallel for schedule(static) num_threads(threads)
+  for (Eigen::Index k = 0; k < n; ++k) dst->col(k) = src.col(idx[static_cast<size_t>(k)]);
 }
 
 void Gather(std::span<const float> src, const std::vector<int32_t>& idx, Eigen::VectorXf* dst) {
@@ -310,7 +317,7 @@ void PpoLearner::ConsolidationTargets(UpdatePlan* plan) {
   plan->use_lcon = plan->lambda > 0 && !plan->con.empty() && reference_ != nullptr;
   if (!plan->use_lcon) return;
   Eigen::MatrixXf con_obs;
-  Gather(s.actor_obs(), plan->con, &con_obs);
+  Gather(s.actor_obs(), plan->con, &con_obs, nn::ResolveThreads(parallel_));
   plan->ref_mean.resize(policy_->action_dim(), static_cast<Eigen::Index>(plan->con.size()));
   reference_->ForwardParallel(con_obs, plan->ref_mean, parallel_, &reference_ws_);
   for (size_t k = 0; k < plan->con.size(); ++k)
@@ -353,11 +360,11 @@ double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePl
     return cs[static_cast<size_t>(
         nn::SlotOf(begin, static_cast<Eigen::Index>(ia.size()), par.slots))];
   };
-  Gather(s.actor_obs(), ia, &p->obs_b);
-  Gather(s.critic_obs(), ia, &p->crit_b);
-  Gather(s.actions(), ia, &p->act_b);
-  Gather(s.action_mean(), ia, &p->mean_b);
-  Gather(s.action_std(), ia, &p->std_b);
+  Gather(s.actor_obs(), ia, &p->obs_b, nn::ResolveThreads(parallel_));
+  Gather(s.critic_obs(), ia, &p->crit_b, nn::ResolveThreads(parallel_));
+  Gather(s.actions(), ia, &p->act_b, nn::ResolveThreads(parallel_));
+  Gather(s.action_mean(), ia, &p->mean_b, nn::ResolveThreads(parallel_));
+  Gather(s.action_std(), ia, &p->std_b, nn::ResolveThreads(parallel_));
   Gather(s.log_prob(), ia, &p->oldlp_b);
   Gather(s.normalized_advantages(), ia, &p->adv_b);
   Gather(s.returns(), ia, &p->ret_b);
@@ -416,7 +423,7 @@ double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePl
 
 void PpoLearner::ConsolidationGradients(const std::vector<int32_t>& ic, UpdatePlan* p,
                                         UpdateTimer* timer, UpdateStats* st) {
-  Gather(storage_.actor_obs(), ic, &p->con_obs_b);
+  Gather(storage_.actor_obs(), ic, &p->con_obs_b, nn::ResolveThreads(parallel_));
   timer->Lap(&st->seconds_gather);
   p->con_ref_b.resize(policy_->action_dim(), static_cast<Eigen::Index>(ic.size()));
   for (size_t j = 0; j < ic.size(); ++j) {

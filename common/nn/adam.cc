@@ -22,6 +22,25 @@ int Threads(int threads) {
 #endif
 }
 
+// The sum of x[i]^2 in double, in 8 interleaved partial sums added in a fixed order (so that
+// it vectorises without -ffast-math and gives the same bits on every run of one build).
+double SquaredNorm(const float* x, Index n) {
+  constexpr Index kLanes = 8;
+  double acc[kLanes] = {};
+  Index i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    for (Index j = 0; j < kLanes; ++j) {
+      const double v = x[i + j];
+      acc[j] += v * v;
+    }
+  }
+  for (Index j = 0; i < n; ++i, ++j) {
+    const double v = x[i];
+    acc[j] += v * v;
+  }
+  return ((acc[0] + acc[1]) + (acc[2] + acc[3])) + ((acc[4] + acc[5]) + (acc[6] + acc[7]));
+}
+
 }  // namespace
 
 Adam::Adam(Index size, const AdamOptions& options)
@@ -82,7 +101,7 @@ double GlobalNorm(const std::vector<VecOut<float>>& grads, int threads) {
     auto block_sum = [&](Index blk) {
       const Index begin = blk * kBlock;
       const Index len = std::min(kBlock, n - begin);
-      partial[blk] = g.segment(begin, len).cast<double>().squaredNorm();
+      partial[blk] = SquaredNorm(g.data() + begin, len);
     };
 #ifdef _OPENMP
 #pragma omp parallel for schedule(static) num_threads(Threads(threads))

@@ -69,9 +69,10 @@ void CriticT<S>::ForwardParallel(const MatIn<S>& obs, MatOut<S> value,
                                  const ParallelOptions& options, Workspace* ws) const {
   RGMT_CHECK(value.cols() == obs.cols()) << "value cols " << value.cols() << " vs " << obs.cols();
   ws->caches.resize(ResolveThreads(options));
-  ForEachChunk(obs.cols(), options, [&](int t, Index begin, Index count) {
-    Forward(obs.middleCols(begin, count), &ws->caches[t], value.middleCols(begin, count));
-  });
+  ForEachChunk(
+      obs.cols(), WithConstantWeights(options, params_), [&](int t, Index begin, Index count) {
+        Forward(obs.middleCols(begin, count), &ws->caches[t], value.middleCols(begin, count));
+      });
 }
 
 template <typename S>
@@ -82,18 +83,18 @@ double CriticT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
   ws->caches.resize(threads);
   ws->value.resize(threads);
   ws->dvalue.resize(threads);
-  return SlotParallelGradient<S>(obs.cols(), num_params(), options, &ws->slot_grads, grads,
-                                 [&](int t, Index begin, Index count, VecOut<S> slot_grad) {
-                                   auto value = ws->value[t].Get(1, count);
-                                   Forward(obs.middleCols(begin, count), &ws->caches[t], value);
-                                   auto dvalue = ws->dvalue[t].Get(1, count);
-                                   dvalue.setZero();
-                                   const double l =
-                                       loss(begin, Eigen::Map<const VecX<S>>(value.data(), count),
-                                            Eigen::Map<VecX<S>>(dvalue.data(), count));
-                                   Backward(dvalue, &ws->caches[t], slot_grad);
-                                   return l;
-                                 });
+  return SlotParallelGradient<S>(
+      obs.cols(), num_params(), WithConstantWeights(options, params_), &ws->slot_grads, grads,
+      [&](int t, Index begin, Index count, VecOut<S> slot_grad) {
+        auto value = ws->value[t].Get(1, count);
+        Forward(obs.middleCols(begin, count), &ws->caches[t], value);
+        auto dvalue = ws->dvalue[t].Get(1, count);
+        dvalue.setZero();
+        const double l = loss(begin, Eigen::Map<const VecX<S>>(value.data(), count),
+                              Eigen::Map<VecX<S>>(dvalue.data(), count));
+        Backward(dvalue, &ws->caches[t], slot_grad);
+        return l;
+      });
 }
 
 template <typename S>

@@ -143,6 +143,12 @@ GemmPrecisionScope::~GemmPrecisionScope() { t_precision = saved_; }
 
 GemmPrecision CurrentGemmPrecision() { return t_precision; }
 
+ConstantWeightsScope::ConstantWeightsScope(const float* data, Index size) {
+  onednn::SetConstantRange(data, size);
+}
+
+ConstantWeightsScope::~ConstantWeightsScope() { onednn::ClearConstantRange(); }
+
 Status GemmPrecisionStatus(GemmPrecision precision) {
   if (precision == GemmPrecision::kFp32) return OkStatus();
   if (CurrentGemmBackend() != GemmBackend::kOneDnn) {

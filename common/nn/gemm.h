@@ -51,6 +51,18 @@ GemmPrecision CurrentGemmPrecision();
 // kFailedPrecondition saying why (BF16 on the Eigen backend, or a CPU without oneDNN's BF16).
 Status GemmPrecisionStatus(GemmPrecision precision);
 
+// Declares, for the calling thread and the scope's lifetime, that the floats [data, data +
+// size) (a network's parameters during one forward / backward) do not change: BF16 products
+// then round each weight block inside them to bfloat16 once and reuse it (the bits are those
+// of rounding it every time). Not nestable: an inner scope ends the outer one's range.
+class ConstantWeightsScope {
+ public:
+  ConstantWeightsScope(const float* data, Index size);
+  ~ConstantWeightsScope();
+  ConstantWeightsScope(const ConstantWeightsScope&) = delete;
+  ConstantWeightsScope& operator=(const ConstantWeightsScope&) = delete;
+};
+
 // Packing buffers of one thread. Grows on demand (the only allocation); Reserve() ahead of
 // an allocation-free section.
 template <typename S>

@@ -121,9 +121,24 @@ class Bf16Matmul {
 // The calling thread's stream, primitives and bfloat16 copies.
 struct Bf16Thread {
   using Key = std::tuple<Index, Index, Index, bool, bool, Index, bool>;
+  using BlockKey = std::tuple<const float*, Index, Index, Index>;  // data, rows, cols, ld
   dnnl_stream_t stream = nullptr;
   std::map<Key, std::unique_ptr<Bf16Matmul>> primitives;
   std::vector<uint16_t> a, b;
+  // SetConstantRange: the range and the copies of its blocks.
+  const float* constant_begin = nullptr;
+  const float* constant_end = nullptr;
+  // A block's copy is current when its range is the range now set (generation); buffers stay
+  // for the next range over the same blocks (the next step's weights), and are dropped once
+  // unused for kKeepRanges ranges.
+  struct Copy {
+    std::vector<uint16_t> bits;
+    int64_t generation = -1;
+  };
+  static constexpr int64_t kKeepRanges = 16;
+  std::map<BlockKey, Copy> constant_copies;
+  int64_t generation = 0;
+  int64_t constant_hits = 0;
 
   Bf16Thread() {
     RGMT_DNNL_CHECK(dnnl_stream_create(&stream, Engine(), dnnl_stream_default_flags));
@@ -222,12 +237,47 @@ void Sgemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_
 void Bf16Gemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_a,
               const float* b, Index ldb, bool transpose_b, float* c, Index ldc, bool accumulate) {
   Bf16Thread& t = ThisThread();
-  CopyToBf16(a, transpose_a ? k : m, transpose_a ? m : k, lda, &t.a);
+  const Index a_rows = transpose_a ? k : m, a_cols = transpose_a ? m : k;
+  const uint16_t* a16 = nullptr;
+  const auto at = reinterpret_cast<uintptr_t>(a);
+  const auto last = reinterpret_cast<uintptr_t>(a + lda * (a_cols - 1) + a_rows);
+  if (at >= reinterpret_cast<uintptr_t>(t.constant_begin) &&
+      last <= reinterpret_cast<uintptr_t>(t.constant_end)) {
+    Bf16Thread::Copy& copy = t.constant_copies[{a, a_rows, a_cols, lda}];
+    if (copy.generation != t.generation) {
+      CopyToBf16(a, a_rows, a_cols, lda, &copy.bits);
+      copy.generation = t.generation;
+    } else {
+      ++t.constant_hits;
+    }
+    a16 = copy.bits.data();
+  } else {
+    CopyToBf16(a, a_rows, a_cols, lda, &t.a);
+    a16 = t.a.data();
+  }
   CopyToBf16(b, transpose_b ? n : k, transpose_b ? k : n, ldb, &t.b);
   const Bf16Matmul& mm = t.Get({m, n, k, transpose_a, transpose_b, ldc, accumulate});
   OneThread one;
-  mm.Run(t.stream, t.b.data(), t.a.data(), c);
+  mm.Run(t.stream, t.b.data(), a16, c);
 }
+
+void SetConstantRange(const float* begin, Index size) {
+  ClearConstantRange();
+  Bf16Thread& t = ThisThread();
+  t.constant_begin = begin;
+  t.constant_end = begin + size;
+}
+
+void ClearConstantRange() {
+  Bf16Thread& t = ThisThread();
+  ++t.generation;
+  std::erase_if(t.constant_copies, [&t](const auto& entry) {
+    return entry.second.generation < t.generation - Bf16Thread::kKeepRanges;
+  });
+  t.constant_begin = t.constant_end = nullptr;
+}
+
+int64_t ConstantRangeHits() { return ThisThread().constant_hits; }
 
 Status Bf16Status() {
   static const dnnl_status_t status = Bf16Matmul(16, 16, 16, false, false, 16, false).status();

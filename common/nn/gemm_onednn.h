@@ -5,6 +5,7 @@
 #ifndef RGMT_COMMON_NN_GEMM_ONEDNN_H_
 #define RGMT_COMMON_NN_GEMM_ONEDNN_H_
 
+#include <cstdint>
 #include <string>
 
 #include "common/nn/types.h"
@@ -20,6 +21,15 @@ void Sgemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_
 // Bf16Status().ok().
 void Bf16Gemm(Index m, Index n, Index k, const float* a, Index lda, bool transpose_a,
               const float* b, Index ldb, bool transpose_b, float* c, Index ldc, bool accumulate);
+
+// The calling thread's constant range: while set, Bf16Gemm keeps the bfloat16 copy of every
+// left operand that lies inside [begin, begin + size) and reuses it for later products on the
+// same block (same address, shape and stride). The caller promises the range does not change
+// until ClearConstantRange, which drops the copies. Setting a range clears the previous one.
+void SetConstantRange(const float* begin, Index size);
+void ClearConstantRange();
+// Conversions of left operands Bf16Gemm skipped on this thread thanks to the range (a count).
+int64_t ConstantRangeHits();
 
 // OK where this CPU runs oneDNN's BF16 products; else kFailedPrecondition naming the ISA.
 Status Bf16Status();

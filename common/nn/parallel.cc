@@ -1,6 +1,7 @@
 #include "common/nn/parallel.h"
 
 #include <algorithm>
+#include <optional>
 
 #ifdef _OPENMP
 #include <omp.h>
@@ -16,6 +17,21 @@ int ThreadId() {
   return 0;
 #endif
 }
+
+// What each thread of a parallel loop holds while it runs its share: the products'
+// precision, and the parameters that stay constant meanwhile.
+class ThreadScopes {
+ public:
+  explicit ThreadScopes(const ParallelOptions& options) : precision_(options.precision) {
+    if (options.constant_weights != nullptr) {
+      constant_.emplace(options.constant_weights, options.constant_size);
+    }
+  }
+
+ private:
+  GemmPrecisionScope precision_;
+  std::optional<ConstantWeightsScope> constant_;
+};
 
 }  // namespace
 
@@ -60,15 +76,19 @@ void ForEachSlotChunk(Index total, const ParallelOptions& options,
   auto run_slot = [&](int s) {
     const Index first = s * total / slots;
     const Index last = (s + 1) * total / slots;
-    const GemmPrecisionScope precision(options.precision);
     for (Index begin = first; begin < last; begin += chunk)
       fn(ThreadId(), s, begin, std::min(chunk, last - begin));
   };
 #ifdef _OPENMP
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (int s = own.first; s < own.end; ++s) run_slot(s);
+#pragma omp parallel num_threads(threads)
+  {
+    const ThreadScopes scopes(options);
+#pragma omp for schedule(dynamic, 1)
+    for (int s = own.first; s < own.end; ++s) run_slot(s);
+  }
 #else
   (void)threads;
+  const ThreadScopes scopes(options);
   for (int s = own.first; s < own.end; ++s) run_slot(s);
 #endif
 }
@@ -94,14 +114,16 @@ void ForEachChunk(Index total, const ParallelOptions& options,
   const Index chunks = (total + chunk - 1) / chunk;
   const int threads = ResolveThreads(options);
 #ifdef _OPENMP
-#pragma omp parallel for schedule(dynamic, 1) num_threads(threads)
-  for (Index c = 0; c < chunks; ++c) {
-    const GemmPrecisionScope precision(options.precision);
-    fn(ThreadId(), c * chunk, std::min(chunk, total - c * chunk));
+#pragma omp parallel num_threads(threads)
+  {
+    const ThreadScopes scopes(options);
+#pragma omp for schedule(dynamic, 1)
+    for (Index c = 0; c < chunks; ++c)
+      fn(ThreadId(), c * chunk, std::min(chunk, total - c * chunk));
   }
 #else
   (void)threads;
-  const GemmPrecisionScope precision(options.precision);
+  const ThreadScopes scopes(options);
   for (Index c = 0; c < chunks; ++c) fn(0, c * chunk, std::min(chunk, total - c * chunk));
 #endif
 }

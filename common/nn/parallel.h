@@ -8,6 +8,7 @@
 #define RGMT_COMMON_NN_PARALLEL_H_
 
 #include <functional>
+#include <type_traits>
 #include <vector>
 
 #include "common/nn/gemm.h"
@@ -23,7 +24,22 @@ struct ParallelOptions {
   int threads = 0;             // OpenMP threads; 0 = omp_get_max_threads() (1 without OpenMP)
   SlotGroup* group = nullptr;  // ranks sharing the slots; nullptr = this process runs them all
   GemmPrecision precision = GemmPrecision::kFp32;  // of the products inside each chunk's fn
+  // Parameters that stay constant while the chunks run (ConstantWeightsScope on each thread);
+  // set by the networks' parallel paths, empty = none.
+  const float* constant_weights = nullptr;
+  Index constant_size = 0;
 };
+
+// `options` with `params` (float) as its constant weights; unchanged for double.
+template <typename S>
+ParallelOptions WithConstantWeights(const ParallelOptions& options, const VecX<S>& params) {
+  ParallelOptions o = options;
+  if constexpr (std::is_same_v<S, float>) {
+    o.constant_weights = params.data();
+    o.constant_size = params.size();
+  }
+  return o;
+}
 
 // The processes that share the slots of one ForwardBackward (learner/learner_ranks.h: MPI).
 // Rank r owns slots [r * slots / size, (r + 1) * slots / size). Every rank calls each method

@@ -272,9 +272,10 @@ void PolicyT<S>::ForwardParallel(const MatIn<S>& obs, MatOut<S> mean,
                                  const ParallelOptions& options, Workspace* ws) const {
   RGMT_CHECK(mean.cols() == obs.cols()) << "mean cols " << mean.cols() << " vs " << obs.cols();
   ws->caches.resize(ResolveThreads(options));
-  ForEachChunk(obs.cols(), options, [&](int t, Index begin, Index count) {
-    Forward(obs.middleCols(begin, count), &ws->caches[t], mean.middleCols(begin, count));
-  });
+  ForEachChunk(
+      obs.cols(), WithConstantWeights(options, params_), [&](int t, Index begin, Index count) {
+        Forward(obs.middleCols(begin, count), &ws->caches[t], mean.middleCols(begin, count));
+      });
 }
 
 template <typename S>
@@ -287,18 +288,18 @@ double PolicyT<S>::ForwardBackward(const MatIn<S>& obs, const LossFn& loss, VecO
   ws->dmean.resize(threads);
   ws->dlog_std.resize(threads);
   const Index a = action_dim();
-  return SlotParallelGradient<S>(obs.cols(), num_params(), options, &ws->slot_grads, grads,
-                                 [&](int t, Index begin, Index count, VecOut<S> slot_grad) {
-                                   auto mean = ws->mean[t].Get(a, count);
-                                   Forward(obs.middleCols(begin, count), &ws->caches[t], mean);
-                                   auto dmean = ws->dmean[t].Get(a, count);
-                                   dmean.setZero();
-                                   ws->dlog_std[t].setZero(a);
-                                   const double l =
-                                       loss(begin, mean, log_std(), dmean, ws->dlog_std[t]);
-                                   Backward(dmean, ws->dlog_std[t], &ws->caches[t], slot_grad);
-                                   return l;
-                                 });
+  return SlotParallelGradient<S>(
+      obs.cols(), num_params(), WithConstantWeights(options, params_), &ws->slot_grads, grads,
+      [&](int t, Index begin, Index count, VecOut<S> slot_grad) {
+        auto mean = ws->mean[t].Get(a, count);
+        Forward(obs.middleCols(begin, count), &ws->caches[t], mean);
+        auto dmean = ws->dmean[t].Get(a, count);
+        dmean.setZero();
+        ws->dlog_std[t].setZero(a);
+        const double l = loss(begin, mean, log_std(), dmean, ws->dlog_std[t]);
+        Backward(dmean, ws->dlog_std[t], &ws->caches[t], slot_grad);
+        return l;
+      });
 }
 
 template <typename S>

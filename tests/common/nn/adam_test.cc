@@ -65,6 +65,19 @@ TEST(ClipGradNormTest, ScalesOnlyAboveTheLimit) {
   EXPECT_NEAR(GlobalNorm({a, b}), 1.0, 1e-6);
 }
 
+TEST(ClipGradNormTest, NormOfEveryLengthMatchesALongDoubleSum) {
+  const VectorXf g = testing::RandomMatrix(2 * 16384 + 13, 1, 76).col(0).cast<float>();
+  for (const Eigen::Index n :
+       {Eigen::Index(1), Eigen::Index(7), Eigen::Index(8), Eigen::Index(16389), g.size()}) {
+    VectorXf x = g.head(n);
+    long double sum = 0;
+    for (Eigen::Index i = 0; i < n; ++i) sum += static_cast<long double>(x[i]) * x[i];
+    EXPECT_NEAR(GlobalNorm({x}), std::sqrt(static_cast<double>(sum)),
+                1e-12 * std::sqrt(double(sum)))
+        << "n " << n;
+  }
+}
+
 TEST(ClipGradNormTest, NormIsThreadCountInvariant) {
   VectorXf g = testing::RandomMatrix(100000, 1, 75).col(0).cast<float>();
   EXPECT_EQ(GlobalNorm({g}, 1), GlobalNorm({g}, 2));

@@ -287,6 +287,84 @@ TEST(Bf16Test, PrecisionBelongsToTheThreadAndParallelOptionsSetItPerChunk) {
   EXPECT_EQ(seen, std::vector<int>(8, 0));
 }
 
+// ConstantWeightsScope: a weight block is rounded once per scope and reused (the bits of
+// rounding it every time); a block outside the range is not kept; a new scope sees new values.
+TEST(Bf16Test, ConstantWeightsAreRoundedOncePerScopeWithTheSameBits) {
+  BackendScope scope(GemmBackend::kOneDnn);
+  if (OnAnAvx2OnlyNode()) {  // no BF16 products there (ProductsAreTheRoundedInputs...)
+    EXPECT_FALSE(GemmPrecisionStatus(GemmPrecision::kBf16).ok());
+    return;
+  }
+  const GemmPrecisionScope bf16(GemmPrecision::kBf16);
+  Eigen::VectorXf params = Eigen::VectorXf::Random(64 * 48 + 100);
+  const MatrixXf x = MatrixXf::Random(48, 40), dy = MatrixXf::Random(64, 40);
+  auto w = [&]() { return Eigen::Map<const MatrixXf>(params.data() + 100, 64, 48); };
+  MatrixXf want_y(64, 40), want_dx(48, 40);
+  MatMul<float>(w(), false, x, false, want_y, false);
+  MatMul<float>(w(), true, dy, false, want_dx, false);
+  const int64_t hits = onednn::ConstantRangeHits();
+  MatrixXf y(64, 40), dx(48, 40);
+  {
+    const ConstantWeightsScope constant(params.data(), params.size());
+    MatMul<float>(w(), false, x, false, y, false);
+    MatMul<float>(w(), true, dy, false, dx, false);  // the same block, the other orientation
+    EXPECT_EQ(onednn::ConstantRangeHits(), hits + 1);
+    EXPECT_EQ(y, want_y);
+    EXPECT_EQ(dx, want_dx);
+    // A block that runs past the range's end is rounded every time.
+    const ConstantWeightsScope inner(params.data(), params.size() - 1);
+    MatMul<float>(w(), false, x, false, y, false);
+    MatMul<float>(w(), false, x, false, y, false);
+    EXPECT_EQ(onednn::ConstantRangeHits(), hits + 1);
+  }
+  params.tail(64 * 48).setRandom();  // the next step's weights, at the same address
+  MatrixXf next(64, 40);
+  MatMul<float>(w(), false, x, false, want_y, false);
+  {
+    const ConstantWeightsScope constant(params.data(), params.size());
+    MatMul<float>(w(), false, x, false, next, false);
+  }
+  EXPECT_EQ(next, want_y);
+}
+
+// The networks' parallel paths hold their parameters constant: a BF16 training pass gives the
+// same bits twice, and after the parameters change in place, those of a fresh copy.
+TEST(Bf16Test, APolicysBf16PassAfterItsParametersChangeIsAFreshCopysPass) {
+  BackendScope scope(GemmBackend::kOneDnn);
+  if (OnAnAvx2OnlyNode()) {  // no BF16 products there (ProductsAreTheRoundedInputs...)
+    EXPECT_FALSE(GemmPrecisionStatus(GemmPrecision::kBf16).ok());
+    return;
+  }
+  const PolicyIo io = testing::SmallIo();
+  Policy policy(testing::SmallConfig(), io, 3);
+  const Index batch = 64;
+  const MatrixXf obs = testing::RandomObs(io, batch, 8).cast<float>();
+  const Policy::LossFn loss = [&](Index, const MatIn<float>& mean, const VecIn<float>&,
+                                  MatOut<float> dmean, VecOut<float>) {
+    dmean += mean / batch;
+    return 0.5 * mean.squaredNorm() / batch;
+  };
+  ParallelOptions options;
+  options.chunk_size = 16;
+  options.slots = 2;
+  options.threads = 2;
+  options.precision = GemmPrecision::kBf16;
+  auto pass = [&](const Policy& p) {
+    Policy::Workspace ws;
+    Eigen::VectorXf g = Eigen::VectorXf::Zero(p.num_params());
+    p.ForwardBackward(obs, loss, g, options, &ws);
+    return g;
+  };
+  const Eigen::VectorXf first = pass(policy);
+  EXPECT_EQ(pass(policy), first);
+  policy.params() += 0.01f * Eigen::VectorXf::Random(policy.num_params());
+  const Eigen::VectorXf changed = pass(policy);
+  const Policy copy = policy;
+  EXPECT_NE(changed, first);
+  EXPECT_EQ(changed, pass(copy));
+  EXPECT_GT(onednn::ConstantRangeHits(), 0);  // the calling thread reused rounded weights
+}
+
 TEST(Bf16Test, TheEigenBackendRefusesBf16) {
   BackendScope scope(GemmBackend::kEigen);
   const Status s = GemmPrecisionStatus(GemmPrecision::kBf16);
