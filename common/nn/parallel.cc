@@ -19,11 +19,12 @@ int ThreadId() {
 }
 
 // What each thread of a parallel loop holds while it runs its share: the products'
-// precision, and the parameters that stay constant meanwhile.
+// precision, and (for BF16 products, the only ones that use it) the parameters that stay
+// constant meanwhile.
 class ThreadScopes {
  public:
   explicit ThreadScopes(const ParallelOptions& options) : precision_(options.precision) {
-    if (options.constant_weights != nullptr) {
+    if (options.constant_weights != nullptr && options.precision == GemmPrecision::kBf16) {
       constant_.emplace(options.constant_weights, options.constant_size);
     }
   }

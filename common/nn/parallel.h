@@ -24,8 +24,8 @@ struct ParallelOptions {
   int threads = 0;             // OpenMP threads; 0 = omp_get_max_threads() (1 without OpenMP)
   SlotGroup* group = nullptr;  // ranks sharing the slots; nullptr = this process runs them all
   GemmPrecision precision = GemmPrecision::kFp32;  // of the products inside each chunk's fn
-  // Parameters that stay constant while the chunks run (ConstantWeightsScope on each thread);
-  // set by the networks' parallel paths, empty = none.
+  // Parameters that stay constant while the chunks run (with BF16 products, a
+  // ConstantWeightsScope on each thread); set by the networks' parallel paths, null = none.
   const float* constant_weights = nullptr;
   Index constant_size = 0;
 };
