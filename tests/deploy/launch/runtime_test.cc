@@ -589,10 +589,18 @@ TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
 TEST_F(RuntimeTest, AnActorUnheardAfterAFreezeLongerThanItsLeaseRejoinsAsANewProcess) {
   testing::TempDir dir;
   const std::string run = bus::testing::UniqueRunId("rejoin");
-  std::vector<std::string> args = {"--actors", "1", "--iterations", "100000", "--run-dir",
-                                   dir.path(), "--quiet", "--set",
-                                   "runtime.bus.lease_duration_s=6", "--set",
-                                   "runtime.timing.sync_resend_s=1", "--set",
+  std::vector<std::string> args = {"--actors",
+                                   "1",
+                                   "--iterations",
+                                   "100000",
+                                   "--run-dir",
+                                   dir.path(),
+                                   "--quiet",
+                                   "--set",
+                                   "runtime.bus.lease_duration_s=6",
+                                   "--set",
+                                   "runtime.timing.sync_resend_s=1",
+                                   "--set",
                                    "runtime.timing.peer_lost_s=60"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args), dir.File("launcher_stderr.log")));
@@ -625,10 +633,13 @@ TEST_F(RuntimeTest, AnActorUnheardAfterAFreezeLongerThanItsLeaseRejoinsAsANewPro
   int64_t at_thaw = 0;
   ASSERT_TRUE(WaitForDb(dir.File("run.db"), 1,
                         [&](store::RunDb& db) { return (at_thaw = LastIteration(db)) > 0; }));
-  EXPECT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) {
-    actor = ActorRow(db, 0);
-    return LastIteration(db) > at_thaw + 1 && actor.has_value() && actor->pid != frozen;
-  })) << "no progress after the rejoin; " << RunLogs(dir);
+  EXPECT_TRUE(WaitForDb(dir.File("run.db"), 120,
+                        [&](store::RunDb& db) {
+                          actor = ActorRow(db, 0);
+                          return LastIteration(db) > at_thaw + 1 && actor.has_value() &&
+                                 actor->pid != frozen;
+                        }))
+      << "no progress after the rejoin; " << RunLogs(dir);
   ::kill(train.pid(), SIGINT);
   EXPECT_EQ(train.Wait(120), 0) << RunLogs(dir);
 }
