@@ -360,11 +360,12 @@ double PpoLearner::AcquisitionGradients(const std::vector<int32_t>& ia, UpdatePl
     return cs[static_cast<size_t>(
         nn::SlotOf(begin, static_cast<Eigen::Index>(ia.size()), par.slots))];
   };
-  Gather(s.actor_obs(), ia, &p->obs_b, nn::ResolveThreads(parallel_));
-  Gather(s.critic_obs(), ia, &p->crit_b, nn::ResolveThreads(parallel_));
-  Gather(s.actions(), ia, &p->act_b, nn::ResolveThreads(parallel_));
-  Gather(s.action_mean(), ia, &p->mean_b, nn::ResolveThreads(parallel_));
-  Gather(s.action_std(), ia, &p->std_b, nn::ResolveThreads(parallel_));
+  const int threads = nn::ResolveThreads(parallel_);
+  Gather(s.actor_obs(), ia, &p->obs_b, threads);
+  Gather(s.critic_obs(), ia, &p->crit_b, threads);
+  Gather(s.actions(), ia, &p->act_b, threads);
+  Gather(s.action_mean(), ia, &p->mean_b, threads);
+  Gather(s.action_std(), ia, &p->std_b, threads);
   Gather(s.log_prob(), ia, &p->oldlp_b);
   Gather(s.normalized_advantages(), ia, &p->adv_b);
   Gather(s.returns(), ia, &p->ret_b);

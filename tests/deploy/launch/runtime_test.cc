@@ -135,6 +135,17 @@ std::vector<std::pair<pid_t, std::string>> ChildrenOf(pid_t parent) {
   return out;
 }
 
+// Actor 0's row once the run in `dir` has made 2 updates and the actor has its pid; nullopt
+// after 120 s without.
+std::optional<store::ActorRow> WaitForUpdatesAndActor0(const testing::TempDir& dir) {
+  std::optional<store::ActorRow> actor;
+  const bool ok = WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) {
+    actor = ActorRow(db, 0);
+    return LastIteration(db) >= 2 && actor.has_value() && actor->pid > 0;
+  });
+  return ok ? actor : std::nullopt;
+}
+
 // Every RUN/logs/*.log, for a failure message.
 std::string RunLogs(const testing::TempDir& dir) {
   std::string all;
@@ -541,11 +552,8 @@ TEST_F(RuntimeTest, ARunWithoutUpdatesIsReportedAndGoesOnWhenItsActorThaws) {
                                    "runtime.timing.sync_resend_s=2"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args), launcher_log));
-  std::optional<store::ActorRow> actor;
-  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) {
-    actor = ActorRow(db, 0);
-    return LastIteration(db) >= 2 && actor.has_value() && actor->pid > 0;
-  })) << "no progress";
+  std::optional<store::ActorRow> actor = WaitForUpdatesAndActor0(dir);
+  ASSERT_TRUE(actor.has_value()) << "no progress";
   ASSERT_EQ(::kill(static_cast<pid_t>(actor->pid), SIGSTOP), 0);
   const double deadline = Now() + 60;
   bool warned = false;
@@ -604,11 +612,8 @@ TEST_F(RuntimeTest, AnActorUnheardAfterAFreezeLongerThanItsLeaseRejoinsAsANewPro
                                    "runtime.timing.peer_lost_s=60"};
   ChildProcess train;
   ASSERT_TRUE(train.Start(Command("rgmt", run, args), dir.File("launcher_stderr.log")));
-  std::optional<store::ActorRow> actor;
-  ASSERT_TRUE(WaitForDb(dir.File("run.db"), 120, [&](store::RunDb& db) {
-    actor = ActorRow(db, 0);
-    return LastIteration(db) >= 2 && actor.has_value() && actor->pid > 0;
-  })) << "no progress";
+  std::optional<store::ActorRow> actor = WaitForUpdatesAndActor0(dir);
+  ASSERT_TRUE(actor.has_value()) << "no progress";
   pid_t learner = -1;
   for (const auto& [pid, name] : ChildrenOf(train.pid())) {
     if (name == "rgmt-learner") learner = pid;
